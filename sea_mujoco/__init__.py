@@ -1,0 +1,37 @@
+"""sea_mujoco: SSA and SEA (Liu & Tomizuka, ACC 2015) for safe human-robot interaction in MuJoCo."""
+
+from sea_mujoco.belief import HumanBelief, Prediction
+from sea_mujoco.config import Config
+from sea_mujoco.controller import ControlStep, SafetyController
+from sea_mujoco.errors import (
+    ConfigError,
+    MeasurementError,
+    ModelError,
+    RenderError,
+    SeaMujocoError,
+    TrackError,
+)
+from sea_mujoco.qp import QPResult, SafeSetQP
+from sea_mujoco.safety import SafeSet, safe_set, safety_gradients, safety_index
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Config",
+    "ConfigError",
+    "ControlStep",
+    "HumanBelief",
+    "MeasurementError",
+    "ModelError",
+    "Prediction",
+    "QPResult",
+    "RenderError",
+    "SafeSet",
+    "SafeSetQP",
+    "SafetyController",
+    "SeaMujocoError",
+    "TrackError",
+    "safe_set",
+    "safety_gradients",
+    "safety_index",
+]

@@ -1,0 +1,5 @@
+import sys
+
+from sea_mujoco.cli import main
+
+sys.exit(main())

@@ -1,0 +1,205 @@
+"""Learning in the belief space: RLS-PAA with a-priori MSEE propagation (Sec. III-B, V).
+
+The model is the LTV system (30) x(k+1) = A(k) x(k) + B(k) u(k) + w(k), written
+as (33) x(k+1) = Phi(k) theta(k) + w(k) with theta the rows of C = [A, B] (31) and
+Phi(k) = I_n (x) phi(k)^T (32). Because of that Kronecker structure the gain of
+(37) is I_n (x) F with F the small (n+m) x (n+m) RLS gain of (15); the full
+n(n+m) x n(n+m) gain is never built. The parameter MSEE X_theta is kept as a
+tensor of shape (n, p, n, p), p = n + m, whose block [i, :, j, :] couples row i
+and row j of C.
+
+The measurement is taken as the state (41), i.e. alpha = 1 in (13).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from sea_mujoco.errors import ConfigError, MeasurementError
+
+
+class Prediction(NamedTuple):
+    """The one-step prediction N(mean, cov) of the state at k+1 given data up to k (19)."""
+
+    mean: np.ndarray  # x_hat(k+1|k), shape (n,)
+    cov: np.ndarray  # X(k+1|k), shape (n, n)
+
+
+class BeliefStep(NamedTuple):
+    """What one call of `HumanBelief.update` did."""
+
+    accepted: bool  # False when the measurement was missing or not finite
+    error: np.ndarray  # a-priori error y(k) - x_hat(k|k-1), NaN where none exists
+    posterior: np.ndarray  # x_hat(k|k)
+    prediction: Prediction  # N(x_hat(k+1|k), X(k+1|k))
+
+
+class HumanBelief:
+    """RLS-PAA parameter adaptation with MSEE propagation for one agent.
+
+    Args:
+        C0: initial parameter matrix [A, B], shape (n, n+m).
+        W: process-noise covariance, shape (n, n) (36).
+        forgetting: forgetting factor lambda in (0, 1) of (15).
+        gain0: initial RLS gain, F(0) = gain0 * I.
+        theta_mse0: initial parameter MSEE, X_theta(0) = theta_mse0 * I.
+        dtheta: average time-varying rate d_theta used for Delta_theta in (39-40).
+            With `dtheta_tracking` > 0 it is the floor of the tracked rate.
+        gain_max_trace: trace(F) is scaled down to this bound after (15).
+        dtheta_tracking: weight beta in [0, 1) of an online estimate of the rate:
+            r <- beta r + (1 - beta) (theta_hat(k+1) - theta_hat(k)), and
+            d_theta = dtheta + |r| elementwise. 0 keeps d_theta constant.
+    """
+
+    def __init__(
+        self,
+        C0: np.ndarray,  # noqa: N803 - the paper's name
+        W: np.ndarray,  # noqa: N803
+        forgetting: float,
+        gain0: float,
+        theta_mse0: float,
+        dtheta: float,
+        gain_max_trace: float = np.inf,
+        dtheta_tracking: float = 0.0,
+    ) -> None:
+        C0 = np.array(C0, dtype=float)
+        if C0.ndim != 2 or C0.shape[1] <= C0.shape[0]:
+            raise ConfigError(f"C0 must have shape (n, n+m) with m >= 1, got {C0.shape}")
+        n, p = C0.shape
+        W = np.array(W, dtype=float)
+        if W.shape != (n, n):
+            raise ConfigError(f"W must have shape ({n}, {n}), got {W.shape}")
+        if not np.allclose(W, W.T) or np.linalg.eigvalsh(W).min() < 0.0:
+            raise ConfigError("W must be symmetric positive semi-definite")
+        if not 0.0 < forgetting < 1.0:
+            raise ConfigError(f"forgetting must be in (0, 1), got {forgetting!r}")
+        if gain0 <= 0.0 or theta_mse0 <= 0.0 or gain_max_trace <= 0.0:
+            raise ConfigError("gain0, theta_mse0 and gain_max_trace must be > 0")
+        if dtheta < 0.0:
+            raise ConfigError(f"dtheta must be >= 0, got {dtheta!r}")
+        if not 0.0 <= dtheta_tracking < 1.0:
+            raise ConfigError(f"dtheta_tracking must be in [0, 1), got {dtheta_tracking!r}")
+        self.n, self.p = n, p
+        self.W = W
+        self.forgetting = float(forgetting)
+        self.gain_max_trace = float(gain_max_trace)
+        self.C = C0  # [A_hat, B_hat]
+        self.F = gain0 * np.eye(p)  # small RLS gain of (15)
+        self.X_theta = theta_mse0 * np.eye(n * p).reshape(n, p, n, p)
+        self.E_theta = np.zeros((n, p))  # E[theta_tilde] (39), rows of C
+        self.dtheta_floor = float(dtheta)
+        self.dtheta_tracking = float(dtheta_tracking)
+        self.dtheta = np.full((n, p), self.dtheta_floor)  # Delta_theta ~ d_theta
+        self._rate = np.zeros((n, p))  # tracked rate r of theta_hat
+        self._phi: np.ndarray | None = None  # phi(k-1), None if unusable
+        self._phi_measured = False  # was phi(k-1) built from a measurement?
+        self.prediction: Prediction | None = None  # N(x_hat(k|k-1), X(k|k-1))
+
+    @property
+    def A(self) -> np.ndarray:  # noqa: N802 - the paper's name
+        """Current estimate A_hat, shape (n, n)."""
+        return self.C[:, : self.n]
+
+    @property
+    def B(self) -> np.ndarray:  # noqa: N802 - the paper's name
+        """Current estimate B_hat, shape (n, m)."""
+        return self.C[:, self.n :]
+
+    def update(self, y: np.ndarray | None, u: np.ndarray) -> BeliefStep:
+        """Take the measurement y(k) and input u(k); learn and predict k+1.
+
+        A missing (`None`) or non-finite y is rejected: nothing is learnt, the
+        prediction is propagated from the last one, and its covariance grows.
+
+        Returns:
+            A `BeliefStep` with the a-priori error, x_hat(k|k) and the
+            prediction N(x_hat(k+1|k), X(k+1|k)) in the units of y.
+        """
+        u = np.asarray(u, dtype=float)
+        if u.shape != (self.p - self.n,):
+            raise MeasurementError(f"u must have shape ({self.p - self.n},), got {u.shape}")
+        if not np.isfinite(u.sum()):
+            raise MeasurementError(f"u must be finite, got {u}")
+        accepted = y is not None
+        if accepted:
+            y = np.asarray(y, dtype=float)
+            if y.shape != (self.n,):
+                raise MeasurementError(f"y must have shape ({self.n},), got {y.shape}")
+            accepted = bool(np.isfinite(y.sum()))
+        error = np.full(self.n, np.nan)
+        if accepted:
+            if self.prediction is not None:
+                error = y - self.prediction.mean  # x_tilde(k|k-1) (35)
+                if self._phi_measured:
+                    self._learn(self._phi, error, self.prediction.cov)
+                else:
+                    self._drift()
+            posterior, state_cov = y, None  # alpha = 1 (41)
+        elif self.prediction is not None:
+            self._drift()
+            posterior, state_cov = self.prediction.mean, self.prediction.cov
+        else:  # nothing measured yet: nothing to predict from
+            self._phi, self._phi_measured = None, False
+            nan = np.full(self.n, np.nan)
+            return BeliefStep(False, error, nan, Prediction(nan, np.full((self.n, self.n), np.nan)))
+        phi = np.concatenate([posterior, u])
+        self.prediction = self._predict(phi, state_cov)
+        self._phi, self._phi_measured = phi, accepted
+        return BeliefStep(accepted, error, posterior.copy(), self.prediction)
+
+    def _predict(self, phi: np.ndarray, state_cov: np.ndarray | None) -> Prediction:
+        mean = self.C @ phi  # (34)
+        cov = (self.X_theta @ phi).transpose(0, 2, 1) @ phi + self.W  # (36): Phi X Phi^T + W
+        if state_cov is not None:  # the state in phi is itself a prediction
+            A = self.C[:, : self.n]
+            cov = cov + A @ state_cov @ A.T
+        return Prediction(mean, 0.5 * (cov + cov.T))
+
+    def _learn(self, phi: np.ndarray, error: np.ndarray, x_cov: np.ndarray) -> None:
+        lam = self.forgetting
+        Fphi = self.F @ phi
+        F = (self.F - np.outer(Fphi, Fphi) / (lam + phi @ Fphi)) / lam  # (15)
+        trace = np.trace(F)
+        if trace > self.gain_max_trace:
+            F *= self.gain_max_trace / trace
+        self.F = 0.5 * (F + F.T)
+        g = self.F @ phi  # F(k+1) phi(k): the gain of row i of C
+        step = np.outer(error, g)
+        self.C = self.C + step  # (37), equivalently (14)
+        # (39): E(k+1) = (I - F Phi^T Phi) E(k) + d_theta
+        E = self.E_theta - np.outer(self.E_theta @ phi, g) + self.dtheta
+        # (40) with Phi = I (x) phi^T, F = I (x) F_small, [i, a, j, b] indexing:
+        # F Phi^T X_xx Phi F = X_xx[i, j] g[a] g[b]; X Phi^T Phi F = (X phi)[i, a, j] g[b];
+        # F Phi^T Phi X is the transpose of the latter (X is symmetric).
+        # With Y = (X phi - X_xx g / 2)[i, a, j] g[b] - O, O = (E - d/2) d^T for the
+        # drift terms E d^T + d E^T - d d^T = O + O^T, (40) is X - Y - Y^T.
+        k = self.n * self.p
+        w = self.X_theta @ phi - 0.5 * x_cov[:, None, :] * g[None, :, None]
+        e, d = E.reshape(k), self.dtheta.reshape(k)
+        Y = (w[..., None] * g).reshape(k, k) - np.outer(e - 0.5 * d, d)
+        X = self.X_theta.reshape(k, k)
+        self.E_theta = E
+        self.X_theta = (X - Y - Y.T).reshape(self.X_theta.shape)  # symmetric by construction
+        if self.dtheta_tracking > 0.0:  # d_theta for the next step
+            beta = self.dtheta_tracking
+            self._rate = beta * self._rate + (1.0 - beta) * step
+            self.dtheta = self.dtheta_floor + np.abs(self._rate)
+
+    def _drift(self) -> None:
+        """No data this step: theta_tilde(k+1) = theta_tilde(k) + Delta_theta (38-40, F = 0)."""
+        self.E_theta = self.E_theta + self.dtheta
+        self.X_theta = self._add_drift(self.X_theta, self.E_theta)
+
+    def _add_drift(self, X: np.ndarray, E: np.ndarray) -> np.ndarray:
+        """Add E dtheta^T + dtheta E^T - dtheta dtheta^T of (40), written O + O^T."""
+        k = self.n * self.p
+        e, d = E.reshape(k), self.dtheta.reshape(k)
+        O = np.outer(e - 0.5 * d, d)  # noqa: E741
+        return (X.reshape(k, k) + O + O.T).reshape(X.shape)
+
+    def theta_mse(self) -> np.ndarray:
+        """The parameter MSEE X_theta as the n(n+m) x n(n+m) matrix of (40)."""
+        k = self.n * self.p
+        return self.X_theta.reshape(k, k).copy()

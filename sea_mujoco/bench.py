@@ -1,0 +1,85 @@
+"""Benchmarks: medians from one run, with ratios against baselines of the same run."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+from qpsolvers import solve_qp
+
+from sea_mujoco.config import Config
+from sea_mujoco.controller import SafetyController
+from sea_mujoco.dynamics import unicycle_f, unicycle_g
+from sea_mujoco.qp import SafeSetQP
+
+
+def median_us(fn: Callable[[int], object], n: int, warmup: int = 20) -> float:
+    """Median wall time of fn(i) in microseconds over n calls, after warm-up calls."""
+    for i in range(warmup):
+        fn(i)
+    times = np.empty(n)
+    for i in range(n):
+        t0 = time.perf_counter()
+        fn(i)
+        times[i] = time.perf_counter() - t0
+    return float(np.median(times) * 1e6)
+
+
+def _qp_problems(cfg: Config, n: int, seed: int) -> list[tuple[np.ndarray, ...]]:
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        L = rng.normal(size=(1, 2))
+        S = L @ rng.uniform(cfg.u_min, cfg.u_max) + rng.exponential(0.3, 1)
+        out.append((rng.normal(scale=2.0, size=2), L, S))
+    return out
+
+
+def bench_qp(cfg: Config, n: int = 2000, seed: int = 0) -> dict[str, float]:
+    """qp_solve_us (proxsuite, workspace reused as in the controller) and daqp_qp_solve_us."""
+    probs = _qp_problems(cfg, n + 20, seed)
+    qp = SafeSetQP(cfg.Q, cfg.u_min, cfg.u_max, 1)
+    Q = cfg.Q
+    prox = median_us(lambda i: qp.solve(*probs[i]), n)
+
+    def daqp(i: int) -> object:
+        u_ref, L, S = probs[i]
+        return solve_qp(Q, -Q @ u_ref, L, S, lb=cfg.u_min, ub=cfg.u_max, solver="daqp")
+
+    ref = median_us(daqp, n)
+    return {"qp_solve_us": prox, "daqp_qp_solve_us": ref, "qp_vs_daqp_ratio": prox / ref}
+
+
+class _Unicycle:
+    f = staticmethod(unicycle_f)
+    g = staticmethod(unicycle_g)
+
+
+def bench_controller(cfg: Config, n_humans: int, n: int = 1000, seed: int = 0) -> float:
+    """Median us of one SEA controller step (belief + prediction + margins + QP)."""
+    rng = np.random.default_rng(seed)
+    ctrl = SafetyController(cfg, n_humans, "sea", rng.uniform(-5, 5, (n_humans, 2)))
+    start = rng.uniform(-4, 4, (n_humans, 2))
+    vel = rng.uniform(-1, 1, (n_humans, 2))
+    x_r = np.array([0.0, 0.0, 1.0, 0.3])
+
+    def step(i: int) -> object:
+        pos = start + vel * cfg.ts * (i % 200)
+        y = np.hstack([pos, vel]) + rng.normal(0, 0.01, (n_humans, 4))
+        return ctrl.step(x_r, _Unicycle, y, np.array([0.5, 0.1]))
+
+    return median_us(step, n)
+
+
+def run_benchmarks(cfg: Config | None = None, quick: bool = False) -> dict[str, float]:
+    """All benchmarks of the parts that exist, as a flat dict of medians and ratios."""
+    cfg = cfg or Config()
+    n = 200 if quick else 2000
+    out = bench_qp(cfg, n=n)
+    out["controller_step_us_1_human"] = bench_controller(cfg, 1, n=n // 2)
+    out["controller_step_us_10_humans"] = bench_controller(cfg, 10, n=n // 4)
+    out["controller_10_vs_1_ratio"] = (
+        out["controller_step_us_10_humans"] / out["controller_step_us_1_human"]
+    )
+    return out

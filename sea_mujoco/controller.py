@@ -1,0 +1,159 @@
+"""The safety controller: belief per human, margins, safe set and QP, once per step.
+
+It sees the robot only through the robot interface (its planar state and its
+control-affine f, g) and the humans only through measurements.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import NamedTuple, Protocol
+
+import numpy as np
+
+from sea_mujoco.belief import HumanBelief
+from sea_mujoco.config import ALGORITHMS, Config
+from sea_mujoco.errors import ConfigError, MeasurementError
+from sea_mujoco.qp import SOLVED, QPResult, SafeSetQP
+from sea_mujoco.safety import SafeSet, safe_set
+
+#: QP status reported when no filter runs (algorithm "none").
+UNFILTERED = "unfiltered"
+
+
+class ControlAffine(Protocol):
+    """What the controller needs of a robot: x_dot = f(x) + g(x) u (2)."""
+
+    def f(self, x: np.ndarray) -> np.ndarray: ...
+
+    def g(self, x: np.ndarray) -> np.ndarray: ...
+
+
+class ControlStep(NamedTuple):
+    """Everything one controller step decided, for logs and diagnostics."""
+
+    u: np.ndarray  # safe control [v_dot, theta_dot], (2,)
+    u_ref: np.ndarray  # reference control, (2,)
+    status: str  # qp.SOLVED, qp.INFEASIBLE or UNFILTERED
+    violation: float  # max safety-row violation of u (0 when feasible)
+    safe_set: SafeSet | None  # rows L u <= S (None for "none")
+    x_post: np.ndarray  # x_hat_j(k|k), (K, 4)
+    x_pred: np.ndarray  # x_hat_j(k+1|k), (K, 4)
+    X_pred: np.ndarray  # X_j(k+1|k), (K, 4, 4)
+    error: np.ndarray  # a-priori errors y_j(k) - x_hat_j(k|k-1), (K, 4)
+    accepted: np.ndarray  # (K,) bool: the measurement of j was used
+
+
+def human_prior(ts: float) -> np.ndarray:
+    """Initial C = [A, B] of the human model: constant velocity (A), no input (B).
+
+    Shape (4, 10): x_H(4) then u_cl = [x_R(4), G_H(2)] (10).
+    """
+    A = np.eye(4)
+    A[0, 2] = A[1, 3] = ts
+    return np.hstack([A, np.zeros((4, 6))])
+
+
+class SafetyController:
+    """SSA / SEA for K humans around one robot.
+
+    Args:
+        cfg: the validated config.
+        n_humans: K >= 1.
+        algorithm: "sea", "ssa", or "none" (u = u_ref saturated; beliefs still learn).
+        human_goals: (K, 2) goals G_H of the humans (footnote 2: assumed known);
+            zeros if unknown.
+    """
+
+    def __init__(
+        self,
+        cfg: Config,
+        n_humans: int,
+        algorithm: str = "sea",
+        human_goals: Sequence[Sequence[float]] | np.ndarray | None = None,
+    ) -> None:
+        if algorithm not in ALGORITHMS:
+            raise ConfigError(f"algorithm must be one of {ALGORITHMS}, got {algorithm!r}")
+        if int(n_humans) != n_humans or n_humans < 1:
+            raise ConfigError(f"n_humans must be an integer >= 1, got {n_humans!r}")
+        goals = np.zeros((n_humans, 2)) if human_goals is None else np.array(human_goals, float)
+        if goals.shape != (n_humans, 2):
+            raise ConfigError(f"human_goals must have shape ({n_humans}, 2), got {goals.shape}")
+        self.cfg, self.algorithm, self.n_humans = cfg, algorithm, int(n_humans)
+        self.human_goals = goals
+        self.qp = SafeSetQP(cfg.Q, cfg.u_min, cfg.u_max, self.n_humans)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget everything learnt: a new episode."""
+        cfg = self.cfg
+        self.beliefs = [
+            HumanBelief(
+                human_prior(cfg.ts),
+                cfg.W,
+                cfg.forgetting,
+                cfg.gain0,
+                cfg.theta_mse0,
+                cfg.dtheta,
+                cfg.gain_max_trace,
+                cfg.dtheta_tracking,
+            )
+            for _ in range(self.n_humans)
+        ]
+
+    def step(
+        self, x_r: np.ndarray, robot: ControlAffine, y_h: np.ndarray, u_ref: np.ndarray
+    ) -> ControlStep:
+        """One control step.
+
+        Args:
+            x_r: robot state [x, y, v, theta] (m, m, m/s, rad), world frame.
+            robot: gives f(x_r), g(x_r).
+            y_h: rebuilt human states, (K, 4); a row with NaN is "not measured".
+            u_ref: reference control [v_dot, theta_dot] (baseline or a policy).
+        Returns:
+            A `ControlStep`; its u is finite and within the saturation bounds.
+        Raises:
+            MeasurementError: x_r or u_ref not finite, or wrong shapes.
+        """
+        x_r = np.asarray(x_r, dtype=float)
+        u_ref = np.asarray(u_ref, dtype=float)
+        y_h = np.asarray(y_h, dtype=float)
+        if x_r.shape != (4,) or not np.all(np.isfinite(x_r)):
+            raise MeasurementError(f"robot state must be 4 finite numbers, got {x_r}")
+        if u_ref.shape != (2,) or not np.all(np.isfinite(u_ref)):
+            raise MeasurementError(f"u_ref must be 2 finite numbers, got {u_ref}")
+        if y_h.shape != (self.n_humans, 4):
+            raise MeasurementError(f"y_h must have shape ({self.n_humans}, 4), got {y_h.shape}")
+        K = self.n_humans
+        x_post, x_pred = np.empty((K, 4)), np.empty((K, 4))
+        X_pred, error = np.empty((K, 4, 4)), np.empty((K, 4))
+        accepted = np.empty(K, dtype=bool)
+        for j, belief in enumerate(self.beliefs):
+            b = belief.update(y_h[j], np.concatenate([x_r, self.human_goals[j]]))
+            x_post[j], x_pred[j], X_pred[j] = b.posterior, b.prediction.mean, b.prediction.cov
+            error[j], accepted[j] = b.error, b.accepted
+        if self.algorithm == "none":
+            u = np.clip(u_ref, self.cfg.u_min, self.cfg.u_max)
+            return ControlStep(
+                u, u_ref, UNFILTERED, 0.0, None, x_post, x_pred, X_pred, error, accepted
+            )
+        rows = safe_set(
+            x_r, robot.f(x_r), robot.g(x_r), x_post, x_pred, X_pred, self.cfg, self.algorithm
+        )
+        result: QPResult = self.qp.solve(u_ref, rows.L, rows.S)
+        return ControlStep(
+            result.u,
+            u_ref,
+            result.status,
+            result.violation,
+            rows,
+            x_post,
+            x_pred,
+            X_pred,
+            error,
+            accepted,
+        )
+
+
+__all__ = ["SOLVED", "UNFILTERED", "ControlStep", "SafetyController", "human_prior"]

@@ -1,0 +1,163 @@
+"""The safety index and the set of safe control (Sec. III-A, IV-B, VI-B).
+
+Robot state x_R = [R_x, R_y, v_R, theta_R] (42); human state
+x_H = [H_x, H_y, H_x_dot, H_y_dot] (Sec. VI), both in the world frame (m, m/s, rad).
+The safety index is phi = D* - d^2 - k_phi d_dot with d the robot-human distance.
+Every function here is pure and vectorised over humans: human arrays have a
+leading axis of length K (one row of the safe set per human).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from sea_mujoco.config import Config
+
+#: Right-hand side of a row that is not active (phi < 0): the row is 0 u <= 1.
+INACTIVE_S = 1.0
+
+
+def _geometry(x_r: np.ndarray, x_h: np.ndarray, k_phi: float) -> tuple[np.ndarray, ...]:
+    """d, d_dot, d phi / d x_R and d phi / d x_H in one pass (see `safety_gradients`)."""
+    c, s = math.cos(x_r[3]), math.sin(x_r[3])
+    v = x_r[2]
+    dp = x_r[:2] - x_h[:, :2]
+    dv = np.array([v * c, v * s]) - x_h[:, 2:]
+    d = np.sqrt((dp * dp).sum(axis=1))
+    d_dot = (dp * dv).sum(axis=1) / d
+    inv_d = (1.0 / d)[:, None]
+    ddot_dp = (dv - d_dot[:, None] * dp * inv_d) * inv_d  # d d_dot / d p_R
+    grad_pos = 2.0 * dp + k_phi * ddot_dp  # = -d phi / d p_R = d phi / d p_H
+    grad_r = np.empty((x_h.shape[0], 4))
+    grad_r[:, :2] = -grad_pos
+    grad_r[:, 2] = -k_phi * (dp[:, 0] * c + dp[:, 1] * s) / d
+    grad_r[:, 3] = -k_phi * v * (dp[:, 1] * c - dp[:, 0] * s) / d
+    grad_h = np.empty((x_h.shape[0], 4))
+    grad_h[:, :2] = grad_pos
+    grad_h[:, 2:] = k_phi * dp * inv_d
+    return d, d_dot, grad_r, grad_h
+
+
+def relative_distance(x_r: np.ndarray, x_h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distance d (m) and its rate d_dot (m/s) between the robot and each human.
+
+    Args:
+        x_r: robot state, shape (4,).
+        x_h: human states, shape (K, 4).
+    """
+    d, d_dot, _, _ = _geometry(x_r, x_h, 0.0)
+    return d, d_dot
+
+
+def safety_index(
+    x_r: np.ndarray, x_h: np.ndarray, d_star: np.ndarray | float, k_phi: float
+) -> np.ndarray:
+    """phi = D* - d^2 - k_phi d_dot (Sec. VI-B), per human, in m^2."""
+    d, d_dot = relative_distance(x_r, x_h)
+    return d_star - d**2 - k_phi * d_dot
+
+
+def safety_gradients(
+    x_r: np.ndarray, x_h: np.ndarray, k_phi: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Analytic d phi / d x_R, shape (K, 4), and d phi / d x_H, shape (K, 4).
+
+    D* is constant in x, so it drops out. With dp = p_R - p_H,
+    dv = v_R e_theta - v_H and d_dot = dp . dv / d:
+    d d_dot / d p_R = dv / d - d_dot dp / d^2 = -d d_dot / d p_H,
+    d d_dot / d v_H = -dp / d, d d_dot / d v_R = dp . e_theta / d,
+    d d_dot / d theta_R = v_R dp . e_perp / d.
+    """
+    _, _, grad_r, grad_h = _geometry(x_r, x_h, k_phi)
+    return grad_r, grad_h
+
+
+def sea_margin(grad_h: np.ndarray, X_pred: np.ndarray, cfg: Config) -> np.ndarray:  # noqa: N803
+    """lambda_SEA per human (29): (3 / T_s) sqrt(dphi/dx_j X_j(k+1|k) dphi/dx_j^T) + lambda_o.
+
+    Args:
+        grad_h: d phi / d x_H, shape (K, 4).
+        X_pred: a-priori MSEE X_j(k+1|k), shape (K, 4, 4).
+    Returns:
+        Margins in m^2/s, shape (K,).
+    """
+    quad = ((X_pred @ grad_h[:, :, None])[:, :, 0] * grad_h).sum(axis=1)
+    return 3.0 / cfg.ts * np.sqrt(np.maximum(quad, 0.0)) + cfg.lambda_o
+
+
+def worst_case_state(
+    x_pred: np.ndarray,
+    X_pred: np.ndarray,  # noqa: N803
+    grad_h: np.ndarray,
+) -> np.ndarray:
+    """x_j*(k+1) of (27): the point of Gamma_j(k) (22) that maximises phi, shape (K, 4).
+
+    The paper writes the minimiser of dphi/dx x; the constraint is tightest
+    where phi grows, so this is its mirror, x_hat + 3 X g / sqrt(g X g).
+    """
+    Xg = np.einsum("kij,kj->ki", X_pred, grad_h)
+    root = np.sqrt(np.maximum(np.einsum("ki,ki->k", grad_h, Xg), 1e-300))[:, None]
+    return x_pred + 3.0 * Xg / root
+
+
+class SafeSet(NamedTuple):
+    """The rows L u <= S of the set of safe control (6), one per human."""
+
+    L: np.ndarray  # (K, 2), (7) and (45)
+    S: np.ndarray  # (K,), (8), (9), (28); INACTIVE_S where the row is inactive
+    phi: np.ndarray  # (K,) safety index at x_hat(k|k), m^2
+    margin: np.ndarray  # (K,) lambda_SSA or lambda_SEA(k), m^2/s
+    d_star: np.ndarray  # (K,) D*, m^2
+    active: np.ndarray  # (K,) bool: phi >= 0 and the human is known
+
+
+def safe_set(
+    x_r: np.ndarray,
+    f_r: np.ndarray,
+    g_r: np.ndarray,
+    x_post: np.ndarray,
+    x_pred: np.ndarray,
+    X_pred: np.ndarray,  # noqa: N803
+    cfg: Config,
+    algorithm: str,
+) -> SafeSet:
+    """Build L u <= S for every human.
+
+    Args:
+        x_r: robot state x_R (4,).
+        f_r, g_r: the robot's control-affine dynamics at x_R, shapes (4,) and (4, 2) (2).
+        x_post: x_hat_j(k|k), shape (K, 4); a row of NaN marks an unknown human.
+        x_pred: x_hat_j(k+1|k), shape (K, 4).
+        X_pred: X_j(k+1|k), shape (K, 4, 4).
+        algorithm: "ssa" (constant margin, 9) or "sea" (margin from the MSEE, 28-29).
+    Returns:
+        A `SafeSet`; inactive rows are 0 u <= INACTIVE_S.
+    """
+    if algorithm not in ("ssa", "sea"):
+        raise ValueError(f"algorithm must be 'ssa' or 'sea', got {algorithm!r}")
+    known = np.isfinite(x_post.sum(axis=1) + x_pred.sum(axis=1))
+    if not known.all():  # unknown humans: compute on a far-away stand-in, then mask
+        far = np.array([x_r[0] + 1e6, x_r[1], 0.0, 0.0])
+        x_post = np.where(known[:, None], x_post, far)
+        x_pred = np.where(known[:, None], x_pred, far)
+        X_pred = np.where(known[:, None, None], X_pred, 0.0)
+    d, d_dot, grad_r, grad_h = _geometry(x_r, x_post, cfg.k_phi)
+    if algorithm == "sea":
+        lam = sea_margin(grad_h, X_pred, cfg)
+    else:
+        lam = np.full(d.shape, cfg.lambda_ssa)
+    d_star = cfg.d_min**2 + (cfg.eta_r + lam) * cfg.ts  # D* (Sec. VI-B)
+    phi = d_star - d * d - cfg.k_phi * d_dot
+    xh_dot = (x_pred - x_post) / cfg.ts  # x_hat_dot of (9), (28)
+    S = -cfg.eta_r - lam - (grad_h * xh_dot).sum(axis=1) - grad_r @ f_r  # (9), (28)
+    active = (phi >= 0.0) & known
+    L = np.where(active[:, None], grad_r @ g_r, 0.0)  # (7)
+    S = np.where(active, S, INACTIVE_S)
+    if not known.all():
+        phi, lam, d_star = (
+            np.where(known, a, nan) for a, nan in ((phi, -np.inf), (lam, np.nan), (d_star, np.nan))
+        )
+    return SafeSet(L, S, phi, lam, d_star, active)

@@ -1,0 +1,66 @@
+"""Range-bearing sensing of humans (Sec. VI, Fig. 4b), independent of MuJoCo.
+
+The robot measures the distance d_rel (m) and the bearing theta_rel (rad,
+counter-clockwise from its heading) of each human. The human's state
+[H_x, H_y, H_x_dot, H_y_dot] is rebuilt from these and the robot's own state:
+position by polar-to-world, velocity by differencing positions over T_s.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sea_mujoco.errors import MeasurementError
+
+
+def range_bearing(x_r: np.ndarray, p_h: np.ndarray) -> tuple[float, float]:
+    """Exact (d_rel, theta_rel) of a human at world position p_h from robot state x_r."""
+    delta = np.asarray(p_h, dtype=float) - x_r[:2]
+    bearing = np.arctan2(delta[1], delta[0]) - x_r[3]
+    return float(np.hypot(*delta)), float(np.arctan2(np.sin(bearing), np.cos(bearing)))
+
+
+def human_position(x_r: np.ndarray, d_rel: float, theta_rel: float) -> np.ndarray:
+    """World position (m) of a human seen at range d_rel and bearing theta_rel."""
+    a = x_r[3] + theta_rel
+    return x_r[:2] + d_rel * np.array([np.cos(a), np.sin(a)])
+
+
+def in_view(d_rel: float, theta_rel: float, max_range: float, half_fov: float) -> bool:
+    """True when a human at (d_rel, theta_rel) is within range and field of view."""
+    return bool(d_rel <= max_range and abs(theta_rel) <= half_fov)
+
+
+class HumanStateRebuilder:
+    """Rebuilds x_H = [H_x, H_y, H_x_dot, H_y_dot] of one human, step by step.
+
+    The velocity needs two consecutive sightings; until then (and whenever the
+    human is not seen) the rebuilt state is NaN, which the belief rejects.
+    """
+
+    def __init__(self, ts: float) -> None:
+        self.ts = float(ts)
+        self._last: np.ndarray | None = None
+
+    def reset(self) -> None:
+        """Forget the last sighting."""
+        self._last = None
+
+    def update(self, x_r: np.ndarray, d_rel: float | None, theta_rel: float | None) -> np.ndarray:
+        """Take one measurement; return x_H or a row of NaN.
+
+        None or a non-finite value means "not seen" (a dropped or corrupt
+        reading): the row is NaN and the belief only predicts.
+        Raises:
+            MeasurementError: when d_rel is negative.
+        """
+        if d_rel is None or theta_rel is None or not np.isfinite(d_rel + theta_rel):
+            self._last = None
+            return np.full(4, np.nan)
+        if d_rel < 0:
+            raise MeasurementError(f"d_rel must be >= 0 m, got {d_rel!r}")
+        pos = human_position(x_r, d_rel, theta_rel)
+        last, self._last = self._last, pos
+        if last is None:
+            return np.full(4, np.nan)
+        return np.concatenate([pos, (pos - last) / self.ts])

@@ -1,0 +1,184 @@
+import numpy as np
+import pytest
+
+from sea_mujoco.belief import HumanBelief
+from sea_mujoco.errors import ConfigError, MeasurementError
+from sea_mujoco.fig3 import simulate_fig3
+
+
+def _belief(n=2, m=1, **kw):
+    args = dict(
+        C0=np.zeros((n, n + m)),
+        W=0.01 * np.eye(n),
+        forgetting=0.98,
+        gain0=1.0,
+        theta_mse0=0.5,
+        dtheta=1e-3,
+    )
+    args.update(kw)
+    return HumanBelief(**args)
+
+
+def _system(seed, steps, n=2, m=1):
+    rng = np.random.default_rng(seed)
+    A = np.array([[0.9, 0.1], [-0.2, 0.7]])[:n, :n]
+    B = rng.normal(size=(n, m))
+    x = np.zeros((steps + 1, n))
+    u = rng.normal(size=(steps + 1, m))
+    for k in range(steps):
+        x[k + 1] = A @ x[k] + B @ u[k] + rng.normal(0, 0.01, n)
+    return A, B, x, u
+
+
+def test_rls_matches_batch_weighted_least_squares():
+    """RLS with forgetting (15, 37) equals the exponentially weighted batch LS solution."""
+    _, _, x, u = _system(0, 60)
+    lam, gain0 = 0.95, 1e6  # a huge initial gain makes the prior negligible
+    b = _belief(forgetting=lam, gain0=gain0)
+    for k in range(61):
+        b.update(x[k], u[k])
+    phi = np.hstack([x[:-1], u[:-1]])  # phi(k) for k = 0..59
+    w = lam ** np.arange(59, -1, -1.0)
+    C_batch = np.linalg.solve(phi.T @ (w[:, None] * phi), phi.T @ (w[:, None] * x[1:])).T
+    np.testing.assert_allclose(b.C, C_batch, atol=1e-6)
+
+
+def test_gain_is_the_small_rls_gain_of_eq15():
+    b = _belief(forgetting=0.9, gain0=2.0)
+    phi = np.array([0.3, -0.2, 1.0])
+    b.update(phi[:2], phi[2:])
+    b.update(np.array([0.1, 0.2]), np.array([0.0]))
+    F0 = 2.0 * np.eye(3)
+    F1 = (F0 - np.outer(F0 @ phi, F0 @ phi) / (0.9 + phi @ F0 @ phi)) / 0.9
+    np.testing.assert_allclose(b.F, F1, rtol=1e-12)
+
+
+def test_msee_update_equals_eq40_with_full_matrices():
+    """The tensor update equals (40) written with the full Phi, F and X_theta."""
+    rng = np.random.default_rng(3)
+    n, m = 2, 2
+    p = n + m
+    b = _belief(n, m, dtheta=2e-3)
+    b.update(rng.normal(size=n), rng.normal(size=m))
+    y0, u0 = rng.normal(size=n), rng.normal(size=m)
+    b.update(y0, u0)  # one learning step happened; now record the state before the next
+    X0, E0, F_small = b.theta_mse(), b.E_theta.reshape(-1).copy(), b.F.copy()
+    phi = np.concatenate([y0, u0])
+    X_xx = b.prediction.cov
+    b.update(rng.normal(size=n), rng.normal(size=m))
+    lam = b.forgetting
+    Fp = F_small @ phi
+    F1 = (F_small - np.outer(Fp, Fp) / (lam + phi @ Fp)) / lam
+    Phi = np.kron(np.eye(n), phi[None, :])  # (32)
+    F = np.kron(np.eye(n), F1)
+    dth = np.full(n * p, 2e-3)
+    E1 = (np.eye(n * p) - F @ Phi.T @ Phi) @ E0 + dth  # (39)
+    X1 = (
+        F @ Phi.T @ X_xx @ Phi @ F
+        - X0 @ Phi.T @ Phi @ F
+        - F @ Phi.T @ Phi @ X0
+        + np.outer(E1, dth)
+        + np.outer(dth, E1)
+        - np.outer(dth, dth)
+        + X0
+    )  # (40)
+    np.testing.assert_allclose(b.E_theta.reshape(-1), E1, atol=1e-12)
+    np.testing.assert_allclose(b.theta_mse(), X1, atol=1e-12)
+
+
+def test_prediction_covariance_is_eq36():
+    rng = np.random.default_rng(4)
+    b = _belief(2, 1)
+    for _ in range(5):
+        step = b.update(rng.normal(size=2), rng.normal(size=1))
+    phi = np.concatenate([step.posterior, [0.0]])
+    phi[2] = b._phi[2]
+    Phi = np.kron(np.eye(2), phi[None, :])
+    np.testing.assert_allclose(step.prediction.cov, Phi @ b.theta_mse() @ Phi.T + b.W, atol=1e-12)
+    np.testing.assert_allclose(step.prediction.mean, b.C @ phi, atol=1e-12)
+
+
+def test_parameters_converge_and_msee_bounds_the_errors():
+    A, B, x, u = _system(1, 600)
+    b = _belief(W=0.01**2 * np.eye(2), dtheta=1e-4)
+    errors, sigmas = [], []
+    for k in range(601):
+        if b.prediction is not None:
+            sigmas.append(np.sqrt(np.diag(b.prediction.cov)))
+        s = b.update(x[k], u[k])
+        if k > 0:
+            errors.append(s.error)
+    np.testing.assert_allclose(b.A, A, atol=0.02)
+    np.testing.assert_allclose(b.B, B, atol=0.02)
+    errors, sigmas = np.array(errors[50:]), np.array(sigmas[50:])
+    assert np.mean(np.abs(errors) <= 3 * sigmas) >= 0.99
+
+
+@pytest.mark.parametrize("bad", [np.array([np.nan, 0.0]), np.array([np.inf, 1.0]), None])
+def test_bad_measurement_is_rejected_and_uncertainty_grows(bad):
+    _, _, x, u = _system(2, 40)
+    b = _belief()
+    for k in range(30):
+        b.update(x[k], u[k])
+    C_before = b.C.copy()
+    cov_before = np.trace(b.prediction.cov)
+    traces = []
+    for k in range(30, 35):
+        s = b.update(bad, u[k])
+        assert not s.accepted
+        assert np.all(np.isfinite(s.prediction.mean)) and np.all(np.isfinite(s.prediction.cov))
+        traces.append(np.trace(s.prediction.cov))
+    np.testing.assert_array_equal(b.C, C_before)  # not poisoned
+    # this system is stable, so the open-loop covariance grows toward a limit
+    assert min(traces) > cov_before and traces[-1] > traces[0]
+    s = b.update(x[35], u[35])  # a good measurement is taken again
+    assert s.accepted and np.all(np.isfinite(s.error))
+
+
+def test_uncertainty_of_a_constant_velocity_human_grows_every_missed_step():
+    from sea_mujoco.controller import human_prior
+
+    b = HumanBelief(human_prior(0.1), 0.01 * np.eye(4), 0.98, 0.1, 0.1, 1e-4)
+    goal = np.zeros(6)
+    for k in range(20):
+        b.update(np.array([0.1 * k, 0.0, 1.0, 0.0]), goal)
+    traces = [np.trace(b.update(None, goal).prediction.cov) for _ in range(10)]
+    assert np.all(np.diff(traces) > 0)
+
+
+def test_wrong_shapes_and_parameters_are_errors():
+    b = _belief()
+    with pytest.raises(MeasurementError, match="y must have shape"):
+        b.update(np.zeros(3), np.zeros(1))
+    with pytest.raises(MeasurementError, match="u must have shape"):
+        b.update(np.zeros(2), np.zeros(2))
+    with pytest.raises(MeasurementError, match="u must be finite"):
+        b.update(np.zeros(2), np.array([np.nan]))
+    with pytest.raises(ConfigError, match="forgetting"):
+        _belief(forgetting=1.0)
+    with pytest.raises(ConfigError, match="W must have shape"):
+        _belief(W=np.eye(3))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_fig3_reproduced(seed):
+    r = simulate_fig3(seed)
+    k = np.arange(r.A.size)
+    assert r.coverage() >= 0.99  # the 3 sigma bound covers the one-step errors
+    assert np.mean(np.abs(r.A_hat - r.A)[k >= 100]) < 0.03  # A_hat tracks A(k)
+    assert abs(r.B_hat[-1] - r.B) < 0.01  # B_hat converges to B
+    assert np.max(np.abs(r.B_hat[k >= 800] - r.B)) < 0.02
+    # sigma is larger where A changes (second half) than where it is still
+    assert np.median(r.sigma[k >= 600]) > 1.1 * np.median(r.sigma[(k >= 100) & (k < 500)])
+
+
+def test_fig3_with_constant_dtheta_has_no_such_contrast():
+    """The contrast above comes from the tracked rate, not from the data alone."""
+    r = simulate_fig3(0, dtheta_tracking=0.0)
+    k = np.arange(r.A.size)
+    tracked = simulate_fig3(0)
+    ratio = np.median(r.sigma[k >= 600]) / np.median(r.sigma[(k >= 100) & (k < 500)])
+    ratio_tracked = np.median(tracked.sigma[k >= 600]) / np.median(
+        tracked.sigma[(k >= 100) & (k < 500)]
+    )
+    assert ratio_tracked > ratio

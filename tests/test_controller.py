@@ -1,0 +1,102 @@
+import numpy as np
+import pytest
+
+from sea_mujoco.config import Config
+from sea_mujoco.controller import UNFILTERED, SafetyController
+from sea_mujoco.episode import EpisodeLog, metrics, run_numeric
+from sea_mujoco.errors import ConfigError, MeasurementError
+from sea_mujoco.humans import WaypointHuman
+
+
+class Unicycle:
+    from sea_mujoco.dynamics import unicycle_f as f
+    from sea_mujoco.dynamics import unicycle_g as g
+
+    f = staticmethod(f)
+    g = staticmethod(g)
+
+
+def test_step_rejects_nan_robot_state_and_reference():
+    ctrl = SafetyController(Config(), 1)
+    y = np.full((1, 4), np.nan)
+    with pytest.raises(MeasurementError, match="robot state"):
+        ctrl.step(np.array([0, 0, np.nan, 0]), Unicycle, y, np.zeros(2))
+    with pytest.raises(MeasurementError, match="u_ref"):
+        ctrl.step(np.zeros(4), Unicycle, y, np.array([np.nan, 0]))
+    with pytest.raises(MeasurementError, match="y_h must have shape"):
+        ctrl.step(np.zeros(4), Unicycle, np.zeros((2, 4)), np.zeros(2))
+    with pytest.raises(ConfigError, match="algorithm"):
+        SafetyController(Config(), 1, "cbf")
+
+
+def test_nan_measurements_never_reach_the_control():
+    cfg = Config()
+    ctrl = SafetyController(cfg, 2, "sea")
+    rng = np.random.default_rng(0)
+    x_r = np.array([0.0, 0.0, 0.5, 0.0])
+    for k in range(50):
+        y = np.array([[3.5 - 0.05 * k, 0.2, -0.5, 0.0], [5.0, 5.0, 0.0, 0.0]])
+        if k % 3 == 0:
+            y[0] = np.nan
+        if k % 7 == 0:
+            y[1, 2] = np.inf
+        step = ctrl.step(x_r, Unicycle, y, rng.normal(scale=3, size=2))
+        assert np.all(np.isfinite(step.u))
+        assert np.all(np.abs(step.u) <= cfg.u_max + 1e-9)
+    assert not step.accepted[0] or k % 3
+
+
+def test_none_is_a_saturated_pass_through():
+    cfg = Config()
+    ctrl = SafetyController(cfg, 1, "none")
+    step = ctrl.step(np.zeros(4), Unicycle, np.array([[3.1, 0, 0, 0]]), np.array([5.0, -0.5]))
+    assert step.status == UNFILTERED
+    np.testing.assert_allclose(step.u, [cfg.a_max, -0.5])
+
+
+def test_filter_brakes_when_heading_at_a_close_human():
+    cfg = Config()
+    for algo in ("ssa", "sea"):
+        ctrl = SafetyController(cfg, 1, algo)
+        x_r = np.array([0.0, 0.0, 2.0, 0.0])  # closing at 2 m/s on a still human
+        for _ in range(5):
+            step = ctrl.step(x_r, Unicycle, np.array([[3.3, 0.1, 0.0, 0.0]]), np.array([1.0, 0.0]))
+        assert step.safe_set.active[0]
+        assert step.u[0] < 0.0  # decelerates instead of following u_ref = +1
+        assert step.safe_set.L[0] @ step.u <= step.safe_set.S[0] + 1e-6 or step.status != "solved"
+
+
+@pytest.mark.parametrize("algorithm", ["ssa", "sea"])
+def test_numeric_paper_scenario_runs_and_stays_apart(algorithm):
+    cfg = Config()
+    log = run_numeric(cfg, algorithm, seed=0)
+    m = metrics(log, cfg)
+    assert m["steps"] == 300
+    assert np.all(np.isfinite(log.u)) and np.all(np.abs(log.u) <= cfg.u_max + 1e-9)
+    assert m["collisions"] == 0
+    assert m["min_distance"] > 2.5
+    assert m["sigma3_coverage"] > 0.95
+    # the robot ends near its goal
+    assert np.linalg.norm(log.robot[-1, :2] - np.array([0.0, 5.0])) < 1.5
+
+
+def test_sea_margin_shrinks_as_it_learns():
+    cfg = Config()
+    m = metrics(run_numeric(cfg, "sea", seed=0), cfg)
+    assert m["mean_margin_first_50"] > 2 * m["mean_margin_last_50"]
+
+
+def test_same_seed_same_run_and_log_roundtrip(tmp_path):
+    cfg = Config()
+    human = WaypointHuman([(0, -3), (-5, 5)], [10.0])
+    a = run_numeric(cfg, "sea", seed=3, steps=60, humans=[human])
+    b = run_numeric(cfg, "sea", seed=3, steps=60, humans=[human])
+    np.testing.assert_array_equal(a.u, b.u)
+    c = run_numeric(cfg, "sea", seed=4, steps=60, humans=[human])
+    assert not np.array_equal(a.measured, c.measured)
+    path = a.save(tmp_path / "log.npz", cfg)
+    back = EpisodeLog.load(path)
+    np.testing.assert_array_equal(back.X_pred, a.X_pred)
+    assert back.algorithm == "sea" and back.meta["seed"] == 3
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        EpisodeLog.load(tmp_path / "missing.npz")

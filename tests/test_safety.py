@@ -1,0 +1,164 @@
+import numpy as np
+import pytest
+
+from sea_mujoco.config import Config
+from sea_mujoco.dynamics import unicycle_f, unicycle_g, unicycle_step
+from sea_mujoco.safety import (
+    INACTIVE_S,
+    relative_distance,
+    safe_set,
+    safety_gradients,
+    safety_index,
+    sea_margin,
+    worst_case_state,
+)
+from sea_mujoco.sensing import range_bearing
+
+
+def _random_states(rng, k=5):
+    x_r = np.array([*rng.uniform(-3, 3, 2), rng.uniform(0.1, 2.0), rng.uniform(-np.pi, np.pi)])
+    x_h = np.hstack([rng.uniform(-6, 6, (k, 2)), rng.uniform(-1.5, 1.5, (k, 2))])
+    return x_r, x_h
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_gradients_match_finite_differences(seed):
+    rng = np.random.default_rng(seed)
+    x_r, x_h = _random_states(rng)
+    k_phi, d_star, h = 0.8, 12.0, 1e-6
+    grad_r, grad_h = safety_gradients(x_r, x_h, k_phi)
+    for i in range(4):
+        e = np.zeros(4)
+        e[i] = h
+        fd_r = (
+            safety_index(x_r + e, x_h, d_star, k_phi) - safety_index(x_r - e, x_h, d_star, k_phi)
+        ) / (2 * h)
+        fd_h = (
+            safety_index(x_r, x_h + e, d_star, k_phi) - safety_index(x_r, x_h - e, d_star, k_phi)
+        ) / (2 * h)
+        np.testing.assert_allclose(grad_r[:, i], fd_r, rtol=1e-6, atol=1e-6)
+        np.testing.assert_allclose(grad_h[:, i], fd_h, rtol=1e-6, atol=1e-6)
+
+
+def test_L_is_eq45_in_terms_of_the_bearing():
+    """L = dphi/dx_R B = k_phi [cos theta_rel, v sin theta_rel] (45).
+
+    The paper prints -v sin theta_rel: its theta_rel is measured clockwise;
+    ours is counter-clockwise from the heading (sensing.range_bearing).
+    """
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        x_r, x_h = _random_states(rng, 1)
+        grad_r, _ = safety_gradients(x_r, x_h, 1.3)
+        _, bearing = range_bearing(x_r, x_h[0, :2])
+        L = grad_r @ unicycle_g(x_r)
+        np.testing.assert_allclose(
+            L[0], 1.3 * np.array([np.cos(bearing), x_r[2] * np.sin(bearing)]), atol=1e-12
+        )
+
+
+@pytest.mark.parametrize("algorithm", ["ssa", "sea"])
+def test_a_control_in_the_safe_set_decreases_phi_on_a_simulated_step(algorithm):
+    """L u <= S with the human moving as predicted gives phi_dot <= -eta - lambda."""
+    cfg = Config()
+    rng = np.random.default_rng(11)
+    checked = 0
+    for _ in range(200):
+        x_r, x_h = _random_states(rng, 3)
+        x_pred = x_h + cfg.ts * np.hstack([x_h[:, 2:], rng.normal(0, 0.3, (3, 2))])
+        X = np.stack([np.diag(rng.uniform(1e-4, 1e-2, 4)) for _ in range(3)])
+        rows = safe_set(x_r, unicycle_f(x_r), unicycle_g(x_r), x_h, x_pred, X, cfg, algorithm)
+        for j in np.nonzero(rows.active)[0]:
+            # a control just inside row j; phi_dot by central differences over +-dt
+            L, S = rows.L[j], rows.S[j]
+            u = (S - 0.05) * L / (L @ L)
+            dt = 1e-6
+            h_dot = (x_pred[j] - x_h[j]) / cfg.ts
+            phi = [
+                safety_index(unicycle_step(x_r, u, s), (x_h[j] + s * h_dot)[None], 0.0, cfg.k_phi)[
+                    0
+                ]
+                for s in (-dt, dt)
+            ]
+            phi_dot = (phi[1] - phi[0]) / (2 * dt)
+            assert phi_dot <= -cfg.eta_r - rows.margin[j] - 0.05 + 1e-4 * (1 + abs(S))
+            checked += 1
+    assert checked > 20
+
+
+def test_sea_margin_is_the_worst_case_of_the_3_sigma_ellipsoid():
+    """S_SEA (28-29) equals S (8) evaluated at x_j* of (27), plus lambda_o."""
+    cfg = Config()
+    rng = np.random.default_rng(5)
+    x_r, x_h = _random_states(rng, 4)
+    x_pred = x_h + 0.1 * rng.normal(size=x_h.shape)
+    A = rng.normal(size=(4, 4, 4)) * 0.05
+    X = np.einsum("kij,klj->kil", A, A) + 1e-4 * np.eye(4)
+    _, grad_h = safety_gradients(x_r, x_h, cfg.k_phi)
+    worst = worst_case_state(x_pred, X, grad_h)
+    # the worst point lies on the boundary of Gamma (22)
+    delta = worst - x_pred
+    np.testing.assert_allclose(np.einsum("ki,kij,kj->k", delta, np.linalg.inv(X), delta), 9.0)
+    lam = sea_margin(grad_h, X, cfg)
+    by_worst = np.einsum("ki,ki->k", grad_h, worst - x_pred) / cfg.ts + cfg.lambda_o
+    np.testing.assert_allclose(lam, by_worst, rtol=1e-12)
+    # and no point of Gamma is worse: sample the ellipsoid surface
+    for j in range(4):
+        z = rng.normal(size=(500, 4))
+        z = 3 * z / np.linalg.norm(z, axis=1, keepdims=True)
+        pts = x_pred[j] + z @ np.linalg.cholesky(X[j]).T
+        assert np.max((pts - x_pred[j]) @ grad_h[j]) <= (worst[j] - x_pred[j]) @ grad_h[j] + 1e-12
+
+
+def test_rows_follow_eqs_9_28_and_d_star():
+    cfg = Config()
+    x_r = np.array([0.0, 0.0, 1.0, 0.0])
+    x_h = np.array([[3.2, 0.5, -0.5, 0.0], [12.0, 0.0, 0.0, 0.0]])  # one close, one far
+    x_pred = x_h + cfg.ts * np.hstack([x_h[:, 2:], np.zeros((2, 2))])
+    X = np.stack([0.01 * np.eye(4)] * 2)
+    for algo in ("ssa", "sea"):
+        rows = safe_set(x_r, unicycle_f(x_r), unicycle_g(x_r), x_h, x_pred, X, cfg, algo)
+        grad_r, grad_h = safety_gradients(x_r, x_h, cfg.k_phi)
+        lam = sea_margin(grad_h, X, cfg) if algo == "sea" else np.full(2, cfg.lambda_ssa)
+        np.testing.assert_allclose(rows.margin, lam)
+        np.testing.assert_allclose(rows.d_star, cfg.d_min**2 + (cfg.eta_r + lam) * cfg.ts)
+        assert rows.active.tolist() == [True, False]
+        S0 = (
+            -cfg.eta_r
+            - lam[0]
+            - grad_h[0] @ x_h[0] * 0
+            - grad_h[0] @ ((x_pred[0] - x_h[0]) / cfg.ts)
+        )
+        S0 -= grad_r[0] @ unicycle_f(x_r)
+        np.testing.assert_allclose(rows.S[0], S0)
+        np.testing.assert_allclose(rows.L[0], grad_r[0] @ unicycle_g(x_r))
+        assert rows.S[1] == INACTIVE_S and np.all(rows.L[1] == 0)
+
+
+def test_unknown_humans_give_inactive_rows():
+    cfg = Config()
+    x_r = np.zeros(4)
+    x_h = np.array([[np.nan] * 4, [3.5, 0.0, 0.0, 0.0]])
+    rows = safe_set(
+        x_r,
+        unicycle_f(x_r),
+        unicycle_g(x_r),
+        x_h,
+        x_h.copy(),
+        np.stack([np.eye(4)] * 2),
+        cfg,
+        "sea",
+    )
+    assert not rows.active[0] and rows.S[0] == INACTIVE_S
+    assert rows.active[1]
+    with pytest.raises(ValueError, match="algorithm"):
+        safe_set(
+            x_r, unicycle_f(x_r), unicycle_g(x_r), x_h, x_h, np.stack([np.eye(4)] * 2), cfg, "foo"
+        )
+
+
+def test_relative_distance_rate_matches_motion():
+    x_r = np.array([0.0, 0.0, 1.0, 0.0])
+    x_h = np.array([[5.0, 0.0, -1.0, 0.0]])
+    d, d_dot = relative_distance(x_r, x_h)
+    assert d[0] == pytest.approx(5.0) and d_dot[0] == pytest.approx(-2.0)
