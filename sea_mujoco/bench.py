@@ -9,8 +9,8 @@ import numpy as np
 from qpsolvers import solve_qp
 
 from sea_mujoco.config import Config
-from sea_mujoco.controller import SafetyController
-from sea_mujoco.dynamics import unicycle_f, unicycle_g
+from sea_mujoco.episode import run_numeric
+from sea_mujoco.humans import WaypointHuman, paper_human
 from sea_mujoco.qp import SafeSetQP
 
 
@@ -51,25 +51,23 @@ def bench_qp(cfg: Config, n: int = 2000, seed: int = 0) -> dict[str, float]:
     return {"qp_solve_us": prox, "daqp_qp_solve_us": ref, "qp_vs_daqp_ratio": prox / ref}
 
 
-class _Unicycle:
-    f = staticmethod(unicycle_f)
-    g = staticmethod(unicycle_g)
+def bench_controller(cfg: Config, n_humans: int, episodes: int = 3, seed: int = 0) -> float:
+    """Median us of one SEA controller step (belief + prediction + margins + QP).
 
-
-def bench_controller(cfg: Config, n_humans: int, n: int = 1000, seed: int = 0) -> float:
-    """Median us of one SEA controller step (belief + prediction + margins + QP)."""
+    Timed inside the closed loop of the numeric paper scenario, with the paper's
+    human plus n_humans - 1 scripted walkers crossing the area.
+    """
     rng = np.random.default_rng(seed)
-    ctrl = SafetyController(cfg, n_humans, "sea", rng.uniform(-5, 5, (n_humans, 2)))
-    start = rng.uniform(-4, 4, (n_humans, 2))
-    vel = rng.uniform(-1, 1, (n_humans, 2))
-    x_r = np.array([0.0, 0.0, 1.0, 0.3])
-
-    def step(i: int) -> object:
-        pos = start + vel * cfg.ts * (i % 200)
-        y = np.hstack([pos, vel]) + rng.normal(0, 0.01, (n_humans, 4))
-        return ctrl.step(x_r, _Unicycle, y, np.array([0.5, 0.1]))
-
-    return median_us(step, n)
+    times = []
+    for e in range(episodes):
+        humans = [paper_human()] + [
+            WaypointHuman([rng.uniform(-8, 8, 2), rng.uniform(-8, 8, 2)], [rng.uniform(10, 25)])
+            for _ in range(n_humans - 1)
+        ]
+        goals = [h.points[-1] for h in humans]
+        log = run_numeric(cfg, "sea", seed=seed + e, humans=humans, human_goals=goals)
+        times.append(log.controller_us[20:])
+    return float(np.median(np.concatenate(times)))
 
 
 def run_benchmarks(cfg: Config | None = None, quick: bool = False) -> dict[str, float]:
@@ -77,8 +75,9 @@ def run_benchmarks(cfg: Config | None = None, quick: bool = False) -> dict[str, 
     cfg = cfg or Config()
     n = 200 if quick else 2000
     out = bench_qp(cfg, n=n)
-    out["controller_step_us_1_human"] = bench_controller(cfg, 1, n=n // 2)
-    out["controller_step_us_10_humans"] = bench_controller(cfg, 10, n=n // 4)
+    episodes = 1 if quick else 5
+    out["controller_step_us_1_human"] = bench_controller(cfg, 1, episodes)
+    out["controller_step_us_10_humans"] = bench_controller(cfg, 10, episodes)
     out["controller_10_vs_1_ratio"] = (
         out["controller_step_us_10_humans"] / out["controller_step_us_1_human"]
     )

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -52,6 +53,7 @@ class EpisodeLog:
     sigma: np.ndarray  # (T, K, 4) sqrt(diag X(k|k-1)) matching `error`
     qp_ok: np.ndarray  # (T,) bool: the QP answer satisfies every row
     violation: np.ndarray  # (T,) max row violation of u
+    controller_us: np.ndarray  # (T,) wall time of the controller step, microseconds
     algorithm: str = "sea"
     meta: dict[str, Any] = dataclasses.field(default_factory=dict)
 
@@ -97,7 +99,13 @@ class Recorder:
         self._last_sigma: np.ndarray | None = None
 
     def add(
-        self, t: float, x_r: np.ndarray, humans: np.ndarray, measured: np.ndarray, step: ControlStep
+        self,
+        t: float,
+        x_r: np.ndarray,
+        humans: np.ndarray,
+        measured: np.ndarray,
+        step: ControlStep,
+        controller_us: float = float("nan"),
     ) -> None:
         """Record step k: true states, measurements and what the controller did."""
         K = humans.shape[0]
@@ -121,6 +129,7 @@ class Recorder:
                 sigma=sigma,
                 qp_ok=step.violation == 0.0,
                 violation=step.violation,
+                controller_us=controller_us,
             )
         )
         self._last_sigma = np.sqrt(np.maximum(np.diagonal(step.X_pred, axis1=1, axis2=2), 0.0))
@@ -215,7 +224,8 @@ def run_numeric(
             b += rng.normal(0.0, bearing_noise)
             measured[j] = rebuild[j].update(x_r, d, b)
         u_ref = baseline_control(x_r, goal, cfg.k_v, cfg.k_theta)
+        t0 = time.perf_counter()
         step = ctrl.step(x_r, _Unicycle, measured, u_ref)
-        rec.add(t, x_r, truth, measured, step)
+        rec.add(t, x_r, truth, measured, step, (time.perf_counter() - t0) * 1e6)
         x_r = unicycle_step(x_r, step.u, cfg.ts)
     return rec.log(algorithm, seed=seed, goal=list(goal), world="numeric")
