@@ -1,0 +1,1 @@
+"""MJCF models shipped with sea_mujoco (package data)."""

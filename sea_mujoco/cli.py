@@ -43,17 +43,25 @@ def load_config(path: str | None) -> Config:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from sea_mujoco import plots
-    from sea_mujoco.episode import metrics, run_numeric
+    from sea_mujoco.episode import metrics, run_episode, run_numeric
     from sea_mujoco.fig3 import simulate_fig3
+    from sea_mujoco.humans import paper_human
+    from sea_mujoco.world import World
 
     cfg = load_config(args.config)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    logs = {algo: run_numeric(cfg, algo, seed=args.seed) for algo in ("sea", "ssa")}
+    logs = {}
+    for algo in ("sea", "ssa"):
+        if args.robot == "numeric":
+            logs[algo] = run_numeric(cfg, algo, seed=args.seed)
+        else:
+            world = World(args.robot, 1, cfg)
+            logs[algo] = run_episode(world, cfg, algo, [paper_human()], seed=args.seed)
     result = {algo: metrics(log, cfg) for algo, log in logs.items()}
     r3 = simulate_fig3(args.seed)
     result["fig3"] = {"sigma3_coverage": r3.coverage()}
-    result["world"] = "numeric"
+    result["world"] = args.robot
     plots.fig3(r3, out / "fig3_msee.png")
     plots.trajectories(logs, cfg, out / "fig5_trajectories.png")
     plots.profiles(logs, cfg, out / "fig6_profiles.png")
@@ -104,6 +112,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", default="out/paper", help="output folder (created if missing)")
     p.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default 0)")
+    p.add_argument(
+        "--robot",
+        default="unicycle",
+        help="robot of the MuJoCo world (unicycle, diff_drive), or 'numeric' for no physics",
+    )
     p = add("bench", "Benchmark the QP and the controller step; print medians (us).", cmd_bench)
     p.add_argument("--out", help="also write the results as JSON to this file")
     p.add_argument("--quick", action="store_true", help="fewer repetitions (for smoke tests)")

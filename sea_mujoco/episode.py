@@ -20,8 +20,8 @@ from sea_mujoco.baseline import baseline_control
 from sea_mujoco.config import Config
 from sea_mujoco.controller import ControlStep, SafetyController
 from sea_mujoco.dynamics import unicycle_f, unicycle_g, unicycle_step
-from sea_mujoco.humans import HumanMotion, paper_human
-from sea_mujoco.sensing import HumanStateRebuilder, range_bearing
+from sea_mujoco.humans import CONTACT_DISTANCE, HumanMotion, paper_human
+from sea_mujoco.sensing import HumanStateRebuilder
 
 #: Start, goal and human goal of the paper's scenario (Sec. VI-C; "(0.5)" is (0, 5)).
 PAPER_START = (-5.0, -5.0, 0.0, np.pi / 2)
@@ -29,8 +29,6 @@ PAPER_GOAL = (0.0, 5.0)
 PAPER_HUMAN_GOAL = (-5.0, 5.0)
 #: Steps of the paper's run (Fig. 5 shows k up to 302).
 PAPER_STEPS = 300
-#: Robot-human distance (m) at which their bodies touch (0.3 m robot, 0.3 m human).
-CONTACT_DISTANCE = 0.6
 
 
 @dataclasses.dataclass
@@ -185,9 +183,112 @@ def _nanmean(a: np.ndarray) -> float:
     return float(a.mean()) if a.size else float("nan")
 
 
-class _Unicycle:
+class NumericPlant:
+    """The paper's vehicle (42) integrated with RK4, and exact human positions.
+
+    It offers the same interface as `world.World`: reset, set_humans,
+    robot_state, measure, step, in_contact. Noise is added per component of
+    each human's position in the robot frame, std `noise` (m), like the
+    MuJoCo sensors.
+    """
+
+    def __init__(self, cfg: Config, n_humans: int, noise: float = 0.01, seed: int = 0) -> None:
+        self.cfg, self.n_humans, self.noise = cfg, n_humans, noise
+        self.rng = np.random.default_rng(seed)
+        self.robot = self  # f and g below
+        self._x = np.zeros(4)
+        self._humans = np.zeros((n_humans, 4))
+
     f = staticmethod(unicycle_f)
     g = staticmethod(unicycle_g)
+
+    def reset(self, start: Sequence[float], humans: np.ndarray, seed: int | None = None) -> None:
+        """Robot at rest at start = [x, y, theta]."""
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+        self._x = np.array([start[0], start[1], 0.0, start[2]], dtype=float)
+        self.set_humans(humans)
+
+    def set_humans(self, humans: np.ndarray) -> None:
+        """Set the true human states (K, 4)."""
+        self._humans = np.array(humans, dtype=float)
+
+    def robot_state(self) -> np.ndarray:
+        """x_R, exact."""
+        return self._x.copy()
+
+    def measure(self) -> list[tuple[float, float] | None]:
+        """Noisy (d_rel, theta_rel) per human (all in view)."""
+        c, s = np.cos(self._x[3]), np.sin(self._x[3])
+        out = []
+        for h in self._humans:
+            dx, dy = h[0] - self._x[0], h[1] - self._x[1]
+            x = c * dx + s * dy + self.rng.normal(0.0, self.noise)
+            y = -s * dx + c * dy + self.rng.normal(0.0, self.noise)
+            out.append((float(np.hypot(x, y)), float(np.arctan2(y, x))))
+        return out
+
+    def step(self, u: np.ndarray, humans: np.ndarray) -> None:
+        """Integrate (42) over T_s with u held."""
+        self._x = unicycle_step(self._x, u, self.cfg.ts)
+
+    def in_contact(self) -> np.ndarray:
+        """(K,) bool: the bodies overlap (distance below CONTACT_DISTANCE)."""
+        d = np.linalg.norm(self._humans[:, :2] - self._x[:2], axis=1)
+        return d < CONTACT_DISTANCE
+
+
+def run_episode(
+    plant,
+    cfg: Config,
+    algorithm: str,
+    humans: Sequence[HumanMotion],
+    human_goals: Sequence[Sequence[float]] | None = None,
+    start: Sequence[float] = (PAPER_START[0], PAPER_START[1], PAPER_START[3]),
+    goal: Sequence[float] = PAPER_GOAL,
+    steps: int = PAPER_STEPS,
+    seed: int | None = None,
+    on_step=None,
+) -> EpisodeLog:
+    """Run the closed loop on a plant (`NumericPlant` or `world.World`).
+
+    Every control step: humans move (their sources write the plant), the
+    robot senses, the belief learns, the safe set and the QP give u, u is
+    applied. `on_step(k, plant, step)` is called after each step (for videos).
+
+    Args:
+        start: robot pose [x, y, theta]; goal: [G_x, G_y].
+        seed: reseeds the plant's sensor noise when given.
+    """
+    goals = human_goals if human_goals is not None else [PAPER_HUMAN_GOAL] * len(humans)
+    ctrl = SafetyController(cfg, len(humans), algorithm, goals)
+    rebuild = [HumanStateRebuilder(cfg.ts) for _ in humans]
+    goal = np.asarray(goal, dtype=float)
+    xy = np.asarray(start[:2], dtype=float)
+    plant.reset(start, np.array([h.state(0.0, xy) for h in humans]), seed=seed)
+    rec = Recorder()
+    contacts = 0
+    for k in range(steps):
+        t = k * cfg.ts
+        x_r = plant.robot_state()
+        truth = np.array([h.state(t, x_r[:2]) for h in humans])
+        plant.set_humans(truth)
+        readings = plant.measure()
+        measured = np.array(
+            [
+                r.update(x_r, *(m if m else (None, None)))
+                for r, m in zip(rebuild, readings, strict=True)
+            ]
+        )
+        u_ref = baseline_control(x_r, goal, cfg.k_v, cfg.k_theta)
+        t0 = time.perf_counter()
+        step = ctrl.step(x_r, plant.robot, measured, u_ref)
+        rec.add(t, x_r, truth, measured, step, (time.perf_counter() - t0) * 1e6)
+        plant.step(step.u, truth)
+        contacts += int(plant.in_contact().any())
+        if on_step is not None:
+            on_step(k, plant, step)
+    return rec.log(algorithm, seed=seed, goal=list(goal), contacts=contacts)
 
 
 def run_numeric(
@@ -197,35 +298,11 @@ def run_numeric(
     steps: int = PAPER_STEPS,
     humans: Sequence[HumanMotion] | None = None,
     human_goals: Sequence[Sequence[float]] | None = None,
-    start: Sequence[float] = PAPER_START,
-    goal: Sequence[float] = PAPER_GOAL,
-    range_noise: float = 0.01,
-    bearing_noise: float = 0.002,
+    noise: float = 0.01,
 ) -> EpisodeLog:
-    """The paper's scenario without physics: (42) integrated with RK4 over T_s.
-
-    Noise on range (m) and bearing (rad) is Gaussian from `seed`.
-    """
-    rng = np.random.default_rng(seed)
+    """The paper's scenario without physics (`NumericPlant`)."""
     humans = list(humans) if humans is not None else [paper_human()]
-    goals = human_goals if human_goals is not None else [PAPER_HUMAN_GOAL] * len(humans)
-    ctrl = SafetyController(cfg, len(humans), algorithm, goals)
-    rebuild = [HumanStateRebuilder(cfg.ts) for _ in humans]
-    x_r = np.array(start, dtype=float)
-    goal = np.asarray(goal, dtype=float)
-    rec = Recorder()
-    for k in range(steps):
-        t = k * cfg.ts
-        truth = np.array([h.state(t, x_r[:2]) for h in humans])
-        measured = np.empty((len(humans), 4))
-        for j, h in enumerate(truth):
-            d, b = range_bearing(x_r, h[:2])
-            d += rng.normal(0.0, range_noise)
-            b += rng.normal(0.0, bearing_noise)
-            measured[j] = rebuild[j].update(x_r, d, b)
-        u_ref = baseline_control(x_r, goal, cfg.k_v, cfg.k_theta)
-        t0 = time.perf_counter()
-        step = ctrl.step(x_r, _Unicycle, measured, u_ref)
-        rec.add(t, x_r, truth, measured, step, (time.perf_counter() - t0) * 1e6)
-        x_r = unicycle_step(x_r, step.u, cfg.ts)
-    return rec.log(algorithm, seed=seed, goal=list(goal), world="numeric")
+    plant = NumericPlant(cfg, len(humans), noise=noise)
+    log = run_episode(plant, cfg, algorithm, humans, human_goals, steps=steps, seed=seed)
+    log.meta["world"] = "numeric"
+    return log

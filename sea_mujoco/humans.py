@@ -91,6 +91,10 @@ def paper_human() -> WaypointHuman:
     return WaypointHuman([(0.0, -3.0), (-5.0, 5.0)], [14.0], start_time=0.5, overshoot=0.6)
 
 
+#: Robot radius + human radius (m): their bodies touch at this distance.
+CONTACT_DISTANCE = 0.6
+
+
 class ReactiveHuman:
     """A social-force style walker: goes to its goal and steps around the robot.
 
@@ -102,7 +106,7 @@ class ReactiveHuman:
         start, goal: (2,) positions (m).
         speed: preferred walking speed (m/s).
         dt: integration step (s), the caller's control period.
-        avoid_strength: repulsion magnitude (m/s^2) at zero distance.
+        avoid_strength: repulsion (m/s^2) when the bodies touch (centres 0.6 m apart).
         avoid_range: decay length of the repulsion (m).
     """
 
@@ -113,8 +117,8 @@ class ReactiveHuman:
         speed: float = 1.0,
         dt: float = 0.1,
         tau: float = 0.5,
-        avoid_strength: float = 3.0,
-        avoid_range: float = 1.0,
+        avoid_strength: float = 4.0,
+        avoid_range: float = 0.6,
     ) -> None:
         if speed <= 0 or dt <= 0 or tau <= 0 or avoid_range <= 0 or avoid_strength < 0:
             raise ConfigError("speed, dt, tau, avoid_range must be > 0 and avoid_strength >= 0")
@@ -140,7 +144,7 @@ class ReactiveHuman:
         desired = to_goal / dist * min(self.speed, dist) if dist > 1e-6 else np.zeros(2)
         away = x[:2] - robot_xy
         r = max(np.linalg.norm(away), 1e-6)
-        push = self.avoid_strength * np.exp(-r / self.avoid_range) * away / r
+        push = self.avoid_strength * np.exp((CONTACT_DISTANCE - r) / self.avoid_range) * away / r
         acc = (desired - x[2:]) / self.tau + push
         vel = x[2:] + self.dt * acc
         return np.concatenate([x[:2] + self.dt * vel, vel])

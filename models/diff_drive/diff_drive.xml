@@ -1,0 +1,65 @@
+<mujoco model="diff_drive">
+  <!-- A differential-drive base on real contacts: a chassis on a free joint, two
+       actuated wheels (velocity servos) and a passive frictionless caster. The
+       adapter maps u = [v_dot, theta_dot] to wheel speeds. -->
+  <compiler angle="radian" autolimits="true"/>
+  <option integrator="implicitfast" timestep="0.004"/>
+
+  <default>
+    <default class="diff_drive">
+      <default class="visual">
+        <geom group="2" contype="0" conaffinity="0"/>
+      </default>
+      <default class="collision">
+        <geom group="3" contype="3" conaffinity="3"/>
+        <default class="wheel">
+          <geom type="cylinder" size="0.1 0.025" friction="1.5 0.005 0.0001" mass="0.8"/>
+        </default>
+        <default class="caster">
+          <geom type="sphere" size="0.05" condim="1" mass="0.1"/>
+        </default>
+      </default>
+      <joint damping="0.01"/>
+    </default>
+  </default>
+
+  <worldbody>
+    <body name="base" pos="0 0 0.1" childclass="diff_drive">
+      <freejoint name="root"/>
+      <geom name="chassis_collision" class="collision" type="box" size="0.24 0.16 0.05" mass="8"/>
+      <geom name="chassis_visual" class="visual" type="box" size="0.24 0.16 0.05" rgba="0.2 0.7 0.4 1"/>
+      <geom name="nose_visual" class="visual" type="box" pos="0.2 0 0.06" size="0.05 0.05 0.01"
+        rgba="1 0.9 0.2 1"/>
+      <site name="sensor_site" pos="0 0 0.05"/>
+      <camera name="chase" mode="trackcom" pos="-4 0 3" xyaxes="0 -1 0 0.6 0 0.8"/>
+      <body name="left_wheel" pos="0 0.21 0" zaxis="0 1 0">
+        <joint name="left_wheel" type="hinge" axis="0 0 1"/>
+        <geom name="left_wheel_collision" class="wheel"/>
+        <geom name="left_wheel_visual" class="visual" type="cylinder" size="0.1 0.025" rgba="0.1 0.1 0.1 1"/>
+      </body>
+      <body name="right_wheel" pos="0 -0.21 0" zaxis="0 1 0">
+        <joint name="right_wheel" type="hinge" axis="0 0 1"/>
+        <geom name="right_wheel_collision" class="wheel"/>
+        <geom name="right_wheel_visual" class="visual" type="cylinder" size="0.1 0.025" rgba="0.1 0.1 0.1 1"/>
+      </body>
+      <geom name="caster_collision" class="caster" pos="-0.19 0 -0.05"/>
+      <geom name="caster_visual" class="visual" type="sphere" size="0.05" pos="-0.19 0 -0.05"
+        rgba="0.5 0.5 0.5 1"/>
+    </body>
+  </worldbody>
+
+  <actuator>
+    <velocity name="left_wheel" joint="left_wheel" kv="20" forcerange="-20 20"/>
+    <velocity name="right_wheel" joint="right_wheel" kv="20" forcerange="-20 20"/>
+  </actuator>
+
+  <sensor>
+    <framepos name="base_pos" objtype="site" objname="sensor_site"/>
+    <framexaxis name="base_heading" objtype="site" objname="sensor_site"/>
+    <velocimeter name="base_vel" site="sensor_site"/>
+  </sensor>
+
+  <custom>
+    <numeric name="human_sensor_noise" data="0.01"/>
+  </custom>
+</mujoco>

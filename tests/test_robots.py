@@ -1,0 +1,116 @@
+import mujoco
+import numpy as np
+import pytest
+
+from sea_mujoco.config import Config
+from sea_mujoco.dynamics import unicycle_step
+from sea_mujoco.errors import ConfigError, ModelError
+from sea_mujoco.robots import ROBOTS, Robot, Unicycle, register_robot, robot_class
+from sea_mujoco.world import World, build_model
+
+
+def _random_controls(seed, n):
+    rng = np.random.default_rng(seed)
+    return np.column_stack(
+        [np.clip(rng.normal(0, 0.5, n), -1, 1), np.clip(rng.normal(0, 0.8, n), -2, 2)]
+    )
+
+
+def test_mujoco_unicycle_follows_eq42():
+    """Same u sequence, 10 s: the MuJoCo unicycle stays within 10 cm / 0.05 rad of RK4 on (42)."""
+    w = World("unicycle", 1)
+    w.reset(np.array([-5.0, -5.0, np.pi / 2]), np.array([[5.0, 5.0, 0.0, 0.0]]))
+    x_np = w.robot_state()
+    for u in _random_controls(0, 100):
+        w.step(u, np.array([[5.0, 5.0, 0.0, 0.0]]))
+        x_np = unicycle_step(x_np, u, w.ts)
+        x = w.robot_state()
+        assert np.linalg.norm(x[:2] - x_np[:2]) < 0.1
+        assert abs(x[2] - x_np[2]) < 0.1 and abs(x[3] - x_np[3]) < 0.05
+
+
+def test_diff_drive_tracks_commanded_accelerations_and_turn_rates():
+    """On wheel contacts: median errors below 0.25 m/s^2 (v_dot) and 0.15 rad/s (theta_dot)."""
+    w = World("diff_drive", 1)
+    w.reset(np.array([0.0, 0.0, 0.0]), np.array([[8.0, 8.0, 0.0, 0.0]]))
+    errs = []
+    for u in _random_controls(1, 100):
+        x0 = w.robot_state()
+        w.step(u, np.array([[8.0, 8.0, 0.0, 0.0]]))
+        x1 = w.robot_state()
+        errs.append([(x1[2] - x0[2]) / w.ts - u[0], (x1[3] - x0[3]) / w.ts - u[1]])
+    errs = np.abs(np.array(errs))
+    assert np.median(errs[:, 0]) < 0.25 and np.median(errs[:, 1]) < 0.15
+    assert all(x.number == 0 for x in w.data.warning)
+    # it stays on the floor, upright
+    assert abs(w.data.qpos[2] - 0.1) < 0.02
+
+
+def test_diff_drive_geometry_is_read_from_the_model():
+    w = World("diff_drive", 1)
+    assert w.robot.radius == pytest.approx(0.1) and w.robot.half_track == pytest.approx(0.21)
+
+
+def test_unknown_robot_lists_the_valid_ones():
+    with pytest.raises(ConfigError, match=r"unknown robot 'tank'.*diff_drive.*unicycle"):
+        robot_class("tank")
+
+
+def test_a_malformed_or_missing_robot_model_is_a_model_error(tmp_path):
+    bad = tmp_path / "bad.xml"
+    bad.write_text("<mujoco><worldbody><body name='base'><geom size='0.1'/></body></worldbody>")
+
+    class Bad(Unicycle):
+        name = "bad"
+        xml = bad
+
+    with pytest.raises(ModelError, match="could not build the bad world"):
+        build_model(Bad, 1)
+
+    class Missing(Unicycle):
+        name = "missing"
+        xml = tmp_path / "nope.xml"
+
+    with pytest.raises(ModelError, match="does not exist"):
+        build_model(Missing, 1)
+
+
+def test_a_robot_without_the_sensors_is_rejected(tmp_path):
+    xml = tmp_path / "plain.xml"
+    xml.write_text(
+        "<mujoco><worldbody><body name='base' pos='0 0 0.2'><joint name='slide_x' type='slide'/>"
+        "<geom size='0.1'/><site name='sensor_site'/></body></worldbody></mujoco>"
+    )
+
+    class Plain(Unicycle):
+        name = "plain"
+        xml = tmp_path / "plain.xml"
+
+    model = build_model(Plain, 1)
+    with pytest.raises(ModelError, match="no sensor named 'base_pos'"):
+        Plain(model)
+
+
+def test_register_a_new_robot():
+    @register_robot
+    class Tank(Unicycle):
+        name = "tank_test"
+
+    try:
+        assert robot_class("tank_test") is Tank
+        assert isinstance(World("tank_test", 1).robot, Robot)
+    finally:
+        ROBOTS.pop("tank_test")
+    with pytest.raises(ConfigError):
+        register_robot(int)
+
+
+def test_heading_is_unwrapped_across_pi():
+    w = World("unicycle", 1, Config())
+    w.reset(np.array([0.0, 0.0, 3.0]), np.array([[5.0, 5.0, 0.0, 0.0]]))
+    thetas = []
+    for _ in range(20):
+        w.step(np.array([0.0, 2.0]), np.array([[5.0, 5.0, 0.0, 0.0]]))
+        thetas.append(w.robot_state()[3])
+    assert np.all(np.diff(thetas) > 0) and thetas[-1] > np.pi + 1
+    assert mujoco.mj_name2id(w.model, mujoco.mjtObj.mjOBJ_SENSOR, "human0_rel") >= 0
