@@ -70,6 +70,35 @@ def bench_controller(cfg: Config, n_humans: int, episodes: int = 3, seed: int = 
     return float(np.median(np.concatenate(times)))
 
 
+def bench_physics(cfg: Config, episodes: int = 3) -> dict[str, float]:
+    """mj_step_us (bare step of the paper world's model) and episode_realtime_factor.
+
+    The realtime factor is simulated time / wall time of the whole paper
+    episode under SEA (physics + sensing + controller, no rendering).
+    """
+    import mujoco
+
+    from sea_mujoco.episode import run_episode
+    from sea_mujoco.world import World
+
+    world = World("unicycle", 1, cfg)
+    model, data = world.model, world.data
+    bare = median_us(lambda i: mujoco.mj_step(model, data), 2000)
+    factors = []
+    for e in range(episodes):
+        t0 = time.perf_counter()
+        log = run_episode(world, cfg, "sea", [paper_human()], seed=e)
+        factors.append(log.steps * cfg.ts / (time.perf_counter() - t0))
+    factor = float(np.median(factors))
+    step_us = cfg.ts / factor * 1e6  # wall time of one control step of the episode
+    return {
+        "mj_step_us": bare,
+        "episode_realtime_factor": factor,
+        "episode_step_us": step_us,
+        "episode_step_vs_mj_step_ratio": step_us / bare,
+    }
+
+
 def run_benchmarks(cfg: Config | None = None, quick: bool = False) -> dict[str, float]:
     """All benchmarks of the parts that exist, as a flat dict of medians and ratios."""
     cfg = cfg or Config()
@@ -81,4 +110,5 @@ def run_benchmarks(cfg: Config | None = None, quick: bool = False) -> dict[str, 
     out["controller_10_vs_1_ratio"] = (
         out["controller_step_us_10_humans"] / out["controller_step_us_1_human"]
     )
+    out.update(bench_physics(cfg, episodes))
     return out

@@ -51,10 +51,14 @@ class Config:
     # k_phi (s): weight of the closing speed; 1 s of look-ahead.
     k_phi: float = 1.0
     # eta_R (m^2/s): required decrease rate of phi when phi >= 0 (Sec. III-A).
-    eta_r: float = 0.1
-    # lambda_SSA (m^2/s): SSA's constant uncertainty bound (9). Chosen to equal
-    # SEA's margin after ~2 s of learning, so that both are safe and comparable.
-    lambda_ssa: float = 1.0
+    # 1.0: with 0.1 the paper scenario dipped below d_min under SSA (sweep of
+    # 96 settings x 3 seeds, see the closing note of issue 3).
+    eta_r: float = 1.0
+    # lambda_SSA (m^2/s): SSA's constant uncertainty bound (9). Of 1, 2, 4, 5, 6
+    # and 8, 6 is the smallest that kept SSA above d_min on 10 noise seeds of
+    # the MuJoCo paper run (4: 2.95 m on one seed); it is near SEA's margin
+    # once learnt (~7-10 m^2/s over the last 50 steps).
+    lambda_ssa: float = 6.0
     # lambda_o (m^2/s): SEA's bound for other uncertainties (29).
     lambda_o: float = 0.1
 
@@ -83,8 +87,9 @@ class Config:
     # updates from over-reacting to the noisy rebuilt velocity.
     gain0: float = 0.1
     # Initial parameter MSEE X_theta(0) = theta_mse0 * I in (40): large, so that
-    # SEA starts uncertain ("a newcomer behaves conservatively").
-    theta_mse0: float = 0.1
+    # SEA starts uncertain ("a newcomer behaves conservatively"); 1.0 against
+    # 0.1 and 0.01 is what made SEA's start smooth (26 against ~140 sign changes).
+    theta_mse0: float = 1.0
     # Upper bound on trace(F): stops the gain from winding up in directions the
     # data do not excite, which (15) with lambda < 1 would otherwise do.
     gain_max_trace: float = 100.0

@@ -43,7 +43,7 @@ def fig3(result: Fig3Result, path: str | Path) -> Path:
 
 def trajectories(logs: Mapping[str, EpisodeLog], cfg: Config, path: str | Path) -> Path:
     """Fig. 5: robot and human paths, with Gamma(k) (SEA) or the SSA-equivalent circle."""
-    marks = [3, 52, 102, 206, 302]
+    marks = [3, 52, 102, 206, 299]  # the paper's k = 3 ... 302, within our 300 steps
     fig, axes = plt.subplots(1, len(logs), figsize=(5 * len(logs), 5), squeeze=False)
     for ax, (name, log) in zip(axes[0], logs.items(), strict=True):
         ks = [k for k in marks if k < log.steps]
@@ -51,7 +51,7 @@ def trajectories(logs: Mapping[str, EpisodeLog], cfg: Config, path: str | Path) 
         for j in range(log.humans.shape[1]):
             ax.plot(log.humans[:, j, 0], log.humans[:, j, 1], "r", lw=1)
         for i, k in enumerate(ks):
-            shade = 0.25 + 0.75 * i / max(len(ks) - 1, 1)
+            shade = 1.0 - 0.7 * i / max(len(ks) - 1, 1)  # lightest (early) to darkest
             x, y, _, th = log.robot[k]
             ax.plot(x, y, marker=(3, 0, np.degrees(th) - 90), ms=10, color=(0, 0, shade))
             for j in range(log.humans.shape[1]):

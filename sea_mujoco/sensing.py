@@ -34,8 +34,11 @@ def in_view(d_rel: float, theta_rel: float, max_range: float, half_fov: float) -
 class HumanStateRebuilder:
     """Rebuilds x_H = [H_x, H_y, H_x_dot, H_y_dot] of one human, step by step.
 
-    The velocity needs two consecutive sightings; until then (and whenever the
-    human is not seen) the rebuilt state is NaN, which the belief rejects.
+    The velocity needs two consecutive sightings. At a first sighting the
+    human is taken as standing (velocity 0): the belief starts at once, with
+    its prior MSEE covering that guess, so SEA is cautious from the first
+    step instead of blind. While the human is not seen the state is NaN,
+    which the belief rejects.
     """
 
     def __init__(self, ts: float) -> None:
@@ -62,5 +65,5 @@ class HumanStateRebuilder:
         pos = human_position(x_r, d_rel, theta_rel)
         last, self._last = self._last, pos
         if last is None:
-            return np.full(4, np.nan)
+            return np.concatenate([pos, np.zeros(2)])
         return np.concatenate([pos, (pos - last) / self.ts])

@@ -47,7 +47,8 @@ def test_range_and_field_of_view_limit_what_is_seen():
 def test_rebuilt_human_state_has_position_and_velocity():
     r = HumanStateRebuilder(0.1)
     x_r = np.array([0.0, 0.0, 0.0, np.pi / 2])
-    assert np.all(np.isnan(r.update(x_r, 2.0, 0.0)))  # first sighting: no velocity yet
+    first = r.update(x_r, 2.0, 0.0)  # first sighting: taken as standing
+    np.testing.assert_allclose(first, [0.0, 2.0, 0.0, 0.0], atol=1e-12)
     x = r.update(x_r, 2.0, np.arctan2(0.05, 2.0))
     np.testing.assert_allclose(x[:2], [-0.05, 2.0], atol=1e-3)
     np.testing.assert_allclose(x[2:], [-0.5, 0.0], atol=0.02)
