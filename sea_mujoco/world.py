@@ -99,19 +99,9 @@ class World:
         self.data = mujoco.MjData(self.model)
         self.robot = cls(self.model)
         self.rng = np.random.default_rng(seed)
-        self._rel = []
-        self._noise = np.empty(self.n_humans)
-        self._mocap = np.empty(self.n_humans, dtype=int)
-        for j in range(self.n_humans):
-            sensor = self.model.sensor(f"human{j}_rel")
-            self._rel.append(int(self.model.sensor_adr[sensor.id]))
-            self._noise[j] = self.model.sensor_noise[sensor.id]
-            self._mocap[j] = self.model.body_mocapid[self.model.body(f"human{j}_body").id]
-        self._robot_geoms = _geoms_of(self.model, self.model.body("base").id)
-        self._human_geoms = [
-            _geoms_of(self.model, self.model.body(f"human{j}_body").id)
-            for j in range(self.n_humans)
-        ]
+        self.sensors = RangeBearingSensors(self.model, self.n_humans, self.cfg)
+        self.contacts = ContactMonitor(self.model, self.n_humans)
+        self.mocap = MocapHumans(self.model, self.n_humans)
 
     @property
     def ts(self) -> float:
@@ -129,36 +119,15 @@ class World:
 
     def set_humans(self, humans: np.ndarray) -> None:
         """Write the humans' positions (and headings, from their velocities) to mocap."""
-        humans = np.asarray(humans, dtype=float)
-        for j, h in enumerate(humans):
-            m = self._mocap[j]
-            self.data.mocap_pos[m] = (h[0], h[1], 0.0)
-            if h[2] ** 2 + h[3] ** 2 > 1e-6:
-                yaw = math.atan2(h[3], h[2])
-                self.data.mocap_quat[m] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+        self.mocap.write(self.data, humans)
 
     def robot_state(self) -> np.ndarray:
         """x_R = [x, y, v, theta] from the robot's sensors."""
         return self.robot.state(self.data)
 
     def measure(self) -> list[tuple[float, float] | None]:
-        """Noisy (d_rel, theta_rel) per human from its framepos sensor; None when out of view.
-
-        The noise is drawn per component of the relative position, with the
-        sensor's `noise` as standard deviation (m), from the world's generator.
-        """
-        out: list[tuple[float, float] | None] = []
-        s = self.data.sensordata
-        for j, adr in enumerate(self._rel):
-            x, y = (
-                s[adr] + self.rng.normal(0.0, self._noise[j]),
-                s[adr + 1] + self.rng.normal(0.0, self._noise[j]),
-            )
-            d, b = math.hypot(x, y), math.atan2(y, x)
-            out.append(
-                (d, b) if in_view(d, b, self.cfg.sensor_range, self.cfg.sensor_half_fov) else None
-            )
-        return out
+        """Noisy (d_rel, theta_rel) per human, None when out of view (`RangeBearingSensors`)."""
+        return self.sensors.measure(self.data, self.rng)
 
     def step(self, u: np.ndarray, humans: np.ndarray) -> None:
         """Apply u for one control period; humans move on linearly from `humans` meanwhile."""
@@ -176,12 +145,73 @@ class World:
             mujoco.mj_step1(self.model, self.data)
 
     def in_contact(self) -> np.ndarray:
-        """(K,) bool: the robot's geoms touch human j's geoms (MuJoCo contacts)."""
-        touching = np.zeros(self.n_humans, dtype=bool)
-        for c in self.data.contact[: self.data.ncon]:
+        """(K,) bool: the robot touches human j (MuJoCo contacts)."""
+        return self.contacts.touching(self.data)
+
+
+class MocapHumans:
+    """Writes human states to the mocap bodies `human{j}_body`."""
+
+    def __init__(self, model: mujoco.MjModel, n_humans: int) -> None:
+        self.ids = [
+            int(model.body_mocapid[model.body(f"human{j}_body").id]) for j in range(n_humans)
+        ]
+
+    def write(self, data: mujoco.MjData, humans: np.ndarray) -> None:
+        """Positions from [x, y], headings from [x_dot, y_dot] when the human moves."""
+        for m, h in zip(self.ids, np.asarray(humans, dtype=float), strict=True):
+            data.mocap_pos[m] = (h[0], h[1], 0.0)
+            if h[2] ** 2 + h[3] ** 2 > 1e-6:
+                yaw = math.atan2(h[3], h[2])
+                data.mocap_quat[m] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+
+
+class RangeBearingSensors:
+    """Reads the `human{j}_rel` framepos sensors as noisy range and bearing.
+
+    Noise is drawn per component of the relative position with the sensor's
+    `noise` attribute as standard deviation (m); a human beyond
+    `cfg.sensor_range` or outside +-`cfg.sensor_half_fov` is not seen (None).
+    """
+
+    def __init__(self, model: mujoco.MjModel, n_humans: int, cfg: Config) -> None:
+        self.cfg = cfg
+        self.adr, self.noise = [], []
+        for j in range(n_humans):
+            try:
+                sensor = model.sensor(f"human{j}_rel")
+            except KeyError:
+                raise ModelError(f"the model has no sensor named 'human{j}_rel'") from None
+            self.adr.append(int(model.sensor_adr[sensor.id]))
+            self.noise.append(float(model.sensor_noise[sensor.id]))
+
+    def measure(self, data: mujoco.MjData, rng) -> list[tuple[float, float] | None]:
+        """(d_rel, theta_rel) or None per human; `rng` has `.normal` (Generator or RandomState)."""
+        out: list[tuple[float, float] | None] = []
+        s = data.sensordata
+        for adr, sigma in zip(self.adr, self.noise, strict=True):
+            x = s[adr] + rng.normal(0.0, sigma)
+            y = s[adr + 1] + rng.normal(0.0, sigma)
+            d, b = math.hypot(x, y), math.atan2(y, x)
+            seen = in_view(d, b, self.cfg.sensor_range, self.cfg.sensor_half_fov)
+            out.append((d, b) if seen else None)
+        return out
+
+
+class ContactMonitor:
+    """Whether the robot (body `base` and its children) touches each human."""
+
+    def __init__(self, model: mujoco.MjModel, n_humans: int) -> None:
+        self.robot = _geoms_of(model, model.body("base").id)
+        self.humans = [_geoms_of(model, model.body(f"human{j}_body").id) for j in range(n_humans)]
+
+    def touching(self, data: mujoco.MjData) -> np.ndarray:
+        """(K,) bool from the current contacts."""
+        touching = np.zeros(len(self.humans), dtype=bool)
+        for c in data.contact[: data.ncon]:
             pair = {int(c.geom1), int(c.geom2)}
-            if pair & self._robot_geoms:
-                for j, geoms in enumerate(self._human_geoms):
+            if pair & self.robot:
+                for j, geoms in enumerate(self.humans):
                     if pair & geoms:
                         touching[j] = True
         return touching
