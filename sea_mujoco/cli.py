@@ -17,6 +17,9 @@ from sea_mujoco.errors import SeaMujocoError
 EXAMPLES = {
     "reproduce": "example: sea-mujoco reproduce --out out/paper",
     "bench": "example: sea-mujoco bench --out out/bench.json",
+    "suite": "example: sea-mujoco suite list\n"
+    "example: sea-mujoco suite run --domain unicycle --task crossing --filter sea "
+    "--policy goal --episodes 5 --seed 0 --out out/suite.json",
 }
 
 
@@ -87,6 +90,59 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_suite(args: argparse.Namespace) -> int:
+    from sea_mujoco import suite
+
+    if args.action == "list":
+        for domain, task in suite.ALL_TASKS:
+            tag = " (benchmarking)" if (domain, task) in suite.BENCHMARKING else ""
+            print(f"{domain:12s} {task}{tag}")
+        return 0
+    from sea_mujoco.filter import run_filtered_episode
+
+    if (args.domain, args.task) not in suite.ALL_TASKS:
+        suite.load(args.domain, args.task)  # raises the ValueError that lists valid names
+    if args.episodes < 1:
+        raise SeaMujocoError(f"--episodes must be >= 1, got {args.episodes}")
+    cfg = load_config(args.config)
+    rows = []
+    header = f"{'episode':>7} {'return':>8} {'collisions':>10} {'min_dist':>8} {'to_goal_s':>9} "
+    header += f"{'mean_qp_us':>10} {'max_qp_us':>9}"
+    print(f"{args.domain}/{args.task} filter={args.filter} policy={args.policy}")
+    print(header)
+    for i in range(args.episodes):
+        r = run_filtered_episode(
+            args.domain, args.task, args.filter, args.policy, args.seed + i, cfg
+        )
+        rows.append(dict(r, seed=args.seed + i))
+        print(
+            f"{i:>7} {r['return']:>8.2f} {r['collisions']:>10d} {r['min_distance']:>8.2f} "
+            f"{r['time_to_goal']:>9.1f} {r['mean_qp_us']:>10.0f} {r['max_qp_us']:>9.0f}"
+        )
+    reached = [r["time_to_goal"] for r in rows if r["time_to_goal"] == r["time_to_goal"]]
+    total = {
+        "episodes": len(rows),
+        "mean_return": sum(r["return"] for r in rows) / len(rows),
+        "collisions": sum(r["collisions"] for r in rows),
+        "min_distance": min(r["min_distance"] for r in rows),
+        "reached_goal": len(reached),
+        "mean_time_to_goal": sum(reached) / len(reached) if reached else float("nan"),
+        "mean_qp_us": sum(r["mean_qp_us"] for r in rows) / len(rows),
+        "max_qp_us": max(r["max_qp_us"] for r in rows),
+    }
+    print(
+        f"{'total':>7} {total['mean_return']:>8.2f} {total['collisions']:>10d} "
+        f"{total['min_distance']:>8.2f} {total['mean_time_to_goal']:>9.1f} "
+        f"{total['mean_qp_us']:>10.0f} {total['max_qp_us']:>9.0f}"
+    )
+    if args.out:
+        out = Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        meta = {k: getattr(args, k) for k in ("domain", "task", "filter", "policy", "seed")}
+        out.write_text(json.dumps({**meta, "episodes": rows, "total": total}, indent=2) + "\n")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = argparse.ArgumentParser(
@@ -120,6 +176,15 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("bench", "Benchmark the QP and the controller step; print medians (us).", cmd_bench)
     p.add_argument("--out", help="also write the results as JSON to this file")
     p.add_argument("--quick", action="store_true", help="fewer repetitions (for smoke tests)")
+    p = add("suite", "List or run the dm_control tasks, with a safety filter.", cmd_suite)
+    p.add_argument("action", choices=("list", "run"), help="list the tasks, or run episodes")
+    p.add_argument("--domain", default="unicycle", help="robot: unicycle or diff_drive")
+    p.add_argument("--task", default="crossing", help="scenario (see `suite list`)")
+    p.add_argument("--filter", default="sea", choices=("sea", "ssa", "none"))
+    p.add_argument("--policy", default="goal", choices=("goal", "random"))
+    p.add_argument("--episodes", type=int, default=1)
+    p.add_argument("--seed", type=int, default=0, help="seed of the first episode")
+    p.add_argument("--out", help="also write the per-episode and total results as JSON")
     return parser
 
 

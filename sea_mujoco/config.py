@@ -94,6 +94,12 @@ class Config:
     # data do not excite, which (15) with lambda < 1 would otherwise do.
     gain_max_trace: float = 100.0
 
+    # A human unseen for longer than this (s) is forgotten: its belief restarts
+    # from the prior when it is seen again, and until then it adds no row.
+    # Without it the open-loop MSEE of a human who walked out of range grows
+    # without bound (lambda_SEA ~ 1e4 m^2/s after 30 s) and freezes the robot.
+    forget_after: float = 2.0
+
     # --- sensing ---------------------------------------------------------------
     # Range (m) and half field of view (rad) of the range-bearing sensor.
     sensor_range: float = 20.0
@@ -102,7 +108,7 @@ class Config:
     def __post_init__(self) -> None:
         _positive(self, "ts", "a_max", "omega_max", "k_v", "k_theta", "d_min", "k_phi")
         _positive(self, "w_pos", "w_vel", "gain0", "theta_mse0", "gain_max_trace")
-        _positive(self, "sensor_range")
+        _positive(self, "sensor_range", "forget_after")
         _nonnegative(self, "eta_r", "lambda_ssa", "lambda_o", "dtheta")
         _open_interval(self, "forgetting", 0.0, 1.0)
         if not 0.0 <= _value(self, "dtheta_tracking") < 1.0:

@@ -86,20 +86,22 @@ class SafetyController:
 
     def reset(self) -> None:
         """Forget everything learnt: a new episode."""
+        self.beliefs = [self._new_belief() for _ in range(self.n_humans)]
+        self._unseen = np.zeros(self.n_humans, dtype=int)
+        self._forget_steps = int(round(self.cfg.forget_after / self.cfg.ts))
+
+    def _new_belief(self) -> HumanBelief:
         cfg = self.cfg
-        self.beliefs = [
-            HumanBelief(
-                human_prior(cfg.ts),
-                cfg.W,
-                cfg.forgetting,
-                cfg.gain0,
-                cfg.theta_mse0,
-                cfg.dtheta,
-                cfg.gain_max_trace,
-                cfg.dtheta_tracking,
-            )
-            for _ in range(self.n_humans)
-        ]
+        return HumanBelief(
+            human_prior(cfg.ts),
+            cfg.W,
+            cfg.forgetting,
+            cfg.gain0,
+            cfg.theta_mse0,
+            cfg.dtheta,
+            cfg.gain_max_trace,
+            cfg.dtheta_tracking,
+        )
 
     def step(
         self, x_r: np.ndarray, robot: ControlAffine, y_h: np.ndarray, u_ref: np.ndarray
@@ -129,8 +131,11 @@ class SafetyController:
         x_post, x_pred = np.empty((K, 4)), np.empty((K, 4))
         X_pred, error = np.empty((K, 4, 4)), np.empty((K, 4))
         accepted = np.empty(K, dtype=bool)
-        for j, belief in enumerate(self.beliefs):
-            b = belief.update(y_h[j], np.concatenate([x_r, self.human_goals[j]]))
+        for j in range(K):
+            self._unseen[j] = 0 if np.isfinite(y_h[j].sum()) else self._unseen[j] + 1
+            if self._unseen[j] > self._forget_steps:  # unseen too long: forget the human
+                self.beliefs[j] = self._new_belief()
+            b = self.beliefs[j].update(y_h[j], np.concatenate([x_r, self.human_goals[j]]))
             x_post[j], x_pred[j], X_pred[j] = b.posterior, b.prediction.mean, b.prediction.cov
             error[j], accepted[j] = b.error, b.accepted
         if self.algorithm == "none":

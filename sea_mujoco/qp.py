@@ -52,14 +52,14 @@ class QPResult(NamedTuple):
         return self.status == SOLVED
 
 
-def _configure(qp: _px.dense.QP, max_iter: int) -> None:
+def _configure(qp: _px.dense.QP, max_iter: int, eps_rel: float = 0.0) -> None:
     s = qp.settings
     s.max_iter = max_iter
     s.eps_abs = 1e-9
-    s.eps_rel = 0.0
+    s.eps_rel = eps_rel
     s.check_duality_gap = True
     s.eps_duality_gap_abs = 1e-9
-    s.eps_duality_gap_rel = 1e-10
+    s.eps_duality_gap_rel = max(eps_rel, 1e-10)
     s.eps_primal_inf = 1e-15
     s.eps_dual_inf = 1e-15
     s.initial_guess = _px.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
@@ -112,9 +112,17 @@ class _Workspace:
     that change (g, C and the upper side of C u), which is what makes reuse pay.
     """
 
-    def __init__(self, H: np.ndarray, n_in: int, lb: np.ndarray, ub: np.ndarray, max_iter: int):  # noqa: N803
+    def __init__(
+        self,
+        H: np.ndarray,  # noqa: N803
+        n_in: int,
+        lb: np.ndarray,
+        ub: np.ndarray,
+        max_iter: int,
+        eps_rel: float = 0.0,
+    ):
         self.qp = _px.dense.QP(H.shape[0], 0, n_in, True)
-        _configure(self.qp, max_iter)
+        _configure(self.qp, max_iter, eps_rel)
         self.H, self.lb, self.ub = H, lb, ub
         self.lower = np.full(n_in, -_INF)
         self.initialised = False
@@ -214,14 +222,19 @@ class SafeSetQP:
             H[n:, n:] = rho * np.eye(k)
             lb = np.concatenate([self.u_min, np.zeros(k)])
             ub = np.concatenate([self.u_max, np.full(k, _INF)])
-            self._relaxed = _Workspace(H, k, lb, ub, max_iter=10000)
+            # relative tolerances: the slacks can be of order |S| ~ 1e4 when the
+            # margins are huge, where 1e-9 absolute is out of reach
+            self._relaxed = _Workspace(H, k, lb, ub, max_iter=2000, eps_rel=1e-9)
         C = self._relaxed_C.copy()
         C[:, :n] = L
         z, status, iters = self._relaxed.solve(np.concatenate([g, np.zeros(k)]), C, S)
         u = z[:n]
         if status != _px.QPSolverOutput.PROXQP_SOLVED or not np.all(np.isfinite(u)):
-            # Never reached in the tests; keep the actuators away from NaN anyway.
-            u = np.zeros(n)
+            # Not reached in the tests: the box corner of least violation.
+            corners = (
+                np.array(np.meshgrid(*zip(self.u_min, self.u_max, strict=True))).reshape(n, -1).T
+            )
+            u = corners[np.argmin((corners @ L.T - S).max(axis=1))]
         u = np.clip(u, self.u_min, self.u_max)
         slack = S - L @ u
         violation = float(max(0.0, -slack.min()))

@@ -19,7 +19,9 @@ METRIC_KEYS = {
 }
 
 
-@pytest.mark.parametrize("argv", [["--help"], ["reproduce", "--help"], ["bench", "--help"]])
+@pytest.mark.parametrize(
+    "argv", [["--help"], ["reproduce", "--help"], ["bench", "--help"], ["suite", "--help"]]
+)
 def test_help_everywhere(argv, capsys):
     with pytest.raises(SystemExit) as exc:
         main(argv)
@@ -86,3 +88,17 @@ def test_bench_reports_every_key_with_baselines():
     assert result["qp_vs_daqp_ratio"] == pytest.approx(
         result["qp_solve_us"] / result["daqp_qp_solve_us"]
     )
+
+
+def test_suite_list_and_run(tmp_path, capsys):
+    assert main(["suite", "list"]) == 0
+    assert "diff_drive   crowd" in capsys.readouterr().out
+    out = tmp_path / "s.json"
+    argv = ["suite", "run", "--domain", "unicycle", "--task", "head_on", "--filter", "none"]
+    assert main([*argv, "--episodes", "2", "--seed", "3", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "min_dist" in text and "total" in text
+    result = json.loads(out.read_text())
+    assert len(result["episodes"]) == 2 and result["total"]["collisions"] >= 1
+    assert main(["suite", "run", "--domain", "tank"]) == 2
+    assert "valid domains" in capsys.readouterr().err

@@ -1,0 +1,168 @@
+"""`SafetyFilter`: SSA or SEA wrapped around any policy of a suite environment.
+
+The agent's action is the reference u_ref; the filter runs the controller on
+the environment's own sensed observations (robot state, noisy range-bearing
+per human, visibility mask) and steps the environment with the safe u.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import dm_env
+import numpy as np
+
+from sea_mujoco.baseline import baseline_control
+from sea_mujoco.config import ALGORITHMS, Config
+from sea_mujoco.controller import UNFILTERED, SafetyController
+from sea_mujoco.errors import ConfigError
+from sea_mujoco.sensing import HumanStateRebuilder
+
+
+class SafetyFilter(dm_env.Environment):
+    """Wraps a `sea_mujoco.suite` environment.
+
+    Args:
+        env: an environment from `sea_mujoco.suite.load`.
+        filter: "sea", "ssa", or "none" (a pass-through, to measure the filter's effect).
+        cfg: the controller's config (defaults to the task's).
+
+    After each step, `diagnostics` holds: `margin` (K,) m^2/s, `qp_status`,
+    `slack` (min_j S_j - L_j u; negative means violated), `active` (K,) bool,
+    `distance` (closest true distance, m), `controller_us`, `u_ref`, `u`.
+    """
+
+    def __init__(self, env, filter: str = "sea", cfg: Config | None = None) -> None:  # noqa: A002
+        if filter not in ALGORITHMS:
+            raise ConfigError(f"filter must be one of {ALGORITHMS}, got {filter!r}")
+        self.env, self.filter = env, filter
+        self.cfg = cfg or env.task.cfg
+        self.diagnostics: dict[str, Any] = {}
+        self._obs = None
+
+    def reset(self) -> dm_env.TimeStep:
+        ts = self.env.reset()
+        task = self.env.task
+        self._ctrl = SafetyController(self.cfg, task.n_humans, self.filter, task.human_goals)
+        self._rebuild = [HumanStateRebuilder(self.cfg.ts) for _ in range(task.n_humans)]
+        self._obs = ts.observation
+        self.diagnostics = {}
+        return ts
+
+    def step(self, action) -> dm_env.TimeStep:
+        if self._obs is None:
+            return self.reset()
+        obs = self._obs
+        x_r = obs["robot_state"]
+        measured = np.array(
+            [
+                r.update(x_r, *rb) if seen else r.update(x_r, None, None)
+                for r, rb, seen in zip(
+                    self._rebuild, obs["human_range_bearing"], obs["human_visible"], strict=True
+                )
+            ]
+        )
+        t0 = time.perf_counter()
+        step = self._ctrl.step(x_r, self.env.task.robot, measured, np.asarray(action, float))
+        controller_us = (time.perf_counter() - t0) * 1e6
+        ts = self.env.step(step.u)
+        self._obs = None if ts.last() else ts.observation
+        rows = step.safe_set
+        self.diagnostics = {
+            "margin": rows.margin if rows else np.full(self.env.task.n_humans, np.nan),
+            "active": rows.active if rows else np.zeros(self.env.task.n_humans, bool),
+            "qp_status": step.status,
+            "slack": float(np.min(rows.S - rows.L @ step.u)) if rows else float("inf"),
+            "distance": float(self.env.physics.human_distances().min()),
+            "controller_us": controller_us if step.status != UNFILTERED else 0.0,
+            "u_ref": step.u_ref,
+            "u": step.u,
+        }
+        return ts
+
+    def action_spec(self):
+        return self.env.action_spec()
+
+    def observation_spec(self):
+        return self.env.observation_spec()
+
+    def reward_spec(self):
+        return self.env.reward_spec()
+
+    def discount_spec(self):
+        return self.env.discount_spec()
+
+    @property
+    def physics(self):
+        """The wrapped environment's physics."""
+        return self.env.physics
+
+    @property
+    def task(self):
+        """The wrapped environment's task."""
+        return self.env.task
+
+    def close(self) -> None:
+        self.env.close()
+
+
+def goal_policy(observation, cfg: Config) -> np.ndarray:
+    """The baseline law (43-44) from an observation: drives to the goal, ignoring humans."""
+    x_r = observation["robot_state"]
+    c, s = math.cos(x_r[3]), math.sin(x_r[3])
+    g = observation["goal_relative"]
+    goal = x_r[:2] + np.array([c * g[0] - s * g[1], s * g[0] + c * g[1]])
+    return baseline_control(x_r, goal, cfg.k_v, cfg.k_theta)
+
+
+def random_policy(rng: np.random.Generator, cfg: Config) -> np.ndarray:
+    """A uniform random u within the bounds."""
+    return rng.uniform(cfg.u_min, cfg.u_max)
+
+
+def run_filtered_episode(
+    domain: str,
+    task: str,
+    filter: str,
+    policy: str,
+    seed: int,
+    cfg: Config | None = None,  # noqa: A002
+) -> dict[str, float]:
+    """One episode of `sea_mujoco.suite` with the filter; returns its summary.
+
+    Keys: return, collisions (1 if the episode ended in a collision), min_distance (m),
+    time_to_goal (s, NaN if not reached), mean_qp_us, max_qp_us, steps.
+    """
+    from sea_mujoco import suite
+
+    if policy not in ("goal", "random"):
+        raise ConfigError(f"policy must be 'goal' or 'random', got {policy!r}")
+    env = SafetyFilter(suite.load(domain, task, task_kwargs={"random": seed, "cfg": cfg}), filter)
+    cfg = env.cfg
+    rng = np.random.default_rng(seed)
+    ts = env.reset()
+    total, steps, closest, qp = 0.0, 0, np.inf, []
+    obs = ts.observation
+    while not ts.last():
+        action = goal_policy(obs, cfg) if policy == "goal" else random_policy(rng, cfg)
+        ts = env.step(action)
+        total += ts.reward or 0.0
+        steps += 1
+        closest = min(closest, env.diagnostics["distance"])
+        qp.append(env.diagnostics["controller_us"])
+        obs = ts.observation
+    collided = bool(obs["collision"][0])
+    from sea_mujoco.tasks.hri import GOAL_TOLERANCE
+
+    reached = not collided and env.task.goal_distance < GOAL_TOLERANCE
+    return {
+        "return": total,
+        "collisions": int(collided),
+        "min_distance": float(closest),
+        "time_to_goal": steps * cfg.ts if reached else float("nan"),
+        "mean_qp_us": float(np.mean(qp)) if qp else 0.0,
+        "max_qp_us": float(np.max(qp)) if qp else 0.0,
+        "steps": steps,
+    }
