@@ -1,7 +1,7 @@
 <mujoco model="arena">
   <!-- Floor, sky, lights and the top-down camera shared by every scene. -->
   <visual>
-    <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>
+    <headlight diffuse="0.7 0.7 0.7" ambient="0.5 0.5 0.5" specular="0 0 0"/>
     <global azimuth="120" elevation="-30" offwidth="1920" offheight="1080"/>
   </visual>
 
@@ -10,12 +10,12 @@
       height="3072"/>
     <texture name="grid" type="2d" builtin="checker" mark="edge" rgb1="0.2 0.3 0.4" rgb2="0.1 0.2 0.3"
       markrgb="0.8 0.8 0.8" width="300" height="300"/>
-    <material name="grid" texture="grid" texrepeat="20 20" texuniform="true" reflectance="0.1"/>
+    <material name="grid" texture="grid" texrepeat="20 20" texuniform="true"/>
   </asset>
 
   <worldbody>
     <light name="sun" pos="0 0 12" dir="0 0 -1" directional="true"/>
     <geom name="floor" type="plane" size="15 15 0.05" material="grid" contype="1" conaffinity="1"/>
-    <camera name="top" pos="-2.5 0 19" xyaxes="1 0 0 0 1 0" fovy="45"/>
+    <camera name="top" pos="-2 0.5 15" xyaxes="1 0 0 0 1 0" fovy="45"/>
   </worldbody>
 </mujoco>

@@ -99,7 +99,50 @@ def bench_physics(cfg: Config, episodes: int = 3) -> dict[str, float]:
     }
 
 
-def run_benchmarks(cfg: Config | None = None, quick: bool = False) -> dict[str, float]:
+def bench_video(cfg: Config, frames: int = 50, repeats: int = 3) -> dict[str, float]:
+    """bare_render_fps, video_fps and their ratio at 640x480 on the crossing run.
+
+    Bare: a plain `mujoco.Renderer` loop (set the recorded state, forward,
+    update_scene, render). Video: the same frames through the video pipeline,
+    overlays and H.264 encoding (ffmpeg in its own process) included.
+    """
+    import tempfile
+
+    import mujoco
+
+    from sea_mujoco.render import make_renderer, record_run, render_frames, write_video
+
+    world, log, states, scen = record_run("unicycle", "crossing", "sea", 0, cfg, frames * cfg.ts)
+    model = world.model
+    renderer = make_renderer(model, 640, 480)
+    data = mujoco.MjData(model)
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    n = len(states)
+
+    def bare() -> None:
+        for k in range(n):
+            mujoco.mj_setState(model, data, states[k], spec)
+            mujoco.mj_forward(model, data)
+            renderer.update_scene(data, camera="top")
+            renderer.render()
+
+    frame = render_frames(world, states, log, cfg, scen.goal, "top", 640, 480)
+    bare_fps, video_fps = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(repeats):  # interleaved, so drift hits both alike
+            t0 = time.perf_counter()
+            bare()
+            bare_fps.append(n / (time.perf_counter() - t0))
+            t0 = time.perf_counter()
+            write_video(f"{tmp}/bench.mp4", frame, n, 10.0, (640, 480), progress=False)
+            video_fps.append(n / (time.perf_counter() - t0))
+    b, v = float(np.median(bare_fps)), float(np.median(video_fps))
+    return {"bare_render_fps": b, "video_fps": v, "video_fps_ratio": v / b}
+
+
+def run_benchmarks(
+    cfg: Config | None = None, quick: bool = False, video: bool = True
+) -> dict[str, float]:
     """All benchmarks of the parts that exist, as a flat dict of medians and ratios."""
     cfg = cfg or Config()
     n = 200 if quick else 2000
@@ -111,4 +154,6 @@ def run_benchmarks(cfg: Config | None = None, quick: bool = False) -> dict[str, 
         out["controller_step_us_10_humans"] / out["controller_step_us_1_human"]
     )
     out.update(bench_physics(cfg, episodes))
+    if video:
+        out.update(bench_video(cfg, frames=10 if quick else 50, repeats=1 if quick else 3))
     return out

@@ -5,6 +5,11 @@ Exit codes: 0 on success, 2 on bad usage or bad input (the message names the val
 
 from __future__ import annotations
 
+import os
+
+if not os.environ.get("MUJOCO_GL"):  # headless rendering unless the user chose a back-end
+    os.environ["MUJOCO_GL"] = "egl"
+
 import argparse
 import json
 import sys
@@ -15,6 +20,11 @@ from sea_mujoco.config import Config
 from sea_mujoco.errors import SeaMujocoError
 
 EXAMPLES = {
+    "run": "example: sea-mujoco run --robot unicycle --scenario crossing --algo sea --out out/run",
+    "compare": "example: sea-mujoco compare --robot diff_drive --scenario head_on --seed 3",
+    "video": "example: sea-mujoco video --scenario crossing --algo sea --out out/crossing.mp4\n"
+    "example: sea-mujoco video --scenario crossing --compare --out out/compare.mp4",
+    "plot": "example: sea-mujoco plot out/run/episode_sea.npz --out out/run",
     "reproduce": "example: sea-mujoco reproduce --out out/paper",
     "bench": "example: sea-mujoco bench --out out/bench.json",
     "suite": "example: sea-mujoco suite list\n"
@@ -74,6 +84,106 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     (out / "metrics.json").write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=2))
     print(f"wrote figures, logs and metrics.json to {out}")
+    return 0
+
+
+def _scenario_run(args: argparse.Namespace, algorithm: str):
+    """One MuJoCo run of args.scenario for args.robot; returns (log, cfg)."""
+    from sea_mujoco.episode import run_episode
+    from sea_mujoco.scenarios import SCENARIOS
+    from sea_mujoco.world import World
+
+    cfg = load_config(args.config)
+    if args.scenario not in SCENARIOS:
+        raise SeaMujocoError(
+            f"unknown scenario {args.scenario!r}; valid ones are {sorted(SCENARIOS)}"
+        )
+    import numpy as np
+
+    scen = SCENARIOS[args.scenario](np.random.RandomState(args.seed))
+    world = World(args.robot, len(scen.humans), cfg, seed=args.seed)
+    steps = int(round(scen.time_limit / cfg.ts))
+    log = run_episode(
+        world,
+        cfg,
+        algorithm,
+        scen.humans,
+        scen.human_goals,
+        scen.start,
+        scen.goal,
+        steps,
+        args.seed,
+    )
+    log.meta.update(robot=args.robot, scenario=args.scenario)
+    return log, cfg
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from sea_mujoco import plots
+    from sea_mujoco.episode import metrics
+
+    log, cfg = _scenario_run(args, args.algo)
+    out = Path(args.out)
+    log.save(out / f"episode_{args.algo}.npz", cfg)
+    result = metrics(log, cfg)
+    (out / f"metrics_{args.algo}.json").write_text(json.dumps(result, indent=2) + "\n")
+    plots.profiles({args.algo: log}, cfg, out / f"profiles_{args.algo}.png")
+    print(json.dumps(result, indent=2))
+    print(f"wrote the log, metrics and profiles of {args.algo} to {out}")
+    return 0
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from sea_mujoco.episode import metrics
+
+    results = {}
+    for algo in ("ssa", "sea", "none"):
+        log, cfg = _scenario_run(args, algo)
+        results[algo] = metrics(log, cfg)
+    keys = list(results["sea"])
+    print(f"{'metric':28s} {'ssa':>12s} {'sea':>12s} {'none':>12s}")
+    for key in keys:
+        print(f"{key:28s} " + " ".join(f"{results[a][key]:>12.4g}" for a in ("ssa", "sea", "none")))
+    if args.out:
+        out = Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(results, indent=2) + "\n")
+    return 0
+
+
+def cmd_video(args: argparse.Namespace) -> int:
+    from sea_mujoco.render import make_video
+
+    path = make_video(
+        args.out,
+        load_config(args.config),
+        robot=args.robot,
+        scenario=args.scenario,
+        algorithm=args.algo,
+        camera=args.camera,
+        width=args.width,
+        height=args.height,
+        fps=args.fps,
+        seed=args.seed,
+        compare=args.compare,
+        duration=args.duration,
+        still=args.still,
+    )
+    print(f"wrote {path}" + (f" and {args.still}" if args.still else ""))
+    return 0
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from sea_mujoco import plots
+    from sea_mujoco.episode import EpisodeLog
+
+    log = EpisodeLog.load(args.log)
+    cfg = load_config(args.config)
+    out = Path(args.out) if args.out else Path(args.log).parent
+    stem = Path(args.log).stem
+    a = plots.profiles({log.algorithm: log}, cfg, out / f"{stem}_profiles.png")
+    b = plots.prediction_error(log, out / f"{stem}_prediction_error.png")
+    print(f"wrote {a} and {b}")
     return 0
 
 
@@ -163,6 +273,36 @@ def build_parser() -> argparse.ArgumentParser:
         p.set_defaults(func=fn)
         return p
 
+    def scenario_options(p: argparse.ArgumentParser, algo: bool = True) -> None:
+        p.add_argument("--robot", default="unicycle", help="unicycle or diff_drive")
+        p.add_argument("--scenario", default="crossing", help="crossing, head_on, overtaking, ...")
+        if algo:
+            p.add_argument("--algo", default="sea", choices=("sea", "ssa", "none"))
+        p.add_argument("--seed", type=int, default=0, help="scenario and sensor-noise seed")
+
+    p = add("run", "Run one scenario in MuJoCo; save the episode log, metrics and plots.", cmd_run)
+    scenario_options(p)
+    p.add_argument("--out", default="out/run", help="output folder (created if missing)")
+    p = add(
+        "compare", "Run a scenario under SSA, SEA and no filter; print the metrics.", cmd_compare
+    )
+    scenario_options(p, algo=False)
+    p.add_argument("--out", help="also write the metrics as JSON to this file")
+    p = add("video", "Render a scenario to an MP4 (H.264), offscreen.", cmd_video)
+    scenario_options(p)
+    p.add_argument("--camera", default="top", help="top or chase")
+    p.add_argument("--width", type=int, default=640)
+    p.add_argument("--height", type=int, default=480)
+    p.add_argument("--fps", type=float, default=10.0, help="10 plays at the speed of T_s = 0.1 s")
+    p.add_argument("--compare", action="store_true", help="SSA (left) and SEA (right) side by side")
+    p.add_argument("--duration", type=float, help="seconds of simulation (default: the scenario's)")
+    p.add_argument("--out", default="out/video.mp4", help="the MP4 file")
+    p.add_argument("--still", help="also save the middle frame as this PNG")
+    p = add(
+        "plot", "Plot distance, speed, margin and prediction error of an episode log.", cmd_plot
+    )
+    p.add_argument("log", help="an episode log (.npz) written by run or reproduce")
+    p.add_argument("--out", help="output folder (default: the log's folder)")
     p = add(
         "reproduce", "Reproduce the paper's Figs. 3, 5, 6, 7 and write metrics.json.", cmd_reproduce
     )
@@ -194,7 +334,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except (SeaMujocoError, ValueError, FileNotFoundError) as exc:
+    except (SeaMujocoError, ValueError, FileNotFoundError) as exc:  # RenderError included
         print(f"sea-mujoco {args.command}: error: {exc}", file=sys.stderr)
         return 2
 

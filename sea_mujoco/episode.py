@@ -254,7 +254,8 @@ def run_episode(
 
     Every control step: humans move (their sources write the plant), the
     robot senses, the belief learns, the safe set and the QP give u, u is
-    applied. `on_step(k, plant, step)` is called after each step (for videos).
+    applied. `on_step(k, plant, step)` is called once u is decided and before
+    the plant advances, so the plant's state matches row k of the log.
 
     Args:
         start: robot pose [x, y, theta]; goal: [G_x, G_y].
@@ -284,10 +285,10 @@ def run_episode(
         t0 = time.perf_counter()
         step = ctrl.step(x_r, plant.robot, measured, u_ref)
         rec.add(t, x_r, truth, measured, step, (time.perf_counter() - t0) * 1e6)
-        plant.step(step.u, truth)
-        contacts += int(plant.in_contact().any())
         if on_step is not None:
             on_step(k, plant, step)
+        plant.step(step.u, truth)
+        contacts += int(plant.in_contact().any())
     return rec.log(algorithm, seed=seed, goal=list(goal), contacts=contacts)
 
 

@@ -14,6 +14,7 @@ import numpy as np  # noqa: E402
 from sea_mujoco.config import Config  # noqa: E402
 from sea_mujoco.episode import EpisodeLog  # noqa: E402
 from sea_mujoco.fig3 import Fig3Result  # noqa: E402
+from sea_mujoco.safety import gamma_ellipse, ssa_equivalent_radius  # noqa: E402
 
 _COLOURS = {"sea": "tab:blue", "ssa": "tab:orange", "none": "tab:gray"}
 
@@ -70,17 +71,15 @@ def trajectories(logs: Mapping[str, EpisodeLog], cfg: Config, path: str | Path) 
 def uncertainty_radius(log: EpisodeLog, k: int, j: int, cfg: Config) -> float:
     """Radius (m) of the disk drawn for human j at step k.
 
-    SEA: 3 sigma of the predicted position, sqrt of the largest eigenvalue of
-    the 2x2 position block of X(k+1|k), i.e. Gamma(k) of (22) mapped in 2D.
-    SSA: the constant lambda_SSA mapped the same way (lambda = 3 |dphi/dp| sigma / T_s
-    with |dphi/dp| ~ 2 d at d = d_min): lambda_SSA T_s / (2 d_min).
+    SEA: the major semi-axis of Gamma(k) (22) in 2D (`safety.gamma_ellipse`);
+    SSA: the constant equivalent circle (`safety.ssa_equivalent_radius`).
     """
     if log.algorithm == "ssa":
-        return cfg.lambda_ssa * cfg.ts / (2.0 * cfg.d_min)
+        return ssa_equivalent_radius(cfg)
     block = log.X_pred[k, j, :2, :2]
     if not np.all(np.isfinite(block)):
         return float("nan")
-    return float(3.0 * np.sqrt(np.linalg.eigvalsh(block).max()))
+    return float(gamma_ellipse(block)[0][0])
 
 
 def profiles(logs: Mapping[str, EpisodeLog], cfg: Config, path: str | Path) -> Path:

@@ -103,6 +103,29 @@ def worst_case_state(
     return x_pred + 3.0 * Xg / root
 
 
+def gamma_ellipse(X_pos: np.ndarray) -> tuple[np.ndarray, float]:  # noqa: N803
+    """Gamma(k) of (22) mapped in 2D: semi-axes (m) and angle (rad) of the 3-sigma ellipse.
+
+    Args:
+        X_pos: the 2x2 position block of X(k+1|k).
+    Returns:
+        (radii, angle): radii (2,) = 3 sqrt(eigenvalues), major axis first; angle of
+        the major axis from the world x axis.
+    """
+    w, v = np.linalg.eigh(0.5 * (X_pos + X_pos.T))
+    radii = 3.0 * np.sqrt(np.maximum(w[::-1], 0.0))
+    return radii, float(np.arctan2(v[1, 1], v[0, 1]))
+
+
+def ssa_equivalent_radius(cfg: Config) -> float:
+    """Radius (m) of the uncertainty that lambda_SSA stands for, as in Fig. 5b.
+
+    From (29), lambda = 3 |dphi/dp| sigma / T_s with |dphi/dp| ~ 2 d; at d = d_min
+    the 3-sigma radius is lambda_SSA T_s / (2 d_min).
+    """
+    return cfg.lambda_ssa * cfg.ts / (2.0 * cfg.d_min)
+
+
 class SafeSet(NamedTuple):
     """The rows L u <= S of the set of safe control (6), one per human."""
 
