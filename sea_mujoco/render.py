@@ -11,7 +11,9 @@ piped to it, so encoding runs in its own process beside the rendering.
 from __future__ import annotations
 
 import os
+import queue
 import sys
+import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -34,6 +36,8 @@ ACTIVE_RGBA = np.array([0.95, 0.1, 0.1, 0.25], dtype=np.float32)
 GOAL_RGBA = np.array([0.1, 0.9, 0.2, 0.8], dtype=np.float32)
 TRAIL_LENGTH = 150  # steps of trail drawn
 TRAIL_STRIDE = 3  # steps per trail segment
+#: x264 preset: "veryfast" keeps the encoder from taking the CPU the renderer needs.
+PRESET = "veryfast"
 
 
 def make_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
@@ -216,14 +220,36 @@ def write_video(
         pix_fmt_out="yuv420p",
         macro_block_size=1,
         ffmpeg_log_level="error",
+        output_params=["-preset", PRESET],
     )
     writer.send(None)
     show = sys.stderr.isatty() if progress is None else progress
+    # Encode while the next frame renders: a writer thread feeds ffmpeg's pipe.
+    frames_q: queue.Queue = queue.Queue(maxsize=4)
+    failure: list[BaseException] = []
+
+    def feed() -> None:
+        try:
+            while (image := frames_q.get()) is not None:
+                writer.send(image)
+        except BaseException as exc:  # surfaced in the main thread below
+            failure.append(exc)
+            while frames_q.get() is not None:  # drain so the producer never blocks
+                pass
+
+    thread = threading.Thread(target=feed, daemon=True)
+    thread.start()
     try:
         for k in tqdm(range(n_frames), disable=not show, desc=path.name, unit="frame"):
-            writer.send(np.ascontiguousarray(frames(k)))
+            frames_q.put(np.ascontiguousarray(frames(k)))
+            if failure:
+                break
     finally:
+        frames_q.put(None)
+        thread.join()
         writer.close()
+    if failure:
+        raise RenderError(f"encoding {path} failed: {failure[0]}")
     return path
 
 
