@@ -2,7 +2,7 @@
 
 Overlays are extra geoms appended to `renderer.scene` after `update_scene`
 (not paint on the image): each human's Gamma(k) (22) as a translucent ellipse
-(SEA) or the constant SSA-equivalent circle, the d_min disk around the robot
+(SEA) or the constant SSA-equivalent circle, the d_min circle around the robot
 (red while a safety row is active), the trails of robot and humans, and the
 goal. MP4 (H.264) goes through the ffmpeg that imageio-ffmpeg ships; frames are
 piped to it, so encoding runs in its own process beside the rendering.
@@ -31,13 +31,15 @@ from sea_mujoco.safety import gamma_ellipse, ssa_equivalent_radius  # noqa: E402
 ROBOT_RGBA = np.array([0.2, 0.4, 0.9, 0.9], dtype=np.float32)
 HUMAN_RGBA = np.array([0.9, 0.3, 0.2, 0.9], dtype=np.float32)
 GAMMA_RGBA = np.array([0.9, 0.3, 0.2, 0.25], dtype=np.float32)
-SAFE_RGBA = np.array([0.2, 0.8, 0.3, 0.12], dtype=np.float32)
-ACTIVE_RGBA = np.array([0.95, 0.1, 0.1, 0.25], dtype=np.float32)
+SAFE_RGBA = np.array([0.2, 0.8, 0.3, 0.9], dtype=np.float32)
+ACTIVE_RGBA = np.array([0.95, 0.1, 0.1, 0.9], dtype=np.float32)
+RING_SEGMENTS = 48
 GOAL_RGBA = np.array([0.1, 0.9, 0.2, 0.8], dtype=np.float32)
 TRAIL_LENGTH = 150  # steps of trail drawn
 TRAIL_STRIDE = 3  # steps per trail segment
-#: x264 preset: "veryfast" keeps the encoder from taking the CPU the renderer needs.
-PRESET = "veryfast"
+#: x264 preset: "ultrafast" keeps the encoder off the CPU the renderer needs
+#: (video_fps_ratio 0.76-0.81 with "veryfast", 0.9+ with this; files ~2x larger).
+PRESET = "ultrafast"
 
 
 def make_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
@@ -110,14 +112,12 @@ def add_overlays(
     """Append the overlays of step k of `log` to `scene` (see the module docstring)."""
     robot = log.robot[k]
     active = bool(log.active[k].any())
-    # d_min disk around the robot, red while a safety row is active
-    _add_geom(
-        scene,
-        mujoco.mjtGeom.mjGEOM_CYLINDER,
-        [cfg.d_min, 0.005, 0.0],
-        [robot[0], robot[1], 0.01],
-        ACTIVE_RGBA if active else SAFE_RGBA,
-    )
+    # d_min circle around the robot, red while a safety row is active. A ring of
+    # lines: a filled translucent disk this size cost ~15% of the frame rate.
+    ring = np.linspace(0.0, 2.0 * np.pi, RING_SEGMENTS + 1)
+    xy = robot[:2] + cfg.d_min * np.column_stack([np.cos(ring), np.sin(ring)])
+    for a, b in zip(xy[:-1], xy[1:], strict=True):
+        _add_line(scene, [*a, 0.03], [*b, 0.03], ACTIVE_RGBA if active else SAFE_RGBA, 4.0)
     # goal
     _add_geom(scene, mujoco.mjtGeom.mjGEOM_CYLINDER, [0.25, 0.02, 0], [*goal[:2], 0.02], GOAL_RGBA)
     # uncertainty of each human's prediction

@@ -39,6 +39,16 @@ def test_compare_is_two_runs_side_by_side(tmp_path):
     assert not np.array_equal(left, right)  # SSA and SEA draw different uncertainty
 
 
+def _ring(geoms, robot, cfg):
+    """The line segments that start on the d_min circle around the robot."""
+    return [
+        g
+        for g in geoms
+        if g.type == mujoco.mjtGeom.mjGEOM_LINE
+        and abs(np.linalg.norm(g.pos[:2] - robot[:2]) - cfg.d_min) < 1e-4
+    ]
+
+
 def _overlay_geoms(algorithm, k):
     cfg = Config()
     world, log, states, scen = record_run("unicycle", "crossing", algorithm, 0, cfg, duration=25)
@@ -61,9 +71,10 @@ def test_sea_uncertainty_ellipse_has_the_radius_of_gamma(k):
     radii, _ = gamma_ellipse(log.X_pred[k, 0, :2, :2])
     np.testing.assert_allclose(ellipses[0].size[:2], np.maximum(radii, 0.05), rtol=1e-5)
     np.testing.assert_allclose(ellipses[0].pos[:2], log.x_pred[k, 0, :2], atol=1e-6)
-    disks = [g for g in geoms if g.type == mujoco.mjtGeom.mjGEOM_CYLINDER]
-    assert any(abs(g.size[0] - cfg.d_min) < 1e-6 for g in disks)  # the d_min disk
-    assert any(g.type == mujoco.mjtGeom.mjGEOM_LINE for g in geoms)  # trails (k > 0)
+    ring = _ring(geoms, log.robot[k], cfg)
+    assert len(ring) == 48  # the d_min circle
+    lines = [g for g in geoms if g.type == mujoco.mjtGeom.mjGEOM_LINE]
+    assert len(lines) > len(ring)  # and the trails (k > 0)
 
 
 def test_sea_region_shrinks_and_ssa_region_is_constant():
@@ -80,17 +91,15 @@ def test_sea_region_shrinks_and_ssa_region_is_constant():
         assert circle.size[0] == pytest.approx(max(ssa_equivalent_radius(cfg), 0.05))
 
 
-def test_active_constraint_turns_the_d_min_disk_red():
+def test_active_constraint_turns_the_d_min_circle_red():
     cfg, log, _ = _overlay_geoms("ssa", 0)
     k_active = int(np.argmax(log.active[:, 0]))
     assert log.active[k_active, 0]
     _, _, geoms = _overlay_geoms("ssa", k_active)
-    disk = next(
-        g
-        for g in geoms
-        if g.type == mujoco.mjtGeom.mjGEOM_CYLINDER and abs(g.size[0] - cfg.d_min) < 1e-6
-    )
-    assert disk.rgba[0] > 0.9 and disk.rgba[1] < 0.2
+    ring = _ring(geoms, log.robot[k_active], cfg)
+    assert ring and all(g.rgba[0] > 0.9 and g.rgba[1] < 0.2 for g in ring)
+    _, _, calm = _overlay_geoms("ssa", 0)  # far from the human: not active, green
+    assert all(g.rgba[1] > 0.7 for g in _ring(calm, log.robot[0], cfg))
 
 
 def test_unknown_camera_names_the_valid_ones():
