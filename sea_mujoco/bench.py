@@ -136,8 +136,12 @@ def bench_video(cfg: Config, frames: int = 50, repeats: int = 3) -> dict[str, fl
             t0 = time.perf_counter()
             write_video(f"{tmp}/bench.mp4", frame, n, 10.0, (640, 480), progress=False)
             video_fps.append(n / (time.perf_counter() - t0))
-    b, v = float(np.median(bare_fps)), float(np.median(video_fps))
-    return {"bare_render_fps": b, "video_fps": v, "video_fps_ratio": v / b}
+    ratios = np.array(video_fps) / np.array(bare_fps)  # per interleaved pair
+    return {
+        "bare_render_fps": float(np.median(bare_fps)),
+        "video_fps": float(np.median(video_fps)),
+        "video_fps_ratio": float(np.median(ratios)),
+    }
 
 
 def run_benchmarks(
@@ -155,5 +159,5 @@ def run_benchmarks(
     )
     out.update(bench_physics(cfg, episodes))
     if video:
-        out.update(bench_video(cfg, frames=10 if quick else 50, repeats=1 if quick else 3))
+        out.update(bench_video(cfg, frames=10 if quick else 50, repeats=1 if quick else 5))
     return out

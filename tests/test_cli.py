@@ -88,6 +88,10 @@ def test_bench_reports_every_key_with_baselines():
     assert result["qp_vs_daqp_ratio"] == pytest.approx(
         result["qp_solve_us"] / result["daqp_qp_solve_us"]
     )
+    assert result["bare_render_fps"] > 0 and result["video_fps"] > 0
+    assert result["video_fps_ratio"] == pytest.approx(
+        result["video_fps"] / result["bare_render_fps"]
+    )
 
 
 def test_suite_list_and_run(tmp_path, capsys):
