@@ -89,32 +89,10 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def _scenario_run(args: argparse.Namespace, algorithm: str):
     """One MuJoCo run of args.scenario for args.robot; returns (log, cfg)."""
-    from sea_mujoco.episode import run_episode
-    from sea_mujoco.scenarios import SCENARIOS
-    from sea_mujoco.world import World
+    from sea_mujoco.episode import run_scenario
 
     cfg = load_config(args.config)
-    if args.scenario not in SCENARIOS:
-        raise SeaMujocoError(
-            f"unknown scenario {args.scenario!r}; valid ones are {sorted(SCENARIOS)}"
-        )
-    import numpy as np
-
-    scen = SCENARIOS[args.scenario](np.random.RandomState(args.seed))
-    world = World(args.robot, len(scen.humans), cfg, seed=args.seed)
-    steps = int(round(scen.time_limit / cfg.ts))
-    log = run_episode(
-        world,
-        cfg,
-        algorithm,
-        scen.humans,
-        scen.human_goals,
-        scen.start,
-        scen.goal,
-        steps,
-        args.seed,
-    )
-    log.meta.update(robot=args.robot, scenario=args.scenario)
+    _, log, _ = run_scenario(args.robot, args.scenario, algorithm, args.seed, cfg)
     return log, cfg
 
 

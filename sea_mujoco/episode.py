@@ -307,3 +307,45 @@ def run_numeric(
     log = run_episode(plant, cfg, algorithm, humans, human_goals, steps=steps, seed=seed)
     log.meta["world"] = "numeric"
     return log
+
+
+def run_scenario(
+    robot: str,
+    scenario: str,
+    algorithm: str,
+    seed: int,
+    cfg: Config,
+    duration: float | None = None,
+    on_step=None,
+):
+    """A scenario of `sea_mujoco.scenarios`, drawn from `seed`, run in the MuJoCo world.
+
+    Returns:
+        (world, log, scenario). The run lasts the scenario's time limit, or
+        `duration` seconds when shorter.
+    Raises:
+        ConfigError: an unknown scenario, listing the valid ones.
+    """
+    from sea_mujoco.errors import ConfigError
+    from sea_mujoco.scenarios import SCENARIOS
+    from sea_mujoco.world import World
+
+    if scenario not in SCENARIOS:
+        raise ConfigError(f"unknown scenario {scenario!r}; valid ones are {sorted(SCENARIOS)}")
+    scen = SCENARIOS[scenario](np.random.RandomState(seed))
+    world = World(robot, len(scen.humans), cfg, seed=seed)
+    seconds = scen.time_limit if duration is None else min(duration, scen.time_limit)
+    log = run_episode(
+        world,
+        cfg,
+        algorithm,
+        scen.humans,
+        scen.human_goals,
+        start=scen.start,
+        goal=scen.goal,
+        steps=max(1, int(round(seconds / cfg.ts))),
+        seed=seed,
+        on_step=on_step,
+    )
+    log.meta.update(robot=robot, scenario=scenario)
+    return world, log, scen

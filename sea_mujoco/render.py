@@ -254,29 +254,15 @@ def write_video(
 
 
 def record_run(robot: str, scenario: str, algorithm: str, seed: int, cfg: Config, duration=None):
-    """Run `scenario` (drawn from `seed`) in MuJoCo; returns (world, log, states, scenario)."""
-    from sea_mujoco.episode import run_episode
-    from sea_mujoco.scenarios import SCENARIOS
-    from sea_mujoco.world import World
+    """`episode.run_scenario` with the physics state of every step recorded.
 
-    if scenario not in SCENARIOS:
-        raise RenderError(f"unknown scenario {scenario!r}; valid ones are {sorted(SCENARIOS)}")
-    scen = SCENARIOS[scenario](np.random.RandomState(seed))
-    world = World(robot, len(scen.humans), cfg, seed=seed)
-    seconds = scen.time_limit if duration is None else min(duration, scen.time_limit)
+    Returns:
+        (world, log, states, scenario).
+    """
+    from sea_mujoco.episode import run_scenario
+
     recorder = StateRecorder()
-    log = run_episode(
-        world,
-        cfg,
-        algorithm,
-        scen.humans,
-        scen.human_goals,
-        start=scen.start,
-        goal=scen.goal,
-        steps=max(1, int(round(seconds / cfg.ts))),
-        seed=seed,
-        on_step=recorder,
-    )
+    world, log, scen = run_scenario(robot, scenario, algorithm, seed, cfg, duration, recorder)
     return world, log, recorder.states, scen
 
 

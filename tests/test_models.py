@@ -5,6 +5,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from checks import assert_every_element_named
 
 from sea_mujoco.robots import MODELS_DIR
 
@@ -33,17 +34,7 @@ def test_scene_steps_one_second_with_noisy_controls_without_warnings(path: Path)
 @pytest.mark.parametrize("path", SCENES, ids=lambda p: f"{p.parent.name}/{p.name}")
 def test_every_element_is_named_and_visual_is_split_from_collision(path: Path):
     model = mujoco.MjModel.from_xml_path(str(path))
-    for kind, count in [
-        (mujoco.mjtObj.mjOBJ_BODY, model.nbody),
-        (mujoco.mjtObj.mjOBJ_GEOM, model.ngeom),
-        (mujoco.mjtObj.mjOBJ_JOINT, model.njnt),
-        (mujoco.mjtObj.mjOBJ_ACTUATOR, model.nu),
-        (mujoco.mjtObj.mjOBJ_SENSOR, model.nsensor),
-        (mujoco.mjtObj.mjOBJ_SITE, model.nsite),
-        (mujoco.mjtObj.mjOBJ_CAMERA, model.ncam),
-    ]:
-        for i in range(count):
-            assert mujoco.mj_id2name(model, kind, i), f"unnamed {kind.name} {i}"
+    assert_every_element_named(model)
     for i in range(model.ngeom):
         name = model.geom(i).name
         if name.endswith("_visual"):

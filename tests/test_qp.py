@@ -7,20 +7,19 @@ from qpsolvers import solve_qp
 from sea_mujoco.qp import INFEASIBLE, SOLVED, SafeSetQP
 
 
+def _random_spd(rng):
+    A = rng.normal(size=(2, 2))
+    return A @ A.T + 0.1 * np.eye(2)
+
+
 def _random_feasible(rng):
     k = int(rng.integers(1, 11))
-    A = rng.normal(size=(2, 2))
-    Q = A @ A.T + 0.1 * np.eye(2)
+    Q = _random_spd(rng)
     lb, ub = -rng.uniform(0.1, 3.0, 2), rng.uniform(0.1, 3.0, 2)
     u_ref = rng.normal(scale=3.0, size=2)
     L = rng.normal(size=(k, 2))
     S = L @ rng.uniform(lb, ub) + rng.exponential(0.5, k)  # a point of the box is feasible
     return Q, u_ref, L, S, lb, ub
-
-
-def _random_spd(rng):
-    A = rng.normal(size=(2, 2))
-    return A @ A.T + 0.1 * np.eye(2)
 
 
 def test_agrees_with_daqp_on_10000_random_feasible_problems():
@@ -77,12 +76,8 @@ def test_eq17_closed_form_for_one_row_without_bounds():
 def test_infeasible_rows_get_the_least_violation_answer_flagged():
     rng = np.random.default_rng(11)
     for _ in range(200):
-        k = int(rng.integers(1, 11))
-        A = rng.normal(size=(2, 2))
-        Q = A @ A.T + 0.1 * np.eye(2)
-        lb, ub = -rng.uniform(0.1, 3, 2), rng.uniform(0.1, 3, 2)
-        u_ref = rng.normal(scale=3, size=2)
-        L = rng.normal(size=(k, 2))
+        Q, u_ref, L, _, lb, ub = _random_feasible(rng)
+        k = L.shape[0]
         S = 2 * rng.normal(size=k)
         S[0] = np.sum(np.minimum(L[0] * lb, L[0] * ub)) - rng.uniform(0.1, 1.0)  # beyond the box
         qp = SafeSetQP(Q, lb, ub, k)

@@ -1,8 +1,8 @@
 """A battery over every registered (domain, task), like dm_control's suite_test."""
 
-import mujoco
 import numpy as np
 import pytest
+from checks import assert_every_element_named
 from dm_env import StepType
 
 from sea_mujoco import suite
@@ -77,16 +77,7 @@ def test_initial_state_is_randomized(domain, task):
 @pytest.mark.parametrize(("domain", "task"), ALL)
 def test_every_model_element_is_named(domain, task):
     model = _env(domain, task).physics.model.ptr
-    for kind, count in [
-        (mujoco.mjtObj.mjOBJ_BODY, model.nbody),
-        (mujoco.mjtObj.mjOBJ_GEOM, model.ngeom),
-        (mujoco.mjtObj.mjOBJ_JOINT, model.njnt),
-        (mujoco.mjtObj.mjOBJ_ACTUATOR, model.nu),
-        (mujoco.mjtObj.mjOBJ_SENSOR, model.nsensor),
-        (mujoco.mjtObj.mjOBJ_CAMERA, model.ncam),
-    ]:
-        for i in range(count):
-            assert mujoco.mj_id2name(model, kind, i), f"unnamed {kind.name} {i}"
+    assert_every_element_named(model)
 
 
 @pytest.mark.parametrize(("domain", "task"), ALL)
