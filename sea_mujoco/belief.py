@@ -161,10 +161,10 @@ class HumanBelief:
         lam = self.forgetting
         Fphi = self.F @ phi
         F = (self.F - np.outer(Fphi, Fphi) / (lam + phi @ Fphi)) / lam  # (15)
-        trace = np.trace(F)
+        trace = F.trace()
         if trace > self.gain_max_trace:
             F *= self.gain_max_trace / trace
-        self.F = 0.5 * (F + F.T)
+        self.F = F  # symmetric: every term of (15) is, elementwise
         g = self.F @ phi  # F(k+1) phi(k): the gain of row i of C
         step = np.outer(error, g)
         self.C = self.C + step  # (37), equivalently (14)

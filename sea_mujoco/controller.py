@@ -121,9 +121,9 @@ class SafetyController:
         x_r = np.asarray(x_r, dtype=float)
         u_ref = np.asarray(u_ref, dtype=float)
         y_h = np.asarray(y_h, dtype=float)
-        if x_r.shape != (4,) or not np.all(np.isfinite(x_r)):
+        if x_r.shape != (4,) or not np.isfinite(x_r.sum()):
             raise MeasurementError(f"robot state must be 4 finite numbers, got {x_r}")
-        if u_ref.shape != (2,) or not np.all(np.isfinite(u_ref)):
+        if u_ref.shape != (2,) or not np.isfinite(u_ref.sum()):
             raise MeasurementError(f"u_ref must be 2 finite numbers, got {u_ref}")
         if y_h.shape != (self.n_humans, 4):
             raise MeasurementError(f"y_h must have shape ({self.n_humans}, 4), got {y_h.shape}")
@@ -131,11 +131,15 @@ class SafetyController:
         x_post, x_pred = np.empty((K, 4)), np.empty((K, 4))
         X_pred, error = np.empty((K, 4, 4)), np.empty((K, 4))
         accepted = np.empty(K, dtype=bool)
+        u_cl = np.empty(6)  # u_H^cl = [x_R, G_H] (10)
+        u_cl[:4] = x_r
+        seen = np.isfinite(y_h.sum(axis=1))
         for j in range(K):
-            self._unseen[j] = 0 if np.isfinite(y_h[j].sum()) else self._unseen[j] + 1
+            self._unseen[j] = 0 if seen[j] else self._unseen[j] + 1
             if self._unseen[j] > self._forget_steps:  # unseen too long: forget the human
                 self.beliefs[j] = self._new_belief()
-            b = self.beliefs[j].update(y_h[j], np.concatenate([x_r, self.human_goals[j]]))
+            u_cl[4:] = self.human_goals[j]
+            b = self.beliefs[j].update(y_h[j], u_cl)
             x_post[j], x_pred[j], X_pred[j] = b.posterior, b.prediction.mean, b.prediction.cov
             error[j], accepted[j] = b.error, b.accepted
         if self.algorithm == "none":

@@ -79,12 +79,16 @@ def is_feasible_2d(
     candidate vertices is in it: the box corners, each row's line cut with the
     box edges, and the pairwise crossings of the rows' lines.
     """
+    if L.shape[0] == 1:  # one row: its minimum over the box, in floats
+        a, b, s = float(L[0, 0]), float(L[0, 1]), float(S[0])
+        low = min(a * lb[0], a * ub[0]) + min(b * lb[1], b * ub[1])
+        return low <= s + tol * (1.0 + abs(s))
     scale = S + tol * (1.0 + np.abs(S))
     corners = np.array([[lb[0], lb[1]], [lb[0], ub[1]], [ub[0], lb[1]], [ub[0], ub[1]]])
     at_corners = corners @ L.T <= scale
     if not at_corners.any(axis=0).all():  # some row excludes the whole box
         return False
-    if L.shape[0] == 1 or at_corners.all(axis=1).any():  # one row, or a corner satisfies all
+    if at_corners.all(axis=1).any():  # a corner satisfies every row
         return True
     cand = [corners]
     a, b = L[:, 0], L[:, 1]
@@ -199,9 +203,10 @@ class SafeSetQP:
                 f"expected u_ref {(n,)}, L {(k, n)}, S {(k,)}; "
                 f"got {u_ref.shape}, {L.shape}, {S.shape}"
             )
-        for name, a in (("u_ref", u_ref), ("L", L), ("S", S)):
-            if not np.isfinite(a.sum()):
-                raise ValueError(f"{name} must be finite, got {a}")
+        if not np.isfinite(u_ref.sum() + L.sum() + S.sum()):  # one check; name the culprit
+            for name, a in (("u_ref", u_ref), ("L", L), ("S", S)):
+                if not np.all(np.isfinite(a)):
+                    raise ValueError(f"{name} must be finite, got {a}")
         g = -self.Q @ u_ref
         if n == 2 and not is_feasible_2d(L, S, self.u_min, self.u_max):
             return self._least_violation(g, L, S)

@@ -84,8 +84,8 @@ def sea_margin(grad_h: np.ndarray, X_pred: np.ndarray, cfg: Config) -> np.ndarra
     Returns:
         Margins in m^2/s, shape (K,).
     """
-    quad = ((X_pred @ grad_h[:, :, None])[:, :, 0] * grad_h).sum(axis=1)
-    return 3.0 / cfg.ts * np.sqrt(np.maximum(quad, 0.0)) + cfg.lambda_o
+    quad = (grad_h[:, None, :] @ X_pred @ grad_h[:, :, None]).ravel()
+    return (3.0 / cfg.ts) * np.sqrt(np.maximum(quad, 0.0)) + cfg.lambda_o
 
 
 def worst_case_state(
@@ -162,7 +162,8 @@ def safe_set(
     if algorithm not in ("ssa", "sea"):
         raise ValueError(f"algorithm must be 'ssa' or 'sea', got {algorithm!r}")
     known = np.isfinite(x_post.sum(axis=1) + x_pred.sum(axis=1))
-    if not known.all():  # unknown humans: compute on a far-away stand-in, then mask
+    all_known = bool(known.all())
+    if not all_known:  # unknown humans: compute on a far-away stand-in, then mask
         far = np.array([x_r[0] + 1e6, x_r[1], 0.0, 0.0])
         x_post = np.where(known[:, None], x_post, far)
         x_pred = np.where(known[:, None], x_pred, far)
@@ -176,10 +177,12 @@ def safe_set(
     phi = d_star - d * d - cfg.k_phi * d_dot
     xh_dot = (x_pred - x_post) / cfg.ts  # x_hat_dot of (9), (28)
     S = -cfg.eta_r - lam - (grad_h * xh_dot).sum(axis=1) - grad_r @ f_r  # (9), (28)
-    active = (phi >= 0.0) & known
+    active = phi >= 0.0
+    if not all_known:
+        active &= known
     L = np.where(active[:, None], grad_r @ g_r, 0.0)  # (7)
     S = np.where(active, S, INACTIVE_S)
-    if not known.all():
+    if not all_known:
         phi, lam, d_star = (
             np.where(known, a, nan) for a, nan in ((phi, -np.inf), (lam, np.nan), (d_star, np.nan))
         )
