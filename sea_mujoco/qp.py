@@ -52,14 +52,14 @@ class QPResult(NamedTuple):
         return self.status == SOLVED
 
 
-def _configure(qp: _px.dense.QP, max_iter: int, eps_rel: float = 0.0) -> None:
+def _configure(qp: _px.dense.QP, max_iter: int) -> None:
     s = qp.settings
     s.max_iter = max_iter
     s.eps_abs = 1e-9
-    s.eps_rel = eps_rel
+    s.eps_rel = 0.0
     s.check_duality_gap = True
     s.eps_duality_gap_abs = 1e-9
-    s.eps_duality_gap_rel = max(eps_rel, 1e-10)
+    s.eps_duality_gap_rel = 1e-10
     s.eps_primal_inf = 1e-15
     s.eps_dual_inf = 1e-15
     s.initial_guess = _px.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
@@ -123,19 +123,21 @@ class _Workspace:
         lb: np.ndarray,
         ub: np.ndarray,
         max_iter: int,
-        eps_rel: float = 0.0,
     ):
         self.qp = _px.dense.QP(H.shape[0], 0, n_in, True)
-        _configure(self.qp, max_iter, eps_rel)
+        _configure(self.qp, max_iter)
         self.H, self.lb, self.ub = H, lb, ub
         self.lower = np.full(n_in, -_INF)
         self.initialised = False
 
-    def solve(self, g, C, upper) -> tuple[np.ndarray, object, int]:  # noqa: N803
+    def solve(self, g, C, upper, H=None) -> tuple[np.ndarray, object, int]:  # noqa: N803
+        """Solve with new g, C, upper (and H when given); returns (x, status, iterations)."""
         if self.initialised:
-            self.qp.update(None, g, None, None, C, None, upper, None, None)
+            self.qp.update(H, g, None, None, C, None, upper, None, None)
         else:
-            self.qp.init(self.H, g, None, None, C, self.lower, upper, self.lb, self.ub)
+            self.qp.init(
+                self.H if H is None else H, g, None, None, C, self.lower, upper, self.lb, self.ub
+            )
             self.initialised = True
         self.qp.solve()
         res = self.qp.results
@@ -219,20 +221,28 @@ class SafeSetQP:
         return self._least_violation(g, L, S)
 
     def _least_violation(self, g, L, S) -> QPResult:  # noqa: N803
+        """min 1/2 |u - u_ref|_Q^2 + rho/2 |s|^2 s.t. L u - s <= S, s >= 0, u in the box.
+
+        Solved in the scaled variables s = sigma t, sigma = max(1, |S|_inf), with
+        the objective divided by rho sigma^2: the same minimiser, but data of
+        order 1 when the margins are huge (|S| ~ 1e4 took proxsuite 10,000
+        iterations unscaled and 10 scaled).
+        """
         k, n = self.n_rows, self.n
+        sigma = max(1.0, float(np.abs(S).max()))
+        rho = self.slack_weight * float(np.linalg.eigvalsh(self.Q).max())
+        scale = 1.0 / (rho * sigma**2)
+        H = np.eye(n + k)
+        H[:n, :n] = self.Q * scale
         if self._relaxed is None:
-            rho = self.slack_weight * float(np.linalg.eigvalsh(self.Q).max())
-            H = np.zeros((n + k, n + k))
-            H[:n, :n] = self.Q
-            H[n:, n:] = rho * np.eye(k)
             lb = np.concatenate([self.u_min, np.zeros(k)])
             ub = np.concatenate([self.u_max, np.full(k, _INF)])
-            # relative tolerances: the slacks can be of order |S| ~ 1e4 when the
-            # margins are huge, where 1e-9 absolute is out of reach
-            self._relaxed = _Workspace(H, k, lb, ub, max_iter=2000, eps_rel=1e-9)
+            self._relaxed = _Workspace(H, k, lb, ub, max_iter=2000)
         C = self._relaxed_C.copy()
-        C[:, :n] = L
-        z, status, iters = self._relaxed.solve(np.concatenate([g, np.zeros(k)]), C, S)
+        C[:, :n] = L / sigma
+        z, status, iters = self._relaxed.solve(
+            np.concatenate([g * scale, np.zeros(k)]), C, S / sigma, H=H
+        )
         u = z[:n]
         if status != _px.QPSolverOutput.PROXQP_SOLVED or not np.all(np.isfinite(u)):
             # Not reached in the tests: the box corner of least violation.

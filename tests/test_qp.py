@@ -155,3 +155,27 @@ def test_feasibility_check_agrees_with_a_phase_one_lp():
         assert is_feasible_2d(L, S, lb, ub) == (t_star < 0)
         agree += 1
     assert agree > 1900
+
+
+def test_least_violation_with_huge_margins_is_well_scaled():
+    """|S| ~ 1e4 (an unseen human's margin): same answer as quadprog, in few iterations."""
+    rng = np.random.default_rng(21)
+    for _ in range(50):
+        Q, u_ref, L, _, lb, ub = _random_feasible(rng)
+        k = L.shape[0]
+        S = -rng.uniform(1e3, 5e4, k)
+        qp = SafeSetQP(Q, lb, ub, k)
+        res = qp.solve(u_ref, L, S)
+        rho = qp.slack_weight * np.linalg.eigvalsh(Q).max()
+        H = np.block([[Q, np.zeros((2, k))], [np.zeros((k, 2)), rho * np.eye(k)]])
+        ref = solve_qp(
+            H,
+            np.concatenate([-Q @ u_ref, np.zeros(k)]),
+            np.hstack([L, -np.eye(k)]),
+            S,
+            lb=np.concatenate([lb, np.zeros(k)]),
+            ub=np.concatenate([ub, np.full(k, np.inf)]),
+            solver="quadprog",
+        )
+        assert res.status == INFEASIBLE and res.iterations < 200
+        np.testing.assert_allclose(res.u, ref[:2], atol=1e-6)
