@@ -12,6 +12,22 @@ def _random_spd(rng):
     return A @ A.T + 0.1 * np.eye(2)
 
 
+def _slack_reference(qp, Q, u_ref, L, S, lb, ub):  # noqa: N803
+    """The least-violation problem of `qp` (slack per row, weight rho) solved by quadprog."""
+    k = L.shape[0]
+    rho = qp.slack_weight * np.linalg.eigvalsh(Q).max()
+    H = np.block([[Q, np.zeros((2, k))], [np.zeros((k, 2)), rho * np.eye(k)]])
+    return solve_qp(
+        H,
+        np.concatenate([-Q @ u_ref, np.zeros(k)]),
+        np.hstack([L, -np.eye(k)]),
+        S,
+        lb=np.concatenate([lb, np.zeros(k)]),
+        ub=np.concatenate([ub, np.full(k, np.inf)]),
+        solver="quadprog",
+    )
+
+
 def _random_feasible(rng):
     k = int(rng.integers(1, 11))
     Q = _random_spd(rng)
@@ -90,17 +106,7 @@ def test_infeasible_rows_get_the_least_violation_answer_flagged():
         # no point of the box satisfies row 0 better than its best corner
         assert res.violation >= np.sum(np.minimum(L[0] * lb, L[0] * ub)) - S[0] - 1e-9
         # the same slack problem solved by quadprog
-        rho = qp.slack_weight * np.linalg.eigvalsh(Q).max()
-        H = np.block([[Q, np.zeros((2, k))], [np.zeros((k, 2)), rho * np.eye(k)]])
-        ref = solve_qp(
-            H,
-            np.concatenate([-Q @ u_ref, np.zeros(k)]),
-            np.hstack([L, -np.eye(k)]),
-            S,
-            lb=np.concatenate([lb, np.zeros(k)]),
-            ub=np.concatenate([ub, np.full(k, np.inf)]),
-            solver="quadprog",
-        )
+        ref = _slack_reference(qp, Q, u_ref, L, S, lb, ub)
         np.testing.assert_allclose(res.u, ref[:2], atol=1e-6)
 
 
@@ -166,16 +172,6 @@ def test_least_violation_with_huge_margins_is_well_scaled():
         S = -rng.uniform(1e3, 5e4, k)
         qp = SafeSetQP(Q, lb, ub, k)
         res = qp.solve(u_ref, L, S)
-        rho = qp.slack_weight * np.linalg.eigvalsh(Q).max()
-        H = np.block([[Q, np.zeros((2, k))], [np.zeros((k, 2)), rho * np.eye(k)]])
-        ref = solve_qp(
-            H,
-            np.concatenate([-Q @ u_ref, np.zeros(k)]),
-            np.hstack([L, -np.eye(k)]),
-            S,
-            lb=np.concatenate([lb, np.zeros(k)]),
-            ub=np.concatenate([ub, np.full(k, np.inf)]),
-            solver="quadprog",
-        )
+        ref = _slack_reference(qp, Q, u_ref, L, S, lb, ub)
         assert res.status == INFEASIBLE and res.iterations < 200
         np.testing.assert_allclose(res.u, ref[:2], atol=1e-6)
