@@ -21,7 +21,7 @@ from sea_mujoco.config import Config
 from sea_mujoco.controller import ControlStep, SafetyController
 from sea_mujoco.dynamics import unicycle_f, unicycle_g, unicycle_step
 from sea_mujoco.humans import CONTACT_DISTANCE, HumanMotion, paper_human
-from sea_mujoco.sensing import HumanStateRebuilder
+from sea_mujoco.sensing import HumanStateRebuilder, noisy_range_bearing, rebuild_states
 
 #: Start, goal and human goal of the paper's scenario (Sec. VI-C; "(0.5)" is (0, 5)).
 PAPER_START = (-5.0, -5.0, 0.0, np.pi / 2)
@@ -187,9 +187,10 @@ class NumericPlant:
     """The paper's vehicle (42) integrated with RK4, and exact human positions.
 
     It offers the same interface as `world.World`: reset, set_humans,
-    robot_state, measure, step, in_contact. Noise is added per component of
-    each human's position in the robot frame, std `noise` (m), like the
-    MuJoCo sensors.
+    robot_state, measure, step, in_contact. Measurements follow the MuJoCo
+    sensors (`sensing.noisy_range_bearing`): noise of std `noise` (m) per
+    component of each human's position in the robot frame, then the config's
+    range and field of view.
     """
 
     def __init__(self, cfg: Config, n_humans: int, noise: float = 0.01, seed: int = 0) -> None:
@@ -218,14 +219,22 @@ class NumericPlant:
         return self._x.copy()
 
     def measure(self) -> list[tuple[float, float] | None]:
-        """Noisy (d_rel, theta_rel) per human (all in view)."""
+        """Noisy (d_rel, theta_rel) per human, None when out of view."""
         c, s = np.cos(self._x[3]), np.sin(self._x[3])
+        cfg = self.cfg
         out = []
         for h in self._humans:
             dx, dy = h[0] - self._x[0], h[1] - self._x[1]
-            x = c * dx + s * dy + self.rng.normal(0.0, self.noise)
-            y = -s * dx + c * dy + self.rng.normal(0.0, self.noise)
-            out.append((float(np.hypot(x, y)), float(np.arctan2(y, x))))
+            out.append(
+                noisy_range_bearing(
+                    c * dx + s * dy,
+                    -s * dx + c * dy,
+                    self.noise,
+                    self.rng,
+                    cfg.sensor_range,
+                    cfg.sensor_half_fov,
+                )
+            )
         return out
 
     def step(self, u: np.ndarray, humans: np.ndarray) -> None:
@@ -274,13 +283,7 @@ def run_episode(
         x_r = plant.robot_state()
         truth = np.array([h.state(t, x_r[:2]) for h in humans])
         plant.set_humans(truth)
-        readings = plant.measure()
-        measured = np.array(
-            [
-                r.update(x_r, *(m if m else (None, None)))
-                for r, m in zip(rebuild, readings, strict=True)
-            ]
-        )
+        measured = rebuild_states(rebuild, x_r, plant.measure())
         u_ref = baseline_control(x_r, goal, cfg.k_v, cfg.k_theta)
         t0 = time.perf_counter()
         step = ctrl.step(x_r, plant.robot, measured, u_ref)

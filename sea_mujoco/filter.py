@@ -18,7 +18,7 @@ from sea_mujoco.baseline import baseline_control
 from sea_mujoco.config import ALGORITHMS, Config
 from sea_mujoco.controller import UNFILTERED, SafetyController
 from sea_mujoco.errors import ConfigError
-from sea_mujoco.sensing import HumanStateRebuilder
+from sea_mujoco.sensing import HumanStateRebuilder, rebuild_states
 
 
 class SafetyFilter(dm_env.Environment):
@@ -56,14 +56,11 @@ class SafetyFilter(dm_env.Environment):
             return self.reset()
         obs = self._obs
         x_r = obs["robot_state"]
-        measured = np.array(
-            [
-                r.update(x_r, *rb) if seen else r.update(x_r, None, None)
-                for r, rb, seen in zip(
-                    self._rebuild, obs["human_range_bearing"], obs["human_visible"], strict=True
-                )
-            ]
-        )
+        readings = [
+            tuple(rb) if seen else None
+            for rb, seen in zip(obs["human_range_bearing"], obs["human_visible"], strict=True)
+        ]
+        measured = rebuild_states(self._rebuild, x_r, readings)
         t0 = time.perf_counter()
         step = self._ctrl.step(x_r, self.env.task.robot, measured, np.asarray(action, float))
         controller_us = (time.perf_counter() - t0) * 1e6

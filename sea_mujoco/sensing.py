@@ -8,6 +8,9 @@ position by polar-to-world, velocity by differencing positions over T_s.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
+
 import numpy as np
 
 from sea_mujoco.errors import MeasurementError
@@ -29,6 +32,34 @@ def human_position(x_r: np.ndarray, d_rel: float, theta_rel: float) -> np.ndarra
 def in_view(d_rel: float, theta_rel: float, max_range: float, half_fov: float) -> bool:
     """True when a human at (d_rel, theta_rel) is within range and field of view."""
     return bool(d_rel <= max_range and abs(theta_rel) <= half_fov)
+
+
+def noisy_range_bearing(
+    x_local: float, y_local: float, sigma: float, rng, max_range: float, half_fov: float
+) -> tuple[float, float] | None:
+    """(d_rel, theta_rel) of a human at (x_local, y_local) in the robot frame, or None.
+
+    Gaussian noise of std `sigma` (m) is added per component first (`rng` has
+    `.normal`: a Generator or a RandomState); None when out of range or view.
+    """
+    x = x_local + rng.normal(0.0, sigma)
+    y = y_local + rng.normal(0.0, sigma)
+    d, b = math.hypot(x, y), math.atan2(y, x)
+    return (d, b) if in_view(d, b, max_range, half_fov) else None
+
+
+def rebuild_states(
+    rebuilders: Sequence[HumanStateRebuilder],
+    x_r: np.ndarray,
+    readings: Sequence[tuple[float, float] | None],
+) -> np.ndarray:
+    """(K, 4) human states from one reading per human (None: not seen, a NaN row)."""
+    return np.array(
+        [
+            r.update(x_r, *(m if m is not None else (None, None)))
+            for r, m in zip(rebuilders, readings, strict=True)
+        ]
+    )
 
 
 class HumanStateRebuilder:

@@ -20,7 +20,7 @@ import numpy as np
 from sea_mujoco.config import Config
 from sea_mujoco.errors import ConfigError, ModelError
 from sea_mujoco.robots import MODELS_DIR, Robot, robot_class
-from sea_mujoco.sensing import in_view
+from sea_mujoco.sensing import noisy_range_bearing
 
 ARENA_XML = MODELS_DIR / "arena.xml"
 HUMAN_XML = MODELS_DIR / "human" / "human.xml"
@@ -189,12 +189,12 @@ class RangeBearingSensors:
         """(d_rel, theta_rel) or None per human; `rng` has `.normal` (Generator or RandomState)."""
         out: list[tuple[float, float] | None] = []
         s = data.sensordata
+        cfg = self.cfg
         for adr, sigma in zip(self.adr, self.noise, strict=True):
-            x = s[adr] + rng.normal(0.0, sigma)
-            y = s[adr + 1] + rng.normal(0.0, sigma)
-            d, b = math.hypot(x, y), math.atan2(y, x)
-            seen = in_view(d, b, self.cfg.sensor_range, self.cfg.sensor_half_fov)
-            out.append((d, b) if seen else None)
+            reading = noisy_range_bearing(
+                s[adr], s[adr + 1], sigma, rng, cfg.sensor_range, cfg.sensor_half_fov
+            )
+            out.append(reading)
         return out
 
 
