@@ -16,6 +16,8 @@ import numpy as np
 from sea_mujoco.errors import ConfigError
 
 ALGORITHMS = ("sea", "ssa", "none")
+#: Safety indices: the closest-approach index (feasible by design) and the paper's.
+INDICES = ("approach", "paper")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,9 +47,39 @@ class Config:
     # k_theta: heading gain (1/s); 2 turns to the goal within ~1 s.
     k_theta: float = 2.0
 
-    # --- safety index phi = D* - d^2 - k_phi * d_dot (Sec. VI-B) ----------------
-    # d_min: the paper's 3 m.
+    # --- which safety index ------------------------------------------------------
+    # "approach": the closest-approach index (sea_mujoco.approach), whose safe
+    # set is non-empty on the certified envelope; "paper": phi = D* - d^2 -
+    # k_phi d_dot (Sec. VI-B), empty on nearly every active step (issue 8).
+    index: str = "approach"
+    # d_min: the paper's 3 m (both indices).
     d_min: float = 3.0
+
+    # --- the closest-approach index (defaults: `sea-mujoco synthesize --robot
+    # unicycle`, models/unicycle/safety_index.json) -------------------------------
+    # Speed limit |v| <= v_max (m/s), two QP rows; the paper's vehicle has none,
+    # so the paper index ignores it. 2 m/s: the baseline's cruise, a brisk walk.
+    v_max: float = 2.0
+    # l (m): the reference point is l ahead of the base, so the heading rate moves
+    # it sideways and the robot keeps authority at rest.
+    lookahead: float = 0.2
+    # T (s): closest approaches later than T are judged at T.
+    horizon: float = 4.0
+    # tau_0 (s): closest approaches earlier than tau_0 are judged at tau_0, so the
+    # robot's acceleration always enters phi_dot (weight tau_0).
+    tau_min: float = 0.5
+    # eta (m/s): required decrease rate of phi where phi >= 0.
+    approach_eta: float = 0.05
+    # Also ask, when the QP allows it, that a shortfall phi > 0 close by the time
+    # of closest approach (phi_dot <= -eta - phi / tau*); without it SSA kept
+    # phi ~ +0.6 m for 8 s in the paper run (eta alone restores 0.05 m/s).
+    approach_resolve: bool = True
+    # SSA's constant margin (m), and SEA's bound for other uncertainties (m)
+    # added to its 3-sigma margin (27).
+    ssa_margin: float = 0.3
+    sea_margin_o: float = 0.05
+
+    # --- the paper's index phi = D* - d^2 - k_phi * d_dot (Sec. VI-B) -----------
     # k_phi (s): weight of the closing speed; 1 s of look-ahead.
     k_phi: float = 1.0
     # eta_R (m^2/s): required decrease rate of phi when phi >= 0 (Sec. III-A).
@@ -63,8 +95,12 @@ class Config:
     lambda_o: float = 0.1
 
     # --- QP (16) -----------------------------------------------------------------
-    # Q: weight of (u - u_ref); heading rate weighted like acceleration.
-    q: tuple[tuple[float, float], tuple[float, float]] = ((1.0, 0.0), (0.0, 1.0))
+    # Q: weight of (u - u_ref). diag(0.25, 1): changing the heading rate costs 4x
+    # changing the acceleration, so the filter yields by speed first (as walkers
+    # do). With I, SSA on the approach index swerved ahead of the crossing human
+    # in the paper run and did not reach its goal in 300 steps (4 of 4 seeds);
+    # with diag(0.25, 1) it did (4 of 4). The paper preset keeps I.
+    q: tuple[tuple[float, float], tuple[float, float]] = ((0.25, 0.0), (0.0, 1.0))
 
     # --- belief: RLS-PAA with MSEE propagation (13-15, 30-41) -------------------
     # Forgetting factor lambda in (15); the paper's 0.98 (Fig. 3).
@@ -101,6 +137,11 @@ class Config:
     forget_after: float = 2.0
 
     # --- sensing ---------------------------------------------------------------
+    # beta of the human-velocity low-pass (sensing.HumanStateRebuilder); 0 is
+    # the raw difference of positions. 0.7: in the paper run SEA on the
+    # approach index went below d_min on 3 of 4 seeds with 0 and on none with
+    # 0.7 (0.5: SSA on 1 of 4). The paper preset keeps 0.
+    velocity_smoothing: float = 0.7
     # Range (m) and half field of view (rad) of the range-bearing sensor.
     sensor_range: float = 20.0
     sensor_half_fov: float = math.pi
@@ -108,9 +149,22 @@ class Config:
     def __post_init__(self) -> None:
         _positive(self, "ts", "a_max", "omega_max", "k_v", "k_theta", "d_min", "k_phi")
         _positive(self, "w_pos", "w_vel", "gain0", "theta_mse0", "gain_max_trace")
-        _positive(self, "sensor_range", "forget_after")
+        _positive(self, "sensor_range", "forget_after", "v_max", "horizon", "tau_min")
+        if self.tau_min > self.horizon:
+            raise ConfigError(f"tau_min must be <= horizon, got {self.tau_min} > {self.horizon}")
+        if not isinstance(self.approach_resolve, bool):
+            raise ConfigError(
+                f"approach_resolve must be true or false, got {self.approach_resolve!r}"
+            )
+        _nonnegative(self, "lookahead", "approach_eta", "ssa_margin", "sea_margin_o")
+        if self.index not in INDICES:
+            raise ConfigError(f"index must be one of {INDICES}, got {self.index!r}")
         _nonnegative(self, "eta_r", "lambda_ssa", "lambda_o", "dtheta")
         _open_interval(self, "forgetting", 0.0, 1.0)
+        if not 0.0 <= _value(self, "velocity_smoothing") < 1.0:
+            raise ConfigError(
+                f"velocity_smoothing must be in [0, 1), got {self.velocity_smoothing!r}"
+            )
         if not 0.0 <= _value(self, "dtheta_tracking") < 1.0:
             raise ConfigError(f"dtheta_tracking must be in [0, 1), got {self.dtheta_tracking!r}")
         _open_interval(self, "sensor_half_fov", 0.0, math.pi, upper_closed=True)
@@ -140,6 +194,16 @@ class Config:
     def u_max(self) -> np.ndarray:
         """Upper saturation bound of u = [v_dot, theta_dot]."""
         return np.array([self.a_max, self.omega_max])
+
+    @classmethod
+    def paper(cls, **changes: Any) -> Config:
+        """The paper's set-up: its index (6-9, 45), Q = I, raw velocities, no speed limit.
+
+        These are the defaults of the first round, under which the paper's
+        claims are tested (tests/test_paper.py); `changes` override fields.
+        """
+        values = dict(index="paper", q=((1.0, 0.0), (0.0, 1.0)), velocity_smoothing=0.0)
+        return cls(**{**values, **changes})
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> Config:

@@ -14,7 +14,7 @@ import numpy as np
 from sea_mujoco.belief import HumanBelief
 from sea_mujoco.config import ALGORITHMS, Config
 from sea_mujoco.errors import ConfigError, MeasurementError
-from sea_mujoco.qp import SOLVED, QPResult, SafeSetQP
+from sea_mujoco.qp import SOLVED, QPResult, SafeSetQP, is_feasible_2d
 from sea_mujoco.safety import SafeSet, safe_set
 
 #: QP status reported when no filter runs (algorithm "none").
@@ -22,11 +22,14 @@ UNFILTERED = "unfiltered"
 
 
 class ControlAffine(Protocol):
-    """What the controller needs of a robot: x_dot = f(x) + g(x) u (2)."""
+    """What the controller needs of a robot: x_dot = f(x) + g(x) u (2), and its
+    reference point (see `dynamics.unicycle_reference`) for the approach index."""
 
     def f(self, x: np.ndarray) -> np.ndarray: ...
 
     def g(self, x: np.ndarray) -> np.ndarray: ...
+
+    def reference(self, x: np.ndarray, lookahead: float) -> tuple[np.ndarray, ...]: ...
 
 
 class ControlStep(NamedTuple):
@@ -35,7 +38,8 @@ class ControlStep(NamedTuple):
     u: np.ndarray  # safe control [v_dot, theta_dot], (2,)
     u_ref: np.ndarray  # reference control, (2,)
     status: str  # qp.SOLVED, qp.INFEASIBLE or UNFILTERED
-    violation: float  # max safety-row violation of u (0 when feasible)
+    violation: float  # max row violation of u (0 when feasible)
+    intervention: float  # |u - clip(u_ref)|: the filter's own change (saturation excluded)
     safe_set: SafeSet | None  # rows L u <= S (None for "none")
     x_post: np.ndarray  # x_hat_j(k|k), (K, 4)
     x_pred: np.ndarray  # x_hat_j(k+1|k), (K, 4)
@@ -81,7 +85,9 @@ class SafetyController:
             raise ConfigError(f"human_goals must have shape ({n_humans}, 2), got {goals.shape}")
         self.cfg, self.algorithm, self.n_humans = cfg, algorithm, int(n_humans)
         self.human_goals = goals
-        self.qp = SafeSetQP(cfg.Q, cfg.u_min, cfg.u_max, self.n_humans)
+        # The approach index adds the speed limit |v| <= v_max as two rows.
+        self._speed_rows = 2 if cfg.index == "approach" else 0
+        self.qp = SafeSetQP(cfg.Q, cfg.u_min, cfg.u_max, self.n_humans + self._speed_rows)
         self.reset()
 
     def reset(self) -> None:
@@ -142,20 +148,29 @@ class SafetyController:
             b = self.beliefs[j].update(y_h[j], u_cl)
             x_post[j], x_pred[j], X_pred[j] = b.posterior, b.prediction.mean, b.prediction.cov
             error[j], accepted[j] = b.error, b.accepted
+        u_box = np.clip(u_ref, self.cfg.u_min, self.cfg.u_max)
         if self.algorithm == "none":
-            u = np.clip(u_ref, self.cfg.u_min, self.cfg.u_max)
             return ControlStep(
-                u, u_ref, UNFILTERED, 0.0, None, x_post, x_pred, X_pred, error, accepted
+                u_box, u_ref, UNFILTERED, 0.0, 0.0, None, x_post, x_pred, X_pred, error, accepted
             )
-        rows = safe_set(
-            x_r, robot.f(x_r), robot.g(x_r), x_post, x_pred, X_pred, self.cfg, self.algorithm
-        )
-        result: QPResult = self.qp.solve(u_ref, rows.L, rows.S)
+        rows = safe_set(x_r, robot, x_post, x_pred, X_pred, self.cfg, self.algorithm)
+        L, S = rows.L, rows.S
+        if self._speed_rows:  # v_dot T_s <= v_max - v and -v_dot T_s <= v_max + v
+            v, ts = x_r[2], self.cfg.ts
+            speed = [(self.cfg.v_max - v) / ts, (self.cfg.v_max + v) / ts]
+            L = np.vstack([L, [[1.0, 0.0], [-1.0, 0.0]]])
+            S = np.concatenate([S, speed])
+            if self.cfg.approach_resolve and rows.active.any():
+                S_resolve = np.concatenate([rows.S_resolve, speed])
+                if is_feasible_2d(L, S_resolve, self.cfg.u_min, self.cfg.u_max):
+                    S = S_resolve  # close the shortfall by the closest approach too
+        result: QPResult = self.qp.solve(u_ref, L, S)
         return ControlStep(
             result.u,
             u_ref,
             result.status,
             result.violation,
+            float(np.linalg.norm(result.u - u_box)),
             rows,
             x_post,
             x_pred,

@@ -38,3 +38,31 @@ def unicycle_step(x: np.ndarray, u: np.ndarray, dt: float, substeps: int = 4) ->
         k4 = rhs(x + h * k3)
         x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
     return x
+
+
+def unicycle_reference(
+    x: np.ndarray, lookahead: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The look-ahead reference point of the unicycle and its Jacobians, for N states.
+
+    p_ref = [x, y] + l e_theta is `lookahead` metres ahead of the base; its
+    drift velocity is v_ref = J_p f = v e_theta (the heading rate is an input).
+
+    Args:
+        x: (N, 4) states [x, y, v, theta].
+    Returns:
+        p_ref (N, 2) m, v_ref (N, 2) m/s, J_p = dp_ref/dx (N, 2, 4) and
+        J_v = dv_ref/dx (N, 2, 4).
+    """
+    x = np.atleast_2d(x)
+    c, s, v = np.cos(x[:, 3]), np.sin(x[:, 3]), x[:, 2]
+    N = x.shape[0]
+    p_ref = x[:, :2] + lookahead * np.column_stack([c, s])
+    v_ref = v[:, None] * np.column_stack([c, s])
+    J_p = np.zeros((N, 2, 4))
+    J_p[:, 0, 0] = J_p[:, 1, 1] = 1.0
+    J_p[:, 0, 3], J_p[:, 1, 3] = -lookahead * s, lookahead * c
+    J_v = np.zeros((N, 2, 4))
+    J_v[:, 0, 2], J_v[:, 1, 2] = c, s
+    J_v[:, 0, 3], J_v[:, 1, 3] = -v * s, v * c
+    return p_ref, v_ref, J_p, J_v

@@ -19,8 +19,10 @@ import numpy as np
 from sea_mujoco.baseline import baseline_control
 from sea_mujoco.config import Config
 from sea_mujoco.controller import ControlStep, SafetyController
-from sea_mujoco.dynamics import unicycle_f, unicycle_g, unicycle_step
+from sea_mujoco.dynamics import unicycle_f, unicycle_g, unicycle_reference, unicycle_step
 from sea_mujoco.humans import CONTACT_DISTANCE, HumanMotion, paper_human
+from sea_mujoco.metrics import collision_events, feasibility, goal_reached
+from sea_mujoco.qp import INFEASIBLE
 from sea_mujoco.sensing import HumanStateRebuilder, noisy_range_bearing, rebuild_states
 
 #: Start, goal and human goal of the paper's scenario (Sec. VI-C; "(0.5)" is (0, 5)).
@@ -51,6 +53,9 @@ class EpisodeLog:
     sigma: np.ndarray  # (T, K, 4) sqrt(diag X(k|k-1)) matching `error`
     qp_ok: np.ndarray  # (T,) bool: the QP answer satisfies every row
     violation: np.ndarray  # (T,) max row violation of u
+    feasible: np.ndarray  # (T,) bool: the QP was feasible (a projection, not the fallback)
+    intervention: np.ndarray  # (T,) |u - clip(u_ref)|, the filter's own change
+    contact: np.ndarray  # (T, K) bool: robot in contact with human j during step k
     controller_us: np.ndarray  # (T,) wall time of the controller step, microseconds
     algorithm: str = "sea"
     meta: dict[str, Any] = dataclasses.field(default_factory=dict)
@@ -127,10 +132,17 @@ class Recorder:
                 sigma=sigma,
                 qp_ok=step.violation == 0.0,
                 violation=step.violation,
+                feasible=step.status != INFEASIBLE,
+                intervention=step.intervention,
+                contact=np.zeros(K, dtype=bool),
                 controller_us=controller_us,
             )
         )
         self._last_sigma = np.sqrt(np.maximum(np.diagonal(step.X_pred, axis1=1, axis2=2), 0.0))
+
+    def mark_contact(self, contact: np.ndarray) -> None:
+        """Record which humans the robot touched during the last recorded step."""
+        self.rows[-1]["contact"] = np.asarray(contact, dtype=bool)
 
     def log(self, algorithm: str, **meta: Any) -> EpisodeLog:
         """The log of the steps recorded so far."""
@@ -138,8 +150,12 @@ class Recorder:
         return EpisodeLog(**cols, algorithm=algorithm, meta=meta)
 
 
-def metrics(log: EpisodeLog, cfg: Config) -> dict[str, float | int]:
+def metrics(log: EpisodeLog, cfg: Config) -> dict[str, Any]:
     """The paper's comparison figures for one run (keys of DESIGN.md's metrics.json).
+
+    - the safety and feasibility keys of `sea_mujoco.metrics`: active_steps,
+      feasible_fraction, collision_events, at_fault_collision_events,
+      reached_goal, time_to_goal (s or None);
 
     - min_distance (m), collisions (steps with d < CONTACT_DISTANCE),
       d_min_violations (steps with d < d_min);
@@ -162,7 +178,17 @@ def metrics(log: EpisodeLog, cfg: Config) -> dict[str, float | int]:
     accel = np.nonzero(a >= 0.1 * cfg.a_max)[0]
     known = np.isfinite(log.margin)
     margin = np.where(known.any(axis=1), np.where(known, log.margin, -np.inf).max(axis=1), np.nan)
+    active_steps, feasible_fraction = feasibility(log.active, log.feasible)
+    events, at_fault = collision_events(log.contact, log.robot, log.humans)
+    reached, time_to_goal = goal_reached(log.robot, np.asarray(log.meta["goal"]), cfg.ts)
     return {
+        "active_steps": active_steps,
+        "feasible_fraction": feasible_fraction,
+        "collision_events": events,
+        "at_fault_collision_events": at_fault,
+        "reached_goal": reached,
+        "time_to_goal": time_to_goal,
+        "mean_intervention": float(log.intervention.mean()),
         "min_distance": float(closest.min()),
         "collisions": int(np.sum(closest < CONTACT_DISTANCE)),
         "d_min_violations": int(np.sum(closest < cfg.d_min)),
@@ -202,6 +228,7 @@ class NumericPlant:
 
     f = staticmethod(unicycle_f)
     g = staticmethod(unicycle_g)
+    reference = staticmethod(unicycle_reference)
 
     def reset(self, start: Sequence[float], humans: np.ndarray, seed: int | None = None) -> None:
         """Robot at rest at start = [x, y, theta]."""
@@ -272,7 +299,7 @@ def run_episode(
     """
     goals = human_goals if human_goals is not None else [PAPER_HUMAN_GOAL] * len(humans)
     ctrl = SafetyController(cfg, len(humans), algorithm, goals)
-    rebuild = [HumanStateRebuilder(cfg.ts) for _ in humans]
+    rebuild = [HumanStateRebuilder(cfg.ts, cfg.velocity_smoothing) for _ in humans]
     goal = np.asarray(goal, dtype=float)
     xy = np.asarray(start[:2], dtype=float)
     plant.reset(start, np.array([h.state(0.0, xy) for h in humans]), seed=seed)
@@ -291,7 +318,9 @@ def run_episode(
         if on_step is not None:
             on_step(k, plant, step)
         plant.step(step.u, truth)
-        contacts += int(plant.in_contact().any())
+        touching = plant.in_contact()
+        rec.mark_contact(touching)
+        contacts += int(touching.any())
     return rec.log(algorithm, seed=seed, goal=list(goal), contacts=contacts)
 
 

@@ -18,6 +18,8 @@ from sea_mujoco.baseline import baseline_control
 from sea_mujoco.config import ALGORITHMS, Config
 from sea_mujoco.controller import UNFILTERED, SafetyController
 from sea_mujoco.errors import ConfigError
+from sea_mujoco.metrics import GOAL_TOLERANCE, collision_events, feasibility, json_safe
+from sea_mujoco.qp import INFEASIBLE
 from sea_mujoco.sensing import HumanStateRebuilder, rebuild_states
 
 
@@ -29,8 +31,11 @@ class SafetyFilter(dm_env.Environment):
         filter: "sea", "ssa", or "none" (a pass-through, to measure the filter's effect).
         cfg: the controller's config (defaults to the task's).
 
-    After each step, `diagnostics` holds: `margin` (K,) m^2/s, `qp_status`,
-    `slack` (min_j S_j - L_j u; negative means violated), `active` (K,) bool,
+    After each step, `diagnostics` holds: `margin` (K,) (m for the approach
+    index, m^2/s for the paper's), `phi` (K,) per human, `active` (K,) bool,
+    `qp_status`, `feasible` (bool: the QP was a projection; True when no row is
+    active), `violation` (largest row violation of u), `slack` (min_j S_j -
+    L_j u; negative means violated), `intervention` (|u - clip(u_ref)|),
     `distance` (closest true distance, m), `controller_us`, `u_ref`, `u`.
     """
 
@@ -46,7 +51,10 @@ class SafetyFilter(dm_env.Environment):
         ts = self.env.reset()
         task = self.env.task
         self._ctrl = SafetyController(self.cfg, task.n_humans, self.filter, task.human_goals)
-        self._rebuild = [HumanStateRebuilder(self.cfg.ts) for _ in range(task.n_humans)]
+        self._rebuild = [
+            HumanStateRebuilder(self.cfg.ts, self.cfg.velocity_smoothing)
+            for _ in range(task.n_humans)
+        ]
         self._obs = ts.observation
         self.diagnostics = {}
         return ts
@@ -67,10 +75,15 @@ class SafetyFilter(dm_env.Environment):
         ts = self.env.step(step.u)
         self._obs = None if ts.last() else ts.observation
         rows = step.safe_set
+        k = self.env.task.n_humans
         self.diagnostics = {
-            "margin": rows.margin if rows else np.full(self.env.task.n_humans, np.nan),
-            "active": rows.active if rows else np.zeros(self.env.task.n_humans, bool),
+            "margin": rows.margin if rows else np.full(k, np.nan),
+            "phi": rows.phi if rows else np.full(k, np.nan),
+            "active": rows.active if rows else np.zeros(k, bool),
             "qp_status": step.status,
+            "feasible": step.status != INFEASIBLE,
+            "violation": step.violation,
+            "intervention": step.intervention,
             "slack": float(np.min(rows.S - rows.L @ step.u)) if rows else float("inf"),
             "distance": float(self.env.physics.human_distances().min()),
             "controller_us": controller_us if step.status != UNFILTERED else 0.0,
@@ -122,15 +135,17 @@ def random_policy(rng: np.random.Generator, cfg: Config) -> np.ndarray:
 def run_filtered_episode(
     domain: str,
     task: str,
-    filter: str,
+    filter: str,  # noqa: A002
     policy: str,
     seed: int,
-    cfg: Config | None = None,  # noqa: A002
-) -> dict[str, float]:
+    cfg: Config | None = None,
+) -> dict[str, float | int | bool | None]:
     """One episode of `sea_mujoco.suite` with the filter; returns its summary.
 
-    Keys: return, collisions (1 if the episode ended in a collision), min_distance (m),
-    time_to_goal (s, NaN if not reached), mean_qp_us, max_qp_us, steps.
+    Keys: return, collisions (1 if the episode ended in a collision; it ends
+    there), the keys of `sea_mujoco.metrics` (active_steps, feasible_fraction,
+    collision_events, at_fault_collision_events, reached_goal, time_to_goal in s
+    or None, min_distance in m), mean_intervention, mean_qp_us, max_qp_us, steps.
     """
     from sea_mujoco import suite
 
@@ -140,26 +155,43 @@ def run_filtered_episode(
     cfg = env.cfg
     rng = np.random.default_rng(seed)
     ts = env.reset()
-    total, steps, closest, qp = 0.0, 0, np.inf, []
+    total, closest, qp, active, feasible, fix = 0.0, np.inf, [], [], [], []
     obs = ts.observation
     while not ts.last():
+        x_r = obs["robot_state"]
         action = goal_policy(obs, cfg) if policy == "goal" else random_policy(rng, cfg)
         ts = env.step(action)
+        d = env.diagnostics
         total += ts.reward or 0.0
-        steps += 1
-        closest = min(closest, env.diagnostics["distance"])
-        qp.append(env.diagnostics["controller_us"])
+        closest = min(closest, d["distance"])
+        qp.append(d["controller_us"])
+        active.append(bool(d["active"].any()))
+        feasible.append(d["feasible"])
+        fix.append(d["intervention"])
         obs = ts.observation
     collided = bool(obs["collision"][0])
-    from sea_mujoco.tasks.hri import GOAL_TOLERANCE
-
+    physics = env.physics
+    touching = np.zeros((1, env.task.n_humans), dtype=bool)
+    if collided:  # the episode ends at the first contact: one event, judged at its step
+        touching[0] = physics.human_distances() <= physics.human_distances().min() + 1e-9
+    humans = physics.human_xy()[None]
+    events, at_fault = collision_events(touching, x_r[None], humans)
+    active_steps, feasible_fraction = feasibility(np.array(active), np.array(feasible))
     reached = not collided and env.task.goal_distance < GOAL_TOLERANCE
-    return {
-        "return": total,
-        "collisions": int(collided),
-        "min_distance": float(closest),
-        "time_to_goal": steps * cfg.ts if reached else float("nan"),
-        "mean_qp_us": float(np.mean(qp)) if qp else 0.0,
-        "max_qp_us": float(np.max(qp)) if qp else 0.0,
-        "steps": steps,
-    }
+    return json_safe(
+        {
+            "return": total,
+            "collisions": int(collided),
+            "active_steps": active_steps,
+            "feasible_fraction": feasible_fraction,
+            "collision_events": events,
+            "at_fault_collision_events": at_fault,
+            "reached_goal": bool(reached),
+            "time_to_goal": len(qp) * cfg.ts if reached else None,
+            "min_distance": float(closest),
+            "mean_intervention": float(np.mean(fix)) if fix else 0.0,
+            "mean_qp_us": float(np.mean(qp)) if qp else 0.0,
+            "max_qp_us": float(np.max(qp)) if qp else 0.0,
+            "steps": len(qp),
+        }
+    )

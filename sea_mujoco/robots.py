@@ -21,7 +21,7 @@ from typing import ClassVar
 import mujoco
 import numpy as np
 
-from sea_mujoco.dynamics import unicycle_f, unicycle_g
+from sea_mujoco.dynamics import unicycle_f, unicycle_g, unicycle_reference
 from sea_mujoco.errors import ConfigError, ModelError
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
@@ -75,6 +75,8 @@ class Robot(abc.ABC):
     def g(x: np.ndarray) -> np.ndarray:
         """Input matrix of (42)."""
         return unicycle_g(x)
+
+    reference = staticmethod(unicycle_reference)
 
     @abc.abstractmethod
     def set_pose(self, data: mujoco.MjData, x: float, y: float, theta: float) -> None:

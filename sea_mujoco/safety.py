@@ -1,7 +1,17 @@
-"""The safety index and the set of safe control (Sec. III-A, IV-B, VI-B).
+"""The set of safe control (Sec. III-A, IV-B, VI-B) for both safety indices.
 
-Robot state x_R = [R_x, R_y, v_R, theta_R] (42); human state
-x_H = [H_x, H_y, H_x_dot, H_y_dot] (Sec. VI), both in the world frame (m, m/s, rad).
+`safe_set` builds the rows L u <= S of either index, chosen by `Config.index`:
+
+- "approach" (the default): the closest-approach index of `sea_mujoco.approach`,
+  in metres, with distance margins, at the robot's reference point. It is
+  feasible under the robot's bounds on the certified envelope
+  (`sea_mujoco.synthesis`).
+- "paper": the paper's phi = D* - d^2 - k_phi d_dot with margins in m^2/s,
+  kept to reproduce the paper; its safe set is empty on most active steps.
+
+The rest of this module is the paper's index. Robot state
+x_R = [R_x, R_y, v_R, theta_R] (42); human state x_H = [H_x, H_y, H_x_dot, H_y_dot]
+(Sec. VI), both in the world frame (m, m/s, rad).
 The safety index is phi = D* - d^2 - k_phi d_dot with d the robot-human distance.
 Every function here is pure and vectorised over humans: human arrays have a
 leading axis of length K (one row of the safe set per human).
@@ -14,6 +24,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from sea_mujoco.approach import approach_rows
 from sea_mujoco.config import Config
 
 #: Right-hand side of a row that is not active (phi < 0): the row is 0 u <= 1.
@@ -127,17 +138,99 @@ def ssa_equivalent_radius(cfg: Config) -> float:
 
 
 class SafeSet(NamedTuple):
-    """The rows L u <= S of the set of safe control (6), one per human."""
+    """The rows L u <= S of the set of safe control (6), one per human.
+
+    Units depend on the index: "paper" has phi and D* in m^2 and margins in
+    m^2/s; "approach" has phi, D* (= d_min + l + m) and margins in m.
+    """
 
     L: np.ndarray  # (K, 2), (7) and (45)
     S: np.ndarray  # (K,), (8), (9), (28); INACTIVE_S where the row is inactive
-    phi: np.ndarray  # (K,) safety index at x_hat(k|k), m^2
-    margin: np.ndarray  # (K,) lambda_SSA or lambda_SEA(k), m^2/s
-    d_star: np.ndarray  # (K,) D*, m^2
+    phi: np.ndarray  # (K,) safety index at x_hat(k|k); -inf for an unknown human
+    margin: np.ndarray  # (K,) SSA / SEA margin (NaN for an unknown human)
+    d_star: np.ndarray  # (K,) D*, the level phi is measured from
     active: np.ndarray  # (K,) bool: phi >= 0 and the human is known
+    # (K,) approach index only: S tightened so that phi closes by the closest approach
+    S_resolve: np.ndarray | None = None
 
 
 def safe_set(
+    x_r: np.ndarray,
+    robot,
+    x_post: np.ndarray,
+    x_pred: np.ndarray,
+    X_pred: np.ndarray,  # noqa: N803
+    cfg: Config,
+    algorithm: str,
+) -> SafeSet:
+    """The rows L u <= S of every human for the index `cfg.index`.
+
+    Args:
+        x_r: robot state (4,); robot: gives f(x), g(x) and, for the approach
+            index, reference(x, lookahead) (see `dynamics.unicycle_reference`).
+        x_post, x_pred, X_pred, algorithm: as in `paper_safe_set`.
+    """
+    if algorithm not in ("ssa", "sea"):
+        raise ValueError(f"algorithm must be 'ssa' or 'sea', got {algorithm!r}")
+    f_r, g_r = robot.f(x_r), robot.g(x_r)
+    if cfg.index == "paper":
+        return paper_safe_set(x_r, f_r, g_r, x_post, x_pred, X_pred, cfg, algorithm)
+    known, x_post, x_pred, X_pred = _stand_in_unknown(x_r, x_post, x_pred, X_pred)
+    K = x_post.shape[0]
+    p_ref, v_ref, J_p, J_v = robot.reference(x_r[None], cfg.lookahead)
+    tile = (K, 1, 1)
+    args = (
+        np.repeat(p_ref, K, axis=0),
+        np.repeat(v_ref, K, axis=0),
+        np.tile(J_p, tile),
+        np.tile(J_v, tile),
+        np.tile(f_r, (K, 1)),
+        np.tile(g_r, tile),
+        x_post,
+        (x_pred - x_post) / cfg.ts,  # x_hat_dot of (9), (28)
+    )
+    sea = algorithm == "sea"
+    rows = approach_rows(
+        *args,
+        cfg.sea_margin_o if sea else cfg.ssa_margin,
+        cfg.d_min,
+        cfg.lookahead,
+        cfg.horizon,
+        cfg.tau_min,
+        cfg.approach_eta,
+        X_pred if sea else None,  # (27) in metres, on the gradient of the index
+    )
+    d_star = cfg.d_min + cfg.lookahead + rows.margin
+    out = _finish(rows.L, rows.S, rows.phi, rows.margin, d_star, known)
+    S_resolve = np.where(out.active, rows.S_resolve, INACTIVE_S)
+    return out._replace(S_resolve=S_resolve)
+
+
+def _stand_in_unknown(x_r, x_post, x_pred, X_pred):  # noqa: N803
+    """Unknown humans (a NaN row) are replaced by a far-away stand-in, masked later."""
+    known = np.isfinite(x_post.sum(axis=1) + x_pred.sum(axis=1))
+    if not known.all():
+        far = np.array([x_r[0] + 1e6, x_r[1], 0.0, 0.0])
+        x_post = np.where(known[:, None], x_post, far)
+        x_pred = np.where(known[:, None], x_pred, far)
+        X_pred = np.where(known[:, None, None], X_pred, 0.0)
+    return known, x_post, x_pred, X_pred
+
+
+def _finish(L, S, phi, margin, d_star, known) -> SafeSet:  # noqa: N803
+    """Mask inactive rows (0 u <= INACTIVE_S) and unknown humans."""
+    active = (phi >= 0.0) & known
+    L = np.where(active[:, None], L, 0.0)
+    S = np.where(active, S, INACTIVE_S)
+    if not known.all():
+        phi, margin, d_star = (
+            np.where(known, a, nan)
+            for a, nan in ((phi, -np.inf), (margin, np.nan), (d_star, np.nan))
+        )
+    return SafeSet(L, S, phi, margin, d_star, active)
+
+
+def paper_safe_set(
     x_r: np.ndarray,
     f_r: np.ndarray,
     g_r: np.ndarray,
@@ -147,7 +240,7 @@ def safe_set(
     cfg: Config,
     algorithm: str,
 ) -> SafeSet:
-    """Build L u <= S for every human.
+    """Build L u <= S for every human with the paper's index (6-9, 28-29, 45).
 
     Args:
         x_r: robot state x_R (4,).
@@ -161,13 +254,7 @@ def safe_set(
     """
     if algorithm not in ("ssa", "sea"):
         raise ValueError(f"algorithm must be 'ssa' or 'sea', got {algorithm!r}")
-    known = np.isfinite(x_post.sum(axis=1) + x_pred.sum(axis=1))
-    all_known = bool(known.all())
-    if not all_known:  # unknown humans: compute on a far-away stand-in, then mask
-        far = np.array([x_r[0] + 1e6, x_r[1], 0.0, 0.0])
-        x_post = np.where(known[:, None], x_post, far)
-        x_pred = np.where(known[:, None], x_pred, far)
-        X_pred = np.where(known[:, None, None], X_pred, 0.0)
+    known, x_post, x_pred, X_pred = _stand_in_unknown(x_r, x_post, x_pred, X_pred)
     d, d_dot, grad_r, grad_h = _geometry(x_r, x_post, cfg.k_phi)
     if algorithm == "sea":
         lam = sea_margin(grad_h, X_pred, cfg)
@@ -177,13 +264,4 @@ def safe_set(
     phi = d_star - d * d - cfg.k_phi * d_dot
     xh_dot = (x_pred - x_post) / cfg.ts  # x_hat_dot of (9), (28)
     S = -cfg.eta_r - lam - (grad_h * xh_dot).sum(axis=1) - grad_r @ f_r  # (9), (28)
-    active = phi >= 0.0
-    if not all_known:
-        active &= known
-    L = np.where(active[:, None], grad_r @ g_r, 0.0)  # (7)
-    S = np.where(active, S, INACTIVE_S)
-    if not all_known:
-        phi, lam, d_star = (
-            np.where(known, a, nan) for a, nan in ((phi, -np.inf), (lam, np.nan), (d_star, np.nan))
-        )
-    return SafeSet(L, S, phi, lam, d_star, active)
+    return _finish(grad_r @ g_r, S, phi, lam, d_star, known)  # L of (7)

@@ -65,6 +65,10 @@ def rebuild_states(
 class HumanStateRebuilder:
     """Rebuilds x_H = [H_x, H_y, H_x_dot, H_y_dot] of one human, step by step.
 
+    The velocity is the difference of consecutive positions over T_s, low-passed
+    with weight `smoothing` beta: v <- beta v + (1 - beta) dp / T_s (0: the raw
+    difference). With 0.01 m of position noise the raw difference has ~0.14 m/s
+    of noise, which the closest-approach index multiplies by up to its horizon.
     The velocity needs two consecutive sightings. At a first sighting the
     human is taken as standing (velocity 0): the belief starts at once, with
     its prior MSEE covering that guess, so SEA is cautious from the first
@@ -72,13 +76,16 @@ class HumanStateRebuilder:
     which the belief rejects.
     """
 
-    def __init__(self, ts: float) -> None:
-        self.ts = float(ts)
+    def __init__(self, ts: float, smoothing: float = 0.0) -> None:
+        if not 0.0 <= smoothing < 1.0:
+            raise MeasurementError(f"smoothing must be in [0, 1), got {smoothing!r}")
+        self.ts, self.smoothing = float(ts), float(smoothing)
         self._last: np.ndarray | None = None
+        self._vel: np.ndarray | None = None
 
     def reset(self) -> None:
         """Forget the last sighting."""
-        self._last = None
+        self._last = self._vel = None
 
     def update(self, x_r: np.ndarray, d_rel: float | None, theta_rel: float | None) -> np.ndarray:
         """Take one measurement; return x_H or a row of NaN.
@@ -89,7 +96,7 @@ class HumanStateRebuilder:
             MeasurementError: when d_rel is negative.
         """
         if d_rel is None or theta_rel is None or not np.isfinite(d_rel + theta_rel):
-            self._last = None
+            self.reset()
             return np.full(4, np.nan)
         if d_rel < 0:
             raise MeasurementError(f"d_rel must be >= 0 m, got {d_rel!r}")
@@ -97,4 +104,8 @@ class HumanStateRebuilder:
         last, self._last = self._last, pos
         if last is None:
             return np.concatenate([pos, np.zeros(2)])
-        return np.concatenate([pos, (pos - last) / self.ts])
+        vel = (pos - last) / self.ts
+        if self._vel is not None:
+            vel = self.smoothing * self._vel + (1.0 - self.smoothing) * vel
+        self._vel = vel
+        return np.concatenate([pos, vel])

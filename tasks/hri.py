@@ -20,12 +20,10 @@ from dm_env import specs
 
 from sea_mujoco.config import Config
 from sea_mujoco.humans import CONTACT_DISTANCE
+from sea_mujoco.metrics import GOAL_TOLERANCE  # the episode ends there as a success
 from sea_mujoco.robots import robot_class
 from sea_mujoco.scenarios import N_HUMANS, SCENARIOS
 from sea_mujoco.world import ContactMonitor, MocapHumans, RangeBearingSensors, build_model
-
-#: Distance (m) to the goal at which an episode ends as a success.
-GOAL_TOLERANCE = 0.3
 
 
 class Physics(mujoco.Physics):

@@ -11,9 +11,11 @@ from sea_mujoco.humans import WaypointHuman
 class Unicycle:
     from sea_mujoco.dynamics import unicycle_f as f
     from sea_mujoco.dynamics import unicycle_g as g
+    from sea_mujoco.dynamics import unicycle_reference as reference
 
     f = staticmethod(f)
     g = staticmethod(g)
+    reference = staticmethod(reference)
 
 
 def test_step_rejects_nan_robot_state_and_reference():
@@ -55,7 +57,8 @@ def test_none_is_a_saturated_pass_through():
 
 
 def test_filter_brakes_when_heading_at_a_close_human():
-    cfg = Config()
+    """The paper's index (45): closing at 2 m/s on a still human, the filter brakes."""
+    cfg = Config.paper()
     for algo in ("ssa", "sea"):
         ctrl = SafetyController(cfg, 1, algo)
         x_r = np.array([0.0, 0.0, 2.0, 0.0])  # closing at 2 m/s on a still human
@@ -100,3 +103,28 @@ def test_same_seed_same_run_and_log_roundtrip(tmp_path):
     assert back.algorithm == "sea" and back.meta["seed"] == 3
     with pytest.raises(FileNotFoundError, match="does not exist"):
         EpisodeLog.load(tmp_path / "missing.npz")
+
+
+def test_approach_index_turns_away_from_a_close_human_and_passes_clear():
+    """The same state under the approach index: on a collision course the CPA distance
+    does not depend on the speed (first order), so the filter turns away (the human
+    is 0.1 m to the left: theta_dot < 0), meets its row, and a 4 s rollout from
+    there passes the still human without contact."""
+    from sea_mujoco.dynamics import unicycle_step
+    from sea_mujoco.humans import CONTACT_DISTANCE
+
+    human = np.array([[3.3, 0.1, 0.0, 0.0]])
+    for algo in ("ssa", "sea"):
+        ctrl = SafetyController(Config(), 1, algo)
+        x = np.array([0.0, 0.0, 2.0, 0.0])
+        for _ in range(5):
+            step = ctrl.step(x, Unicycle, human, np.array([1.0, 0.0]))
+        rows = step.safe_set
+        assert rows.active[0] and step.status == "solved"
+        assert step.u[1] < -0.5 and rows.L[0] @ step.u <= rows.S[0] + 1e-9
+        closest = np.inf
+        for _ in range(40):
+            step = ctrl.step(x, Unicycle, human, np.array([1.0, 0.0]))
+            x = unicycle_step(x, step.u, 0.1)
+            closest = min(closest, float(np.hypot(*(x[:2] - human[0, :2]))))
+        assert closest > CONTACT_DISTANCE + 0.5

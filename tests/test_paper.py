@@ -1,4 +1,5 @@
-"""The paper's claims (Sec. VI-C) as tests on the MuJoCo run of its experiment.
+"""The paper's claims (Sec. VI-C) as tests on the MuJoCo run of its experiment,
+under the paper's own index and set-up (`Config.paper()`).
 
 The vehicle starts at (-5, -5) heading north with goal (0, 5); the human walks
 (0, -3) -> (-5, 5) with an overshoot; d_min = 3; 300 control steps. Each claim
@@ -18,7 +19,7 @@ SEEDS = range(10)
 
 @pytest.fixture(scope="module")
 def runs():
-    cfg = Config()
+    cfg = Config.paper()
     world = World("unicycle", 1, cfg)
     out = {}
     for seed in SEEDS:
@@ -70,7 +71,7 @@ def test_a_priori_3_sigma_bound_covers_the_prediction_errors(runs, seed):
 
 def test_sea_on_the_differential_drive_keeps_its_distance():
     """The same controller on wheel contacts: SEA stays above d_min on 3 seeds."""
-    cfg = Config()
+    cfg = Config.paper()
     world = World("diff_drive", 1, cfg)
     for seed in range(3):
         log = run_episode(world, cfg, "sea", [paper_human()], seed=seed)

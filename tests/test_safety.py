@@ -5,8 +5,8 @@ from sea_mujoco.config import Config
 from sea_mujoco.dynamics import unicycle_f, unicycle_g, unicycle_step
 from sea_mujoco.safety import (
     INACTIVE_S,
+    paper_safe_set,
     relative_distance,
-    safe_set,
     safety_gradients,
     safety_index,
     sea_margin,
@@ -67,7 +67,7 @@ def test_a_control_in_the_safe_set_decreases_phi_on_a_simulated_step(algorithm):
         x_r, x_h = _random_states(rng, 3)
         x_pred = x_h + cfg.ts * np.hstack([x_h[:, 2:], rng.normal(0, 0.3, (3, 2))])
         X = np.stack([np.diag(rng.uniform(1e-4, 1e-2, 4)) for _ in range(3)])
-        rows = safe_set(x_r, unicycle_f(x_r), unicycle_g(x_r), x_h, x_pred, X, cfg, algorithm)
+        rows = paper_safe_set(x_r, unicycle_f(x_r), unicycle_g(x_r), x_h, x_pred, X, cfg, algorithm)
         for j in np.nonzero(rows.active)[0]:
             # a control just inside row j; phi_dot by central differences over +-dt
             L, S = rows.L[j], rows.S[j]
@@ -117,7 +117,7 @@ def test_rows_follow_eqs_9_28_and_d_star():
     x_pred = x_h + cfg.ts * np.hstack([x_h[:, 2:], np.zeros((2, 2))])
     X = np.stack([0.01 * np.eye(4)] * 2)
     for algo in ("ssa", "sea"):
-        rows = safe_set(x_r, unicycle_f(x_r), unicycle_g(x_r), x_h, x_pred, X, cfg, algo)
+        rows = paper_safe_set(x_r, unicycle_f(x_r), unicycle_g(x_r), x_h, x_pred, X, cfg, algo)
         grad_r, grad_h = safety_gradients(x_r, x_h, cfg.k_phi)
         lam = sea_margin(grad_h, X, cfg) if algo == "sea" else np.full(2, cfg.lambda_ssa)
         np.testing.assert_allclose(rows.margin, lam)
@@ -139,7 +139,7 @@ def test_unknown_humans_give_inactive_rows():
     cfg = Config()
     x_r = np.zeros(4)
     x_h = np.array([[np.nan] * 4, [3.5, 0.0, 0.0, 0.0]])
-    rows = safe_set(
+    rows = paper_safe_set(
         x_r,
         unicycle_f(x_r),
         unicycle_g(x_r),
@@ -152,7 +152,7 @@ def test_unknown_humans_give_inactive_rows():
     assert not rows.active[0] and rows.S[0] == INACTIVE_S
     assert rows.active[1]
     with pytest.raises(ValueError, match="algorithm"):
-        safe_set(
+        paper_safe_set(
             x_r, unicycle_f(x_r), unicycle_g(x_r), x_h, x_h, np.stack([np.eye(4)] * 2), cfg, "foo"
         )
 

@@ -1,0 +1,84 @@
+"""Feasibility, collisions and goals of every suite cell, and the paper scenario.
+
+Usage: python scripts/feasibility_table.py [--seeds N] [--index approach|paper]
+       [--workers W] [--out FILE.json]
+
+Runs every (domain, task, policy) of `sea_mujoco.suite` under SEA and SSA over
+N seeds (the issue's bars: feasible_fraction >= 0.99 over 20 seeds, 0 collision
+events over 50) and prints a Markdown table: per cell the median and worst
+feasible_fraction, the collision events (at fault), the goals reached and the
+smallest distance. The README's results table comes from this script.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import multiprocessing
+import os
+import time
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np  # noqa: E402
+
+from sea_mujoco import suite  # noqa: E402
+from sea_mujoco.config import Config  # noqa: E402
+from sea_mujoco.filter import run_filtered_episode  # noqa: E402
+
+
+def _one(job):
+    domain, task, policy, algo, seed, index = job
+    cfg = Config() if index == "approach" else Config.paper()
+    return job, run_filtered_episode(domain, task, algo, policy, seed, cfg)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--index", default="approach", choices=("approach", "paper"))
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--domains", default=",".join(sorted(suite.TASKS_BY_DOMAIN)))
+    parser.add_argument("--out", help="also write every episode's row as JSON")
+    args = parser.parse_args()
+    domains = args.domains.split(",")
+    cells = [
+        (d, t, p) for d in domains for t in suite.TASKS_BY_DOMAIN[d] for p in ("goal", "random")
+    ]
+    jobs = [
+        (d, t, p, a, s, args.index)
+        for (d, t, p), a, s in itertools.product(cells, ("sea", "ssa"), range(args.seeds))
+    ]
+    t0 = time.perf_counter()
+    with multiprocessing.Pool(args.workers) as pool:
+        results = pool.map(_one, jobs, chunksize=4)
+    rows = {}
+    for (d, t, p, a, s, _), r in results:
+        rows.setdefault((d, t, p, a), []).append(r)
+    print(f"index={args.index} seeds={args.seeds} ({time.perf_counter() - t0:.0f} s)\n")
+    print(
+        "| domain | task | policy | algo | feasible_fraction median (min) | collision events "
+        "(at fault) | goals | min distance (m) |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    for (d, t, p, a), rs in sorted(rows.items()):
+        ff = np.array([r["feasible_fraction"] for r in rs])
+        ev = sum(r["collision_events"] for r in rs)
+        af = sum(r["at_fault_collision_events"] for r in rs)
+        goals = sum(r["reached_goal"] for r in rs)
+        md = min(r["min_distance"] for r in rs)
+        print(
+            f"| {d} | {t} | {p} | {a} | {np.median(ff):.3f} ({ff.min():.3f}) | {ev} ({af}) "
+            f"| {goals}/{len(rs)} | {md:.2f} |"
+        )
+    if args.out:
+        out = [
+            dict(r, domain=d, task=t, policy=p, algo=a, seed=s) for (d, t, p, a, s, _), r in results
+        ]
+        with open(args.out, "w") as fh:
+            json.dump(out, fh, indent=1)
+
+
+if __name__ == "__main__":
+    main()
