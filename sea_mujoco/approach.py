@@ -49,11 +49,13 @@ W_SOFT = 0.3
 
 
 class Approach(NamedTuple):
-    """Closest approach of N robot-human pairs within the horizon."""
+    """Closest approach of N robot-human pairs, and the gradient of its distance."""
 
     d_c: np.ndarray  # (N,) distance of closest approach, m
     n: np.ndarray  # (N, 2) unit vector from the human to the robot at closest approach
-    tau: np.ndarray  # (N,) time of closest approach, s, in [0, T]
+    tau: np.ndarray  # (N,) time of closest approach, s, >= tau_min
+    grad_r: np.ndarray  # (N, 2) dd_c/dr
+    grad_w: np.ndarray  # (N, 2) dd_c/dw
 
 
 def closest_approach(r: np.ndarray, w: np.ndarray, horizon: float, tau_min: float) -> Approach:
@@ -64,13 +66,14 @@ def closest_approach(r: np.ndarray, w: np.ndarray, horizon: float, tau_min: floa
         w: (N, 2) robot reference velocity minus human velocity, m/s.
         horizon: T, s; tau_min: the earliest time judged, s (0 < tau_min <= T).
     Returns:
-        An `Approach`. Where the approach passes through the human (d_c = 0),
-        n is taken perpendicular to w (to the left), so it stays a unit vector.
+        An `Approach` with the analytic gradient of d_c (envelope theorem:
+        dd_c/dr = n, dd_c/dw = tau* n). Where the approach passes through the
+        human (d_c = 0), n is taken perpendicular to w (to the left).
     """
     ww = np.einsum("ij,ij->i", w, w)
     moving = ww > _STILL
-    tau = np.where(moving, -np.einsum("ij,ij->i", r, w) / np.where(moving, ww, 1.0), 0.0)
-    tau = np.clip(tau, tau_min, horizon)
+    raw = np.where(moving, -np.einsum("ij,ij->i", r, w) / np.where(moving, ww, 1.0), 0.0)
+    tau = np.clip(raw, tau_min, horizon)
     c = r + w * tau[:, None]
     d_c = np.sqrt(np.einsum("ij,ij->i", c, c))
     hit = d_c < 1e-12
@@ -80,10 +83,8 @@ def closest_approach(r: np.ndarray, w: np.ndarray, horizon: float, tau_min: floa
         fallback = np.where((norm > 0)[:, None], left / np.where(norm > 0, norm, 1.0)[:, None], 0.0)
         fallback[norm == 0] = (1.0, 0.0)
         c = np.where(hit[:, None], fallback, c)
-        d_c_safe = np.where(hit, 1.0, d_c)
-    else:
-        d_c_safe = d_c
-    return Approach(d_c, c / d_c_safe[:, None], tau)
+    n = c / np.where(hit, 1.0, d_c)[:, None]
+    return Approach(d_c, n, tau, n, tau[:, None] * n)
 
 
 class ApproachRows(NamedTuple):
@@ -141,15 +142,14 @@ def approach_rows(
     r = p_ref - x_h[:, :2]
     w = v_ref - x_h[:, 2:]
     a = closest_approach(r, w, horizon, tau_min)
-    tn = a.tau[:, None] * a.n
-    grad_h = np.hstack([a.n, tn])
+    grad_h = np.hstack([a.grad_r, a.grad_w])  # dphi/dx_H: r and w fall as p_H, v_H grow
     margin = np.broadcast_to(np.asarray(margin, dtype=float), a.d_c.shape)
     if X_pred is not None:
         ww = np.einsum("ij,ij->i", w, w) + W_SOFT**2
         tau_m = np.clip(-np.einsum("ij,ij->i", r, w) / ww, tau_min, horizon)
         margin = margin + sea_margin_distance(np.hstack([a.n, tau_m[:, None] * a.n]), X_pred)
     phi = d_min + lookahead + margin - a.d_c
-    grad_r = -np.einsum("ki,kij->kj", a.n, J_p) - np.einsum("ki,kij->kj", tn, J_v)
+    grad_r = -np.einsum("ki,kij->kj", a.grad_r, J_p) - np.einsum("ki,kij->kj", a.grad_w, J_v)
     L = np.einsum("kj,kjm->km", grad_r, g)
     S = -eta - np.einsum("kj,kj->k", grad_r, f) - np.einsum("kj,kj->k", grad_h, x_h_dot)
     S_resolve = S - np.maximum(phi, 0.0) / a.tau

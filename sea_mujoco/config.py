@@ -62,9 +62,9 @@ class Config:
     v_max: float = 2.0
     # l (m): the reference point is l ahead of the base, so the heading rate moves
     # it sideways and the robot keeps authority at rest.
-    lookahead: float = 0.2
+    lookahead: float = 0.1
     # T (s): closest approaches later than T are judged at T.
-    horizon: float = 4.0
+    horizon: float = 5.0
     # tau_0 (s): closest approaches earlier than tau_0 are judged at tau_0, so the
     # robot's acceleration always enters phi_dot (weight tau_0).
     tau_min: float = 0.5
@@ -74,6 +74,11 @@ class Config:
     # of closest approach (phi_dot <= -eta - phi / tau*); without it SSA kept
     # phi ~ +0.6 m for 8 s in the paper run (eta alone restores 0.05 m/s).
     approach_resolve: bool = True
+    # Bound (m/s^2) on the human acceleration the rows use (the belief's predicted
+    # velocity change is saturated there): the certified envelope's a_h_max.
+    # Unsaturated, the first steps' unlearnt predictions (2-3 m/s^2) made SEA's
+    # rows infeasible in the crowd.
+    human_accel_max: float = 1.0
     # SSA's constant margin (m), and SEA's bound for other uncertainties (m)
     # added to its 3-sigma margin (27).
     ssa_margin: float = 0.3
@@ -150,6 +155,7 @@ class Config:
         _positive(self, "ts", "a_max", "omega_max", "k_v", "k_theta", "d_min", "k_phi")
         _positive(self, "w_pos", "w_vel", "gain0", "theta_mse0", "gain_max_trace")
         _positive(self, "sensor_range", "forget_after", "v_max", "horizon", "tau_min")
+        _positive(self, "human_accel_max")
         if self.tau_min > self.horizon:
             raise ConfigError(f"tau_min must be <= horizon, got {self.tau_min} > {self.horizon}")
         if not isinstance(self.approach_resolve, bool):

@@ -187,7 +187,7 @@ def safe_set(
         np.tile(f_r, (K, 1)),
         np.tile(g_r, tile),
         x_post,
-        (x_pred - x_post) / cfg.ts,  # x_hat_dot of (9), (28)
+        _rates(x_post, x_pred, cfg),
     )
     sea = algorithm == "sea"
     rows = approach_rows(
@@ -204,6 +204,22 @@ def safe_set(
     out = _finish(rows.L, rows.S, rows.phi, rows.margin, d_star, known)
     S_resolve = np.where(out.active, rows.S_resolve, INACTIVE_S)
     return out._replace(S_resolve=S_resolve)
+
+
+def _rates(x_post: np.ndarray, x_pred: np.ndarray, cfg: Config) -> np.ndarray:
+    """x_hat_dot of (9), (28), its acceleration part saturated at cfg.human_accel_max.
+
+    The belief's predicted velocity change is junk until the RLS has learnt (a
+    few m/s^2 in the first steps), and the approach index weighs it by tau* (up
+    to T seconds); beyond the certified envelope it only makes rows infeasible.
+    """
+    rate = (x_pred - x_post) / cfg.ts
+    acc = rate[:, 2:]
+    norm = np.sqrt((acc * acc).sum(axis=1))
+    over = norm > cfg.human_accel_max
+    if over.any():
+        rate[over, 2:] *= (cfg.human_accel_max / norm[over])[:, None]
+    return rate
 
 
 def _stand_in_unknown(x_r, x_post, x_pred, X_pred):  # noqa: N803

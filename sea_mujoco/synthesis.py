@@ -1,0 +1,373 @@
+"""Safety index synthesis: choose the approach index's parameters and certify them.
+
+The certificate checks, on sampled states of an envelope, the condition of
+Sec. III-A under the robot's bounds: wherever phi >= 0, some u in the box
+(and within the speed limit) gives phi_dot <= -eta. For the approach index
+the rows are linear in u, so the best u is a corner of the box:
+
+    feasible  <=>  min over the corners of L u  <=  S.
+
+The envelope covers the robot's speed and heading, the human's relative
+position, its speed up to `v_h_max` (3 m/s by default: what recorded walkers
+reach) and its acceleration up to `a_h_max`, and margins up to `margin_max`.
+Parts of it have no safe control at all (a human who accelerates harder than
+the robot can, or a fast human closing on a robot at rest that faces the
+wrong way): the certificate reports the feasible fraction per bin of human
+speed and acceleration, so that the envelope says where safety can and cannot
+be promised. Two adversarial families are checked on grids of their own:
+the robot at rest with the human abeam and closing at top speed, and a
+head-on approach with both at top speed.
+
+`synthesize` searches a grid of (lookahead, horizon, tau_min)
+in two stages. The certificate keeps the candidates whose feasible fraction is
+within `tolerance` of the best (the candidates differ by under 1%). The
+certificate alone cannot tell a sound index from one that looks away from a
+close human (a large tau_0 judges the gap 1 s ahead, not now), so the second
+stage runs each kept candidate in closed loop on the physics-free paper
+scenario (`episode.run_numeric`, SSA and SEA, two noise seeds) and keeps those
+that hold d_min there; the fastest to the goal wins, ties going to the least
+active. The robot enters through its vectorised f, g and reference point (see
+`dynamics.unicycle_reference`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sea_mujoco.approach import approach_rows
+from sea_mujoco.config import Config
+from sea_mujoco.humans import CONTACT_DISTANCE
+
+
+@dataclasses.dataclass(frozen=True)
+class Envelope:
+    """The states a certificate covers. Units: m, m/s, m/s^2.
+
+    The robot's speed range is the config's [-v_max, v_max]; every heading and
+    bearing is covered.
+    """
+
+    v_h_max: float = 3.0  # human speed
+    a_h_max: float = 1.0  # human acceleration (the robot's a_max by default)
+    d_max: float = 15.0  # farthest human considered (m); the nearest is in contact
+    margin_max: float = 1.0  # SSA / SEA margin m inside phi (m)
+
+    def __post_init__(self) -> None:
+        for name in ("v_h_max", "a_h_max", "d_max", "margin_max"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and np.isfinite(value) and value >= 0):
+                raise ValueError(f"envelope {name} must be a finite number >= 0, got {value!r}")
+        if self.d_max <= CONTACT_DISTANCE:
+            raise ValueError(f"envelope d_max must be > {CONTACT_DISTANCE} m, got {self.d_max}")
+
+
+@dataclasses.dataclass
+class States:
+    """N sampled states: robot x_R (N, 4), humans x_H (N, 4), their rates (N, 4), margins (N,)."""
+
+    x_r: np.ndarray
+    x_h: np.ndarray
+    x_h_dot: np.ndarray
+    margin: np.ndarray
+
+    def __len__(self) -> int:
+        return self.x_r.shape[0]
+
+
+def _human(d, bearing, speed, heading, accel, accel_dir) -> tuple[np.ndarray, np.ndarray]:
+    d, bearing, speed, heading, accel, accel_dir = np.broadcast_arrays(
+        d, bearing, speed, heading, accel, accel_dir
+    )
+    x_h = np.column_stack(
+        [d * np.cos(bearing), d * np.sin(bearing), speed * np.cos(heading), speed * np.sin(heading)]
+    )
+    rate = np.column_stack(
+        [x_h[:, 2:], accel * np.cos(accel_dir), accel * np.sin(accel_dir)]
+    )  # x_H_dot = [velocity, acceleration]
+    return x_h, rate
+
+
+def sample_states(cfg: Config, envelope: Envelope, n: int, seed: int) -> States:
+    """n states drawn uniformly from the envelope (robot at the origin), seeded.
+
+    Human speed and acceleration are uniform over discs (speed ~ sqrt(U) v_h_max).
+    """
+    rng = np.random.default_rng(seed)
+    x_r = np.zeros((n, 4))
+    x_r[:, 2] = rng.uniform(-cfg.v_max, cfg.v_max, n)
+    x_r[:, 3] = rng.uniform(-np.pi, np.pi, n)
+    x_h, rate = _human(
+        rng.uniform(CONTACT_DISTANCE, envelope.d_max, n),
+        rng.uniform(-np.pi, np.pi, n),
+        envelope.v_h_max * np.sqrt(rng.uniform(0, 1, n)),
+        rng.uniform(-np.pi, np.pi, n),
+        envelope.a_h_max * np.sqrt(rng.uniform(0, 1, n)),
+        rng.uniform(-np.pi, np.pi, n),
+    )
+    return States(x_r, x_h, rate, rng.uniform(0.0, envelope.margin_max, n))
+
+
+def adversarial_states(cfg: Config, envelope: Envelope) -> dict[str, States]:
+    """The stress families, on grids (no acceleration; margin 0.3 m).
+
+    - "abeam_at_rest": v = 0, the human at +-90 deg bearing, 0.6-15 m away,
+      walking straight at the robot at v_h_max, headings of the robot in
+      steps of 15 deg around "abeam";
+    - "head_on_top_speed": v = v_max toward a human at v_h_max walking back,
+      lateral offsets -2..2 m, distances 0.6-15 m.
+    """
+    d = np.linspace(CONTACT_DISTANCE, envelope.d_max, 60)
+    out = {}
+    side, tilt, dist = np.meshgrid([-1.0, 1.0], np.radians(np.arange(-30, 31, 15)), d)
+    side, tilt, dist = side.ravel(), tilt.ravel(), dist.ravel()
+    bearing = side * np.pi / 2 + tilt  # heading 0, human abeam (+- tilt)
+    x_r = np.zeros((dist.size, 4))
+    x_h, rate = _human(dist, bearing, envelope.v_h_max, bearing + np.pi, 0.0, 0.0)
+    out["abeam_at_rest"] = States(x_r, x_h, rate, np.full(dist.size, 0.3))
+    offset, dist = np.meshgrid(np.linspace(-2.0, 2.0, 21), d)
+    offset, dist = offset.ravel(), dist.ravel()
+    x_r = np.zeros((dist.size, 4))
+    x_r[:, 2] = cfg.v_max
+    x_h = np.column_stack(
+        [dist, offset, np.full(dist.size, -envelope.v_h_max), np.zeros(dist.size)]
+    )
+    rate = np.column_stack([x_h[:, 2:], np.zeros((dist.size, 2))])
+    out["head_on_top_speed"] = States(x_r, x_h, rate, np.full(dist.size, 0.3))
+    return out
+
+
+def certify(cfg: Config, states: States, robot) -> tuple[np.ndarray, np.ndarray]:
+    """(active, feasible), each (N,) bool, of the approach index of `cfg` on `states`.
+
+    `robot` gives vectorised f(x) (N, 4), g(x) and reference(x, l). feasible is
+    True where phi < 0 too (nothing to satisfy).
+    """
+    x = states.x_r
+    n = len(states)
+    p_ref, v_ref, J_p, J_v = robot.reference(x, cfg.lookahead)
+    f = robot.f(x)
+    g = np.broadcast_to(robot.g(x), (n, x.shape[1], 2))
+    rows = approach_rows(
+        p_ref,
+        v_ref,
+        J_p,
+        J_v,
+        f,
+        g,
+        states.x_h,
+        states.x_h_dot,
+        states.margin,
+        cfg.d_min,
+        cfg.lookahead,
+        cfg.horizon,
+        cfg.tau_min,
+        cfg.approach_eta,
+    )
+    active = rows.phi >= 0.0
+    v = x[:, 2]
+    a_lo = np.maximum(-cfg.a_max, -(cfg.v_max + v) / cfg.ts)  # the speed-limit rows
+    a_hi = np.minimum(cfg.a_max, (cfg.v_max - v) / cfg.ts)
+    L = rows.L
+    best = np.minimum(L[:, 0] * a_lo, L[:, 0] * a_hi) - np.abs(L[:, 1]) * cfg.omega_max
+    feasible = ~active | (best <= rows.S + 1e-9)
+    return active, feasible
+
+
+def _fraction(active: np.ndarray, feasible: np.ndarray) -> float:
+    return float(feasible[active].mean()) if active.any() else 1.0
+
+
+def breakdown(states: States, active: np.ndarray, feasible: np.ndarray) -> list[dict[str, Any]]:
+    """Feasible fraction of the active states per bin of human speed and acceleration."""
+    speed = np.hypot(states.x_h[:, 2], states.x_h[:, 3])
+    accel = np.hypot(states.x_h_dot[:, 2], states.x_h_dot[:, 3])
+    top_v, top_a = max(speed.max(), 1e-9), max(accel.max(), 1e-9)
+    rows = []
+    for i, j in itertools.product(range(3), range(3)):
+        v_lo, v_hi = top_v * i / 3, top_v * (i + 1) / 3
+        a_lo, a_hi = top_a * j / 3, top_a * (j + 1) / 3
+        sel = active & (speed >= v_lo) & (speed <= v_hi) & (accel >= a_lo) & (accel <= a_hi)
+        rows.append(
+            {
+                "human_speed": [round(v_lo, 3), round(v_hi, 3)],
+                "human_accel": [round(a_lo, 3), round(a_hi, 3)],
+                "active": int(sel.sum()),
+                "feasible_fraction": _fraction(sel, feasible),
+            }
+        )
+    return rows
+
+
+#: The candidates `synthesize` tries.
+GRID = {
+    "lookahead": (0.1, 0.2, 0.3),
+    "horizon": (3.0, 4.0, 5.0),
+    "tau_min": (0.25, 0.5, 1.0),
+}
+
+
+def closed_loop_check(cfg: Config, seeds: tuple[int, ...] = (0, 1)) -> dict[str, Any]:
+    """The physics-free paper scenario under SSA and SEA: min distance and time to goal.
+
+    Returns:
+        {"min_distance": m over all runs, "holds_d_min": bool, "mean_time_to_goal": s
+        (a run that misses the goal counts as its full 30 s)}.
+    """
+    from sea_mujoco.episode import metrics, run_numeric
+
+    dist, times = [], []
+    for algorithm, seed in itertools.product(("ssa", "sea"), seeds):
+        m = metrics(run_numeric(cfg, algorithm, seed=seed), cfg)
+        dist.append(m["min_distance"])
+        times.append(m["time_to_goal"] if m["reached_goal"] else m["steps"] * cfg.ts)
+    return {
+        "min_distance": float(min(dist)),
+        "holds_d_min": bool(min(dist) >= cfg.d_min),
+        "mean_time_to_goal": float(np.mean(times)),
+    }
+
+
+def synthesize(
+    cfg: Config,
+    robot,
+    envelope: Envelope | None = None,
+    samples: int = 100_000,
+    seed: int = 0,
+    grid: dict[str, tuple[float, ...]] | None = None,
+    tolerance: float = 0.005,
+    progress=None,
+) -> dict[str, Any]:
+    """Choose the approach index's parameters for `robot` under `cfg`'s bounds; certify.
+
+    Args:
+        progress: called with (done, total) after each closed-loop check.
+    Returns:
+        A JSON-ready dict: `samples`, `feasible_fraction` (of the active sampled
+        states, chosen parameters), `active_fraction`, `parameters`,
+        `envelope`, `bounds`, `breakdown` (per human speed / acceleration bin),
+        `adversarial` (feasible fraction per stress family), `closed_loop`,
+        `candidates` (every candidate's certificate and closed-loop figures).
+    """
+    envelope = envelope or Envelope()
+    grid = grid or GRID
+    states = sample_states(cfg, envelope, samples, seed)
+    candidates = []
+    for values in itertools.product(*grid.values()):
+        params = dict(zip(grid, values, strict=True))
+        if params["tau_min"] > params["horizon"]:
+            continue
+        trial = dataclasses.replace(cfg, **params)
+        active, feasible = certify(trial, states, robot)
+        candidates.append(
+            {
+                "parameters": params,
+                "feasible_fraction": _fraction(active, feasible),
+                "active_fraction": float(active.mean()),
+            }
+        )
+    top = max(c["feasible_fraction"] for c in candidates)
+    near = [c for c in candidates if c["feasible_fraction"] >= top - tolerance]
+    for i, c in enumerate(near):
+        c["closed_loop"] = closed_loop_check(dataclasses.replace(cfg, **c["parameters"]))
+        if progress is not None:
+            progress(i + 1, len(near))
+    sound = [c for c in near if c["closed_loop"]["holds_d_min"]]
+    if sound:
+        best = min(
+            sound, key=lambda c: (c["closed_loop"]["mean_time_to_goal"], c["active_fraction"])
+        )
+    else:  # none holds d_min in closed loop: the one that comes closest
+        best = max(near, key=lambda c: c["closed_loop"]["min_distance"])
+    chosen = dataclasses.replace(cfg, **best["parameters"])
+    active, feasible = certify(chosen, states, robot)
+    adversarial = {}
+    for name, family in adversarial_states(chosen, envelope).items():
+        a, f = certify(chosen, family, robot)
+        adversarial[name] = {
+            "states": len(family),
+            "active": int(a.sum()),
+            "feasible_fraction": _fraction(a, f),
+        }
+    return {
+        "samples": samples,
+        "seed": seed,
+        "feasible_fraction": _fraction(active, feasible),
+        "active_fraction": float(active.mean()),
+        "parameters": {**best["parameters"], "approach_eta": cfg.approach_eta},
+        "envelope": dataclasses.asdict(envelope),
+        "bounds": {
+            "a_max": cfg.a_max,
+            "omega_max": cfg.omega_max,
+            "v_max": cfg.v_max,
+            "ts": cfg.ts,
+            "d_min": cfg.d_min,
+        },
+        "breakdown": breakdown(states, active, feasible),
+        "adversarial": adversarial,
+        "closed_loop": best["closed_loop"],
+        "candidates": candidates,
+    }
+
+
+def feasibility_map(cfg: Config, robot, envelope: Envelope, path: str | Path) -> Path:
+    """A PNG of where the index is inactive, feasible or infeasible around the robot.
+
+    Panels: the robot at the origin heading +x at rest and at v_max; the human
+    at each grid point walking straight at it at v_h_max / 2 and at v_h_max.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap
+
+    xs = np.linspace(-envelope.d_max, envelope.d_max, 121)
+    gx, gy = np.meshgrid(xs, xs)
+    gx, gy = gx.ravel(), gy.ravel()
+    keep = np.hypot(gx, gy) >= CONTACT_DISTANCE
+    fig, axes = plt.subplots(2, 2, figsize=(9, 8.6), constrained_layout=True)
+    cmap = ListedColormap(["#e8e8e8", "#7fbf7b", "#d6604d"])
+    for (i, v), (j, v_h) in itertools.product(
+        enumerate((0.0, cfg.v_max)), enumerate((envelope.v_h_max / 2, envelope.v_h_max))
+    ):
+        x_r = np.zeros((gx.size, 4))
+        x_r[:, 2] = v
+        toward = np.arctan2(-gy, -gx)
+        x_h, rate = _human(np.hypot(gx, gy), np.arctan2(gy, gx), v_h, toward, 0.0, 0.0)
+        states = States(x_r, x_h, rate, np.full(gx.size, 0.3))
+        active, feasible = certify(cfg, states, robot)
+        code = np.where(~active, 0, np.where(feasible, 1, 2)).astype(float)
+        code[~keep] = np.nan
+        ax = axes[i, j]
+        ax.imshow(
+            code.reshape(xs.size, xs.size),
+            origin="lower",
+            extent=(xs[0], xs[-1], xs[0], xs[-1]),
+            cmap=cmap,
+            vmin=0,
+            vmax=2,
+            interpolation="nearest",
+        )
+        ax.annotate("", xy=(1.5, 0), xytext=(0, 0), arrowprops={"arrowstyle": "->", "lw": 2})
+        share = _fraction(active[keep], feasible[keep])
+        ax.set_title(f"robot v = {v:.1f} m/s, human {v_h:.1f} m/s toward it\nfeasible {share:.1%}")
+        ax.set_xlabel("human x (m, robot frame)")
+        ax.set_ylabel("human y (m)")
+    handles = [plt.Rectangle((0, 0), 1, 1, color=cmap(k)) for k in range(3)]
+    fig.legend(
+        handles, ["phi < 0 (inactive)", "feasible", "infeasible"], loc="lower center", ncol=3
+    )
+    fig.suptitle(
+        f"approach index: l = {cfg.lookahead} m, T = {cfg.horizon} s, tau_0 = {cfg.tau_min} s "
+        f"(a_max {cfg.a_max}, omega_max {cfg.omega_max}, v_max {cfg.v_max})"
+    )
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path
