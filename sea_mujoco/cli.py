@@ -11,6 +11,7 @@ if not os.environ.get("MUJOCO_GL"):  # headless rendering unless the user chose 
     os.environ["MUJOCO_GL"] = "egl"
 
 import argparse
+import dataclasses
 import json
 import sys
 from collections.abc import Sequence
@@ -25,18 +26,25 @@ EXAMPLES = {
     "video": "example: sea-mujoco video --scenario crossing --algo sea --out out/crossing.mp4\n"
     "example: sea-mujoco video --scenario crossing --compare --out out/compare.mp4",
     "plot": "example: sea-mujoco plot out/run/episode_sea.npz --out out/run",
-    "reproduce": "example: sea-mujoco reproduce --out out/paper",
+    "reproduce": "example: sea-mujoco reproduce --out out/paper\n"
+    "example: sea-mujoco reproduce --index paper --out out/paper_index",
     "bench": "example: sea-mujoco bench --out out/bench.json",
+    "synthesize": "example: sea-mujoco synthesize --robot unicycle --out out/unicycle_index.json",
     "suite": "example: sea-mujoco suite list\n"
     "example: sea-mujoco suite run --domain unicycle --task crossing --filter sea "
     "--policy goal --episodes 5 --seed 0 --out out/suite.json",
 }
 
 
-def load_config(path: str | None) -> Config:
-    """The config from a TOML file (every key a Config field), or the defaults."""
+def load_config(path: str | None, index: str | None = None) -> Config:
+    """The config from a TOML file (every key a Config field), or the defaults.
+
+    index "paper" starts from `Config.paper()` (the paper's index and set-up),
+    "approach" (or None) from `Config()`; the file's values override either.
+    """
+    base = Config.paper if index == "paper" else Config
     if path is None:
-        return Config()
+        return base()
     if sys.version_info >= (3, 11):
         import tomllib
     else:  # pragma: no cover
@@ -51,7 +59,19 @@ def load_config(path: str | None) -> Config:
     for key, value in values.items():  # TOML arrays -> tuples (q)
         if isinstance(value, list):
             values[key] = tuple(tuple(v) if isinstance(v, list) else v for v in value)
-    return Config.from_mapping(values)
+    Config.from_mapping(values)  # names an unknown key or a bad value
+    return base(**values)
+
+
+def _config(args: argparse.Namespace) -> Config:
+    return load_config(args.config, getattr(args, "index", None))
+
+
+def _write_json(path: Path, value) -> None:
+    """Write valid JSON (null, never NaN)."""
+    from sea_mujoco.metrics import json_safe
+
+    path.write_text(json.dumps(json_safe(value), indent=2) + "\n")
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
@@ -61,7 +81,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from sea_mujoco.humans import paper_human
     from sea_mujoco.world import World
 
-    cfg = load_config(args.config)
+    cfg = _config(args)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     logs = {}
@@ -75,14 +95,15 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     r3 = simulate_fig3(args.seed)
     result["fig3"] = {"sigma3_coverage": r3.coverage()}
     result["world"] = args.robot
+    result["index"] = cfg.index
     plots.fig3(r3, out / "fig3_msee.png")
     plots.trajectories(logs, cfg, out / "fig5_trajectories.png")
     plots.profiles(logs, cfg, out / "fig6_profiles.png")
     plots.prediction_error(logs["sea"], out / "fig7_prediction_error.png")
     for algo, log in logs.items():
         log.save(out / f"episode_{algo}.npz", cfg)
-    (out / "metrics.json").write_text(json.dumps(result, indent=2) + "\n")
-    print(json.dumps(result, indent=2))
+    _write_json(out / "metrics.json", result)
+    print((out / "metrics.json").read_text(), end="")
     print(f"wrote figures, logs and metrics.json to {out}")
     return 0
 
@@ -91,7 +112,7 @@ def _scenario_run(args: argparse.Namespace, algorithm: str):
     """One MuJoCo run of args.scenario for args.robot; returns (log, cfg)."""
     from sea_mujoco.episode import run_scenario
 
-    cfg = load_config(args.config)
+    cfg = _config(args)
     _, log, _ = run_scenario(args.robot, args.scenario, algorithm, args.seed, cfg)
     return log, cfg
 
@@ -104,9 +125,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     log.save(out / f"episode_{args.algo}.npz", cfg)
     result = metrics(log, cfg)
-    (out / f"metrics_{args.algo}.json").write_text(json.dumps(result, indent=2) + "\n")
+    _write_json(out / f"metrics_{args.algo}.json", result)
     plots.profiles({args.algo: log}, cfg, out / f"profiles_{args.algo}.png")
-    print(json.dumps(result, indent=2))
+    print((out / f"metrics_{args.algo}.json").read_text(), end="")
     print(f"wrote the log, metrics and profiles of {args.algo} to {out}")
     return 0
 
@@ -121,12 +142,20 @@ def cmd_compare(args: argparse.Namespace) -> int:
     keys = list(results["sea"])
     print(f"{'metric':28s} {'ssa':>12s} {'sea':>12s} {'none':>12s}")
     for key in keys:
-        print(f"{key:28s} " + " ".join(f"{results[a][key]:>12.4g}" for a in ("ssa", "sea", "none")))
+        cells = [results[a][key] for a in ("ssa", "sea", "none")]
+        print(f"{key:28s} " + " ".join(f"{_cell(c):>12s}" for c in cells))
     if args.out:
         out = Path(args.out)
         out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps(results, indent=2) + "\n")
+        _write_json(out, results)
     return 0
+
+
+def _cell(value) -> str:
+    """A metric for a table: numbers in 4 significant digits, bools and None as words."""
+    if value is None or isinstance(value, bool):
+        return str(value)
+    return f"{value:.4g}"
 
 
 def cmd_video(args: argparse.Namespace) -> int:
@@ -134,7 +163,7 @@ def cmd_video(args: argparse.Namespace) -> int:
 
     path = make_video(
         args.out,
-        load_config(args.config),
+        _config(args),
         robot=args.robot,
         scenario=args.scenario,
         algorithm=args.algo,
@@ -156,7 +185,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from sea_mujoco.episode import EpisodeLog
 
     log = EpisodeLog.load(args.log)
-    cfg = load_config(args.config)
+    cfg = _config(args)
     out = Path(args.out) if args.out else Path(args.log).parent
     stem = Path(args.log).stem
     a = plots.profiles({log.algorithm: log}, cfg, out / f"{stem}_profiles.png")
@@ -168,7 +197,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     from sea_mujoco.bench import run_benchmarks
 
-    result = run_benchmarks(load_config(args.config), quick=args.quick)
+    result = run_benchmarks(_config(args), quick=args.quick)
     text = json.dumps(result, indent=2)
     print(text)
     if args.out:
@@ -192,42 +221,86 @@ def cmd_suite(args: argparse.Namespace) -> int:
         suite.load(args.domain, args.task)  # raises the ValueError that lists valid names
     if args.episodes < 1:
         raise SeaMujocoError(f"--episodes must be >= 1, got {args.episodes}")
-    cfg = load_config(args.config)
+    cfg = _config(args)
     rows = []
     header = f"{'episode':>7} {'return':>8} {'collisions':>10} {'min_dist':>8} {'to_goal_s':>9} "
-    header += f"{'mean_qp_us':>10} {'max_qp_us':>9}"
-    print(f"{args.domain}/{args.task} filter={args.filter} policy={args.policy}")
+    header += f"{'feasible':>8} {'mean_qp_us':>10} {'max_qp_us':>9}"
+    print(f"{args.domain}/{args.task} filter={args.filter} policy={args.policy} index={cfg.index}")
     print(header)
     for i in range(args.episodes):
         r = run_filtered_episode(
             args.domain, args.task, args.filter, args.policy, args.seed + i, cfg
         )
         rows.append(dict(r, seed=args.seed + i))
+        to_goal = r["time_to_goal"] if r["time_to_goal"] is not None else float("nan")
         print(
-            f"{i:>7} {r['return']:>8.2f} {r['collisions']:>10d} {r['min_distance']:>8.2f} "
-            f"{r['time_to_goal']:>9.1f} {r['mean_qp_us']:>10.0f} {r['max_qp_us']:>9.0f}"
+            f"{i:>7} {r['return']:>8.2f} {r['collision_events']:>10d} {r['min_distance']:>8.2f} "
+            f"{to_goal:>9.1f} {r['feasible_fraction']:>8.3f} {r['mean_qp_us']:>10.0f} "
+            f"{r['max_qp_us']:>9.0f}"
         )
-    reached = [r["time_to_goal"] for r in rows if r["time_to_goal"] == r["time_to_goal"]]
-    total = {
-        "episodes": len(rows),
-        "mean_return": sum(r["return"] for r in rows) / len(rows),
-        "collisions": sum(r["collisions"] for r in rows),
-        "min_distance": min(r["min_distance"] for r in rows),
-        "reached_goal": len(reached),
-        "mean_time_to_goal": sum(reached) / len(reached) if reached else float("nan"),
-        "mean_qp_us": sum(r["mean_qp_us"] for r in rows) / len(rows),
-        "max_qp_us": max(r["max_qp_us"] for r in rows),
-    }
+    total = suite_total(rows)
     print(
-        f"{'total':>7} {total['mean_return']:>8.2f} {total['collisions']:>10d} "
-        f"{total['min_distance']:>8.2f} {total['mean_time_to_goal']:>9.1f} "
-        f"{total['mean_qp_us']:>10.0f} {total['max_qp_us']:>9.0f}"
+        f"{'total':>7} {total['mean_return']:>8.2f} {total['collision_events']:>10d} "
+        f"{total['min_distance']:>8.2f} {_cell(total['time_to_goal']):>9s} "
+        f"{total['feasible_fraction']:>8.3f} {total['mean_qp_us']:>10.0f} "
+        f"{total['max_qp_us']:>9.0f}"
     )
     if args.out:
         out = Path(args.out)
         out.parent.mkdir(parents=True, exist_ok=True)
         meta = {k: getattr(args, k) for k in ("domain", "task", "filter", "policy", "seed")}
-        out.write_text(json.dumps({**meta, "episodes": rows, "total": total}, indent=2) + "\n")
+        _write_json(out, {**meta, "index": cfg.index, "episodes": rows, "total": total})
+    return 0
+
+
+def suite_total(rows: list[dict]) -> dict:
+    """Aggregate of `run_filtered_episode` rows.
+
+    feasible_fraction is pooled over the episodes' active steps; reached_goal
+    counts the episodes that reached it; time_to_goal is their mean (None if none).
+    """
+    active = sum(r["active_steps"] for r in rows)
+    feasible = sum(r["feasible_fraction"] * r["active_steps"] for r in rows)
+    reached = [r["time_to_goal"] for r in rows if r["reached_goal"]]
+    return {
+        "episodes": len(rows),
+        "mean_return": sum(r["return"] for r in rows) / len(rows),
+        "collisions": sum(r["collisions"] for r in rows),
+        "collision_events": sum(r["collision_events"] for r in rows),
+        "at_fault_collision_events": sum(r["at_fault_collision_events"] for r in rows),
+        "active_steps": active,
+        "feasible_fraction": feasible / active if active else 1.0,
+        "min_distance": min(r["min_distance"] for r in rows),
+        "reached_goal": len(reached),
+        "time_to_goal": sum(reached) / len(reached) if reached else None,
+        "mean_qp_us": sum(r["mean_qp_us"] for r in rows) / len(rows),
+        "max_qp_us": max(r["max_qp_us"] for r in rows),
+    }
+
+
+def cmd_synthesize(args: argparse.Namespace) -> int:
+    from sea_mujoco.robots import robot_class
+    from sea_mujoco.synthesis import Envelope, feasibility_map, synthesize
+
+    if args.samples < 1000:
+        raise SeaMujocoError(f"--samples must be >= 1000, got {args.samples}")
+    cfg = _config(args)
+    robot = robot_class(args.robot)
+    envelope = Envelope(v_h_max=args.v_h_max, a_h_max=args.a_h_max)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+
+    def progress(done: int, total: int) -> None:
+        print(f"closed-loop check {done}/{total}", file=sys.stderr, flush=True)
+
+    result = synthesize(cfg, robot, envelope, args.samples, args.seed, progress=progress)
+    chosen = dataclasses.replace(cfg, **result["parameters"])
+    png = feasibility_map(chosen, robot, envelope, out.with_suffix(".png"))
+    result = {"robot": args.robot, "map": png.name, **result}
+    _write_json(out, result)
+    summary = {k: result[k] for k in ("robot", "samples", "feasible_fraction", "parameters")}
+    print(json.dumps({**summary, "adversarial": result["adversarial"]}, indent=2))
+    print(f"wrote {out} and {png}")
     return 0
 
 
@@ -248,6 +321,12 @@ def build_parser() -> argparse.ArgumentParser:
             formatter_class=argparse.RawDescriptionHelpFormatter,
         )
         p.add_argument("--config", help="TOML file of config values (see sea_mujoco.config)")
+        p.add_argument(
+            "--index",
+            choices=("approach", "paper"),
+            help="safety index: the closest-approach index (default) or the paper's (6-9, 45) "
+            "with its set-up (Config.paper())",
+        )
         p.set_defaults(func=fn)
         return p
 
@@ -294,6 +373,17 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("bench", "Benchmark the QP and the controller step; print medians (us).", cmd_bench)
     p.add_argument("--out", help="also write the results as JSON to this file")
     p.add_argument("--quick", action="store_true", help="fewer repetitions (for smoke tests)")
+    p = add(
+        "synthesize",
+        "Choose the approach index's parameters for a robot and certify them on sampled states.",
+        cmd_synthesize,
+    )
+    p.add_argument("--robot", default="unicycle", help="unicycle or diff_drive")
+    p.add_argument("--samples", type=int, default=100_000, help="sampled states (>= 1000)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sampled states")
+    p.add_argument("--v-h-max", type=float, default=3.0, help="envelope: human speed (m/s)")
+    p.add_argument("--a-h-max", type=float, default=1.0, help="envelope: human accel (m/s^2)")
+    p.add_argument("--out", required=True, help="the JSON certificate (a PNG map beside it)")
     p = add("suite", "List or run the dm_control tasks, with a safety filter.", cmd_suite)
     p.add_argument("action", choices=("list", "run"), help="list the tasks, or run episodes")
     p.add_argument("--domain", default="unicycle", help="robot: unicycle or diff_drive")

@@ -1,0 +1,107 @@
+"""The closest-approach index against brute force, finite differences and its definition."""
+
+import numpy as np
+import pytest
+
+from sea_mujoco.approach import approach_rows, closest_approach, sea_margin_distance
+from sea_mujoco.config import Config
+from sea_mujoco.dynamics import B_UNICYCLE, unicycle_f, unicycle_reference
+from sea_mujoco.safety import safe_set
+
+L_AHEAD, T, TAU0, D_MIN = 0.2, 4.0, 0.5, 3.0
+
+
+def _states(rng, n):
+    x_r = np.column_stack(
+        [rng.uniform(-3, 3, (n, 2)), rng.uniform(-2, 2, n), rng.uniform(-np.pi, np.pi, n)]
+    )
+    x_h = np.hstack([rng.uniform(-8, 8, (n, 2)), rng.uniform(-2.5, 2.5, (n, 2))])
+    rate = np.hstack([x_h[:, 2:], rng.uniform(-1, 1, (n, 2))])
+    return x_r, x_h, rate
+
+
+def _rows(x_r, x_h, rate, margin=0.3, X=None):
+    n = x_r.shape[0]
+    p, v, J_p, J_v = unicycle_reference(x_r, L_AHEAD)
+    g = np.broadcast_to(B_UNICYCLE, (n, 4, 2))
+    return approach_rows(
+        p, v, J_p, J_v, unicycle_f(x_r), g, x_h, rate, margin, D_MIN, L_AHEAD, T, TAU0, 0.05, X
+    )
+
+
+def test_closest_approach_is_the_minimum_over_the_window():
+    rng = np.random.default_rng(0)
+    r, w = rng.uniform(-8, 8, (500, 2)), rng.uniform(-3, 3, (500, 2))
+    a = closest_approach(r, w, T, TAU0)
+    taus = np.linspace(TAU0, T, 20001)
+    brute = np.linalg.norm(r[:, None, :] + w[:, None, :] * taus[None, :, None], axis=2).min(axis=1)
+    np.testing.assert_allclose(a.d_c, brute, atol=1e-6)
+    assert np.all((a.tau >= TAU0) & (a.tau <= T))
+    np.testing.assert_allclose(np.linalg.norm(a.n, axis=1), 1.0)
+
+
+def test_closest_approach_through_the_human_keeps_a_unit_normal():
+    a = closest_approach(np.array([[-3.0, 0.0]]), np.array([[1.0, 0.0]]), T, TAU0)
+    assert a.d_c[0] == 0.0 and np.isclose(np.linalg.norm(a.n[0]), 1.0)
+    still = closest_approach(np.array([[2.0, 0.0]]), np.zeros((1, 2)), T, TAU0)
+    assert still.d_c[0] == 2.0 and still.tau[0] == TAU0
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_gradients_match_finite_differences(seed):
+    rng = np.random.default_rng(seed)
+    x_r, x_h, rate = _states(rng, 300)
+    rows = _rows(x_r, x_h, rate)
+    h = 1e-6
+    for i in range(4):
+        e = np.zeros(4)
+        e[i] = h
+        fd_r = (_rows(x_r + e, x_h, rate).phi - _rows(x_r - e, x_h, rate).phi) / (2 * h)
+        fd_h = (_rows(x_r, x_h + e, rate).phi - _rows(x_r, x_h - e, rate).phi) / (2 * h)
+        # kinks where tau* meets a bound are measure zero; compare where smooth
+        ok = np.abs(fd_r - rows.grad_r[:, i]) < 1e-4
+        assert ok.mean() > 0.99
+        assert (np.abs(fd_h - rows.grad_h[:, i]) < 1e-4).mean() > 0.99
+
+
+def test_rows_are_phi_dot_le_minus_eta():
+    """L u - (S + eta) equals phi_dot of a small step of the unicycle and the human."""
+    rng = np.random.default_rng(4)
+    x_r, x_h, rate = _states(rng, 200)
+    rows = _rows(x_r, x_h, rate)
+    u = rng.uniform([-1, -2], [1, 2], (200, 2))
+    dt = 1e-6
+    x_next = x_r + dt * (unicycle_f(x_r) + u @ B_UNICYCLE.T)
+    phi_dot = (_rows(x_next, x_h + dt * rate, rate).phi - rows.phi) / dt
+    predicted = np.einsum("km,km->k", rows.L, u) - rows.S - 0.05
+    ok = np.abs(phi_dot - predicted) < 1e-3
+    assert ok.mean() > 0.99
+
+
+def test_sea_margin_is_three_sigma_along_the_gradient_and_shrinks_with_x():
+    rng = np.random.default_rng(5)
+    g = rng.normal(size=(10, 4))
+    A = rng.normal(size=(10, 4, 4))
+    X = A @ A.transpose(0, 2, 1)
+    m = sea_margin_distance(g, X)
+    np.testing.assert_allclose(m, 3.0 * np.sqrt(np.einsum("ki,kij,kj->k", g, X, g)))
+    np.testing.assert_allclose(sea_margin_distance(g, 0.25 * X), 0.5 * m)
+
+
+def test_safe_set_under_the_approach_index():
+    cfg = Config()
+    x_r = np.array([0.0, 0.0, 1.0, 0.0])
+
+    class Robot:
+        f = staticmethod(unicycle_f)
+        g = staticmethod(lambda x: B_UNICYCLE)
+        reference = staticmethod(unicycle_reference)
+
+    x_h = np.array([[4.0, 0.2, -1.0, 0.0], [30.0, 30.0, 0.0, 0.0], [np.nan] * 4])
+    rows = safe_set(x_r, Robot, x_h, x_h, np.tile(0.01 * np.eye(4), (3, 1, 1)), cfg, "ssa")
+    assert rows.active.tolist() == [True, False, False]
+    np.testing.assert_allclose(rows.d_star[:2], cfg.d_min + cfg.lookahead + cfg.ssa_margin)
+    assert rows.phi[2] == -np.inf and np.isnan(rows.margin[2])
+    assert rows.L[1].tolist() == [0.0, 0.0] and rows.S[1] > 0
+    sea = safe_set(x_r, Robot, x_h, x_h, np.tile(0.01 * np.eye(4), (3, 1, 1)), cfg, "sea")
+    assert sea.margin[0] > cfg.sea_margin_o and np.all(sea.S_resolve[:1] < sea.S[:1])

@@ -1,0 +1,87 @@
+"""The certificate of the approach index, and the parameters it chose for each robot."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from sea_mujoco.config import Config
+from sea_mujoco.qp import is_feasible_2d
+from sea_mujoco.robots import MODELS_DIR, Unicycle
+from sea_mujoco.synthesis import (
+    Envelope,
+    adversarial_states,
+    certify,
+    feasibility_map,
+    sample_states,
+    synthesize,
+)
+
+
+@pytest.mark.parametrize("robot", ["unicycle", "diff_drive"])
+def test_the_committed_certificate_is_the_default_and_reproduces(robot):
+    cert = json.loads((MODELS_DIR / robot / "safety_index.json").read_text())
+    cfg = Config()
+    for name, value in cert["parameters"].items():
+        assert getattr(cfg, name) == value, name
+    states = sample_states(cfg, Envelope(**cert["envelope"]), cert["samples"], cert["seed"])
+    active, feasible = certify(cfg, states, Unicycle)
+    assert feasible[active].mean() == pytest.approx(cert["feasible_fraction"], abs=1e-12)
+    assert cert["feasible_fraction"] >= 0.99
+    assert all(f["feasible_fraction"] == 1.0 for f in cert["adversarial"].values())
+    assert cert["closed_loop"]["holds_d_min"]
+
+
+def test_corner_test_agrees_with_an_exact_2d_feasibility_check():
+    """Linear rows: the box corners decide; checked against qp.is_feasible_2d with the
+    speed-limit rows, on 3,000 sampled states."""
+    cfg = Config()
+    states = sample_states(cfg, Envelope(), 3000, seed=1)
+    active, feasible = certify(cfg, states, Unicycle)
+    from sea_mujoco.approach import approach_rows
+
+    p, v, J_p, J_v = Unicycle.reference(states.x_r, cfg.lookahead)
+    g = np.broadcast_to(Unicycle.g(states.x_r), (3000, 4, 2))
+    rows = approach_rows(
+        p, v, J_p, J_v, Unicycle.f(states.x_r), g, states.x_h, states.x_h_dot,
+        states.margin, cfg.d_min, cfg.lookahead, cfg.horizon, cfg.tau_min, cfg.approach_eta,
+    )  # fmt: skip
+    for i in np.nonzero(active)[0]:
+        speed = states.x_r[i, 2]
+        L = np.array([rows.L[i], [1.0, 0.0], [-1.0, 0.0]])
+        S = np.array([rows.S[i], (cfg.v_max - speed) / cfg.ts, (cfg.v_max + speed) / cfg.ts])
+        assert is_feasible_2d(L, S, cfg.u_min, cfg.u_max, tol=1e-9) == feasible[i], i
+
+
+def test_adversarial_families_are_feasible_and_slow_robots_are_flagged():
+    cfg = Config()
+    for name, family in adversarial_states(cfg, Envelope()).items():
+        active, feasible = certify(cfg, family, Unicycle)
+        assert active.sum() > 100 and feasible[active].all(), name
+    # a human who accelerates at 3x the robot's a_max: the envelope says it cannot be promised
+    states = sample_states(cfg, Envelope(a_h_max=3.0), 20_000, seed=2)
+    active, feasible = certify(cfg, states, Unicycle)
+    assert feasible[active].mean() < 0.95
+
+
+def test_synthesize_picks_from_its_grid_and_reports(tmp_path):
+    cfg = Config()
+    grid = {"lookahead": (0.1, 0.3), "horizon": (5.0,), "tau_min": (0.5, 1.0)}
+    result = synthesize(cfg, Unicycle, Envelope(), samples=5000, seed=0, grid=grid)
+    assert result["samples"] == 5000 and len(result["candidates"]) == 4
+    assert set(result["parameters"]) == {"lookahead", "horizon", "tau_min", "approach_eta"}
+    kept = [c for c in result["candidates"] if "closed_loop" in c]
+    assert kept and all(c["closed_loop"]["min_distance"] > 0 for c in kept)
+    # tau_0 = 1 s judges the gap 1 s ahead and lets the robot close in: it is not chosen
+    assert result["parameters"]["tau_min"] == 0.5 and result["closed_loop"]["holds_d_min"]
+    png = feasibility_map(dataclasses.replace(cfg, **result["parameters"]), Unicycle,
+                          Envelope(), tmp_path / "map.png")  # fmt: skip
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_envelope_rejects_bad_values():
+    with pytest.raises(ValueError, match="v_h_max"):
+        Envelope(v_h_max=float("nan"))
+    with pytest.raises(ValueError, match="d_max"):
+        Envelope(d_max=0.5)
