@@ -96,7 +96,8 @@ def profiles(logs: Mapping[str, EpisodeLog], cfg: Config, path: str | Path) -> P
     axes[0].axhline(cfg.d_min, color="k", ls="--", lw=0.8, label="$d_{min}$")
     axes[0].set_ylabel("distance (m)")
     axes[1].set_ylabel("speed v (m/s)")
-    axes[2].set_ylabel(r"margin $\lambda$ (m$^2$/s)")
+    unit = "m" if cfg.index == "approach" else "m$^2$/s"
+    axes[2].set_ylabel(rf"margin $\lambda$ ({unit})")
     axes[2].set_yscale("log")
     axes[2].set_xlabel("k")
     for ax in axes:

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from sea_mujoco import suite
+from sea_mujoco.config import Config
 from sea_mujoco.errors import ConfigError
 from sea_mujoco.filter import SafetyFilter, run_filtered_episode
 
@@ -25,8 +26,10 @@ def test_sea_wrapped_policies_never_collide(task, policy):
     assert sum(collisions) == 0
 
 
-def test_sea_wrapped_random_policy_head_on():
-    """Known limit, measured: 2 collisions in 20 seeds (seeds 6 and 9; unwrapped: 10 of 20).
+def test_sea_wrapped_random_policy_head_on_under_the_paper_index():
+    """The paper's index (Config.paper()). Known limit, measured: 2 collisions in 20
+    seeds (seeds 6 and 9; unwrapped: 10 of 20). The default approach index has 0 in
+    50 seeds on every cell (tests/test_feasibility_bars.py, scripts/feasibility_table.py).
 
     The random policy leaves the robot almost at rest, heading across the path
     of a scripted human who walks straight through it. At v ~ 0 with the human
@@ -35,8 +38,10 @@ def test_sea_wrapped_random_policy_head_on():
     on 1e-8-level differences of that answer (1 seed with the unscaled slack
     problem, 2 with the scaled one); the count is the measurement, not a goal.
     """
+    cfg = Config.paper()
     collisions = [
-        run_filtered_episode("unicycle", "head_on", "sea", "random", s)["collisions"] for s in SEEDS
+        run_filtered_episode("unicycle", "head_on", "sea", "random", s, cfg)["collisions"]
+        for s in SEEDS
     ]
     assert sum(collisions) <= 2
 

@@ -1,0 +1,85 @@
+"""The paper's claims (Sec. VI-C) under the default closest-approach index, MuJoCo run.
+
+Same scenario and 10 noise seeds as tests/test_paper.py. The claims that hold
+are asserted here; the one that does not (SEA's velocity profile smoother than
+SSA's) is measured and reported in the README's results table instead: under
+the paper's index SSA's serration was the chatter of infeasible steps.
+"""
+
+import numpy as np
+import pytest
+
+from sea_mujoco.config import Config
+from sea_mujoco.episode import metrics, run_episode
+from sea_mujoco.humans import paper_human
+from sea_mujoco.world import World
+
+SEEDS = range(10)
+
+
+@pytest.fixture(scope="module")
+def runs():
+    cfg = Config()
+    world = World("unicycle", 1, cfg)
+    out = {}
+    for seed in SEEDS:
+        logs = {a: run_episode(world, cfg, a, [paper_human()], seed=seed) for a in ("ssa", "sea")}
+        out[seed] = {a: (log, metrics(log, cfg)) for a, log in logs.items()}
+    return cfg, out
+
+
+def test_both_keep_d_min_and_the_filter_is_a_projection(runs):
+    cfg, out = runs
+    for seed in SEEDS:
+        for algo in ("ssa", "sea"):
+            log, m = out[seed][algo]
+            assert log.distance.min() >= cfg.d_min, (seed, algo)
+            assert m["collision_events"] == 0 and m["active_steps"] > 30
+            assert m["feasible_fraction"] >= 0.97, (seed, algo)
+    pooled = [out[s][a][1] for s in SEEDS for a in ("ssa", "sea")]
+    active = sum(m["active_steps"] for m in pooled)
+    feasible = sum(m["feasible_fraction"] * m["active_steps"] for m in pooled)
+    assert feasible / active >= 0.99
+
+
+def test_ssa_reaches_its_goal(runs):
+    _, out = runs
+    assert all(out[s]["ssa"][1]["reached_goal"] for s in SEEDS)
+
+
+def test_sea_margin_shrinks_as_it_learns(runs):
+    """Measured 7.5-10.6x between the first and the last 50 steps (m, not m^2/s)."""
+    _, out = runs
+    for seed in SEEDS:
+        log, m = out[seed]["sea"]
+        assert m["mean_margin_first_50"] > 5 * m["mean_margin_last_50"]
+        lam = log.margin[:, 0]
+        assert np.nanmedian(lam[:30]) > np.nanmedian(lam[100:150]) > 0
+
+
+def test_sea_is_more_cautious_before_k150(runs):
+    _, out = runs
+    for seed in SEEDS:
+        ssa, sea = out[seed]["ssa"][1], out[seed]["sea"][1]
+        assert sea["mean_distance_k_lt_150"] > ssa["mean_distance_k_lt_150"] + 0.3
+        assert sea["first_accel_step"] > ssa["first_accel_step"]
+
+
+def test_a_priori_3_sigma_bound_covers_the_prediction_errors(runs):
+    _, out = runs
+    for seed in SEEDS:
+        for algo in ("ssa", "sea"):
+            assert out[seed][algo][1]["sigma3_coverage"] >= 0.99
+
+
+def test_both_keep_d_min_on_the_differential_drive():
+    """On wheel contacts (the paper's index let SSA dip to 2.79-2.99 m here)."""
+    cfg = Config()
+    world = World("diff_drive", 1, cfg)
+    for seed in range(3):
+        for algo in ("ssa", "sea"):
+            log = run_episode(world, cfg, algo, [paper_human()], seed=seed)
+            m = metrics(log, cfg)
+            assert log.distance.min() >= cfg.d_min and m["collision_events"] == 0, (seed, algo)
+            assert m["feasible_fraction"] >= 0.97
+            assert m["reached_goal"] or algo == "sea"
