@@ -17,8 +17,8 @@ demo: $(STAMP)
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/sea-mujoco reproduce --out out/paper
 
 test: $(STAMP)
-	$(BIN)/ruff check sea_mujoco tasks tests
-	$(BIN)/ruff format --check sea_mujoco tasks tests
+	$(BIN)/ruff check sea_mujoco tasks tests scripts
+	$(BIN)/ruff format --check sea_mujoco tasks tests scripts
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest
 
 bench: $(STAMP)

@@ -29,8 +29,8 @@ from sea_mujoco.filter import run_filtered_episode  # noqa: E402
 
 
 def _one(job):
-    domain, task, policy, algo, seed, index = job
-    cfg = Config() if index == "approach" else Config.paper()
+    domain, task, policy, algo, seed, index, changes = job
+    cfg = Config(**changes) if index == "approach" else Config.paper(**changes)
     return job, run_filtered_episode(domain, task, algo, policy, seed, cfg)
 
 
@@ -41,40 +41,45 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--domains", default=",".join(sorted(suite.TASKS_BY_DOMAIN)))
     parser.add_argument("--out", help="also write every episode's row as JSON")
+    parser.add_argument("--set", default="", help="config changes, e.g. 'horizon=4,ssa_margin=0.5'")
     args = parser.parse_args()
     domains = args.domains.split(",")
     cells = [
         (d, t, p) for d in domains for t in suite.TASKS_BY_DOMAIN[d] for p in ("goal", "random")
     ]
+    changes = {k: float(v) for k, v in (kv.split("=") for kv in args.set.split(",") if kv)}
     jobs = [
-        (d, t, p, a, s, args.index)
+        (d, t, p, a, s, args.index, changes)
         for (d, t, p), a, s in itertools.product(cells, ("sea", "ssa"), range(args.seeds))
     ]
     t0 = time.perf_counter()
     with multiprocessing.Pool(args.workers) as pool:
         results = pool.map(_one, jobs, chunksize=4)
     rows = {}
-    for (d, t, p, a, s, _), r in results:
+    for (d, t, p, a, _s, _, _), r in results:
         rows.setdefault((d, t, p, a), []).append(r)
     print(f"index={args.index} seeds={args.seeds} ({time.perf_counter() - t0:.0f} s)\n")
     print(
-        "| domain | task | policy | algo | feasible_fraction median (min) | collision events "
-        "(at fault) | goals | min distance (m) |"
+        "| domain | task | policy | algo | feasible (pooled) | per-episode median (min) "
+        "| collision events (at fault) | goals | min distance (m) |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     for (d, t, p, a), rs in sorted(rows.items()):
         ff = np.array([r["feasible_fraction"] for r in rs])
+        active = sum(r["active_steps"] for r in rs)
+        pooled = sum(r["feasible_fraction"] * r["active_steps"] for r in rs) / max(active, 1)
         ev = sum(r["collision_events"] for r in rs)
         af = sum(r["at_fault_collision_events"] for r in rs)
         goals = sum(r["reached_goal"] for r in rs)
         md = min(r["min_distance"] for r in rs)
         print(
-            f"| {d} | {t} | {p} | {a} | {np.median(ff):.3f} ({ff.min():.3f}) | {ev} ({af}) "
-            f"| {goals}/{len(rs)} | {md:.2f} |"
+            f"| {d} | {t} | {p} | {a} | {pooled:.3f} | {np.median(ff):.3f} ({ff.min():.3f}) "
+            f"| {ev} ({af}) | {goals}/{len(rs)} | {md:.2f} |"
         )
     if args.out:
         out = [
-            dict(r, domain=d, task=t, policy=p, algo=a, seed=s) for (d, t, p, a, s, _), r in results
+            dict(r, domain=d, task=t, policy=p, algo=a, seed=s)
+            for (d, t, p, a, s, _, _), r in results
         ]
         with open(args.out, "w") as fh:
             json.dump(out, fh, indent=1)

@@ -53,7 +53,7 @@ class Approach(NamedTuple):
 
     d_c: np.ndarray  # (N,) distance of closest approach, m
     n: np.ndarray  # (N, 2) unit vector from the human to the robot at closest approach
-    tau: np.ndarray  # (N,) time of closest approach, s, >= tau_min
+    tau: np.ndarray  # (N,) time of closest approach, s, in [tau_min, T]
     grad_r: np.ndarray  # (N, 2) dd_c/dr
     grad_w: np.ndarray  # (N, 2) dd_c/dw
 
@@ -98,6 +98,11 @@ class ApproachRows(NamedTuple):
     grad_r: np.ndarray  # (N, n) dphi/dx_R
     grad_h: np.ndarray  # (N, 4) dphi/dx_H
     approach: Approach
+    # The present distance, as a second index phi_now = d_min + l + m_now - |r|
+    # (m_now: the margin's position part): rows meant to be kept where they fit.
+    phi_now: np.ndarray  # (N,) m
+    L_now: np.ndarray  # (N, m)
+    S_now: np.ndarray  # (N,) m/s
 
 
 def approach_rows(
@@ -137,12 +142,16 @@ def approach_rows(
         `ApproachRows`; L u <= S is phi_dot <= -eta, the safe set (6) (rows are
         meant to be used where phi >= 0); L u <= S_resolve also asks that the
         shortfall phi close by the time of closest approach:
-        phi_dot <= -eta - phi / tau*.
+        phi_dot <= -eta - phi / tau*. L_now u <= S_now is the same condition
+        for the present distance, which the window [tau_0, T] does not see:
+        judging the gap tau_0 ahead, phi alone lets a robot turn toward a human
+        it is passing closely.
     """
     r = p_ref - x_h[:, :2]
     w = v_ref - x_h[:, 2:]
     a = closest_approach(r, w, horizon, tau_min)
     grad_h = np.hstack([a.grad_r, a.grad_w])  # dphi/dx_H: r and w fall as p_H, v_H grow
+    margin_o = margin
     margin = np.broadcast_to(np.asarray(margin, dtype=float), a.d_c.shape)
     if X_pred is not None:
         ww = np.einsum("ij,ij->i", w, w) + W_SOFT**2
@@ -153,7 +162,28 @@ def approach_rows(
     L = np.einsum("kj,kjm->km", grad_r, g)
     S = -eta - np.einsum("kj,kj->k", grad_r, f) - np.einsum("kj,kj->k", grad_h, x_h_dot)
     S_resolve = S - np.maximum(phi, 0.0) / a.tau
-    return ApproachRows(phi, margin, L, S, S_resolve, grad_r, grad_h, a)
+    d_now = np.sqrt(np.einsum("ij,ij->i", r, r))
+    n_now = r / np.maximum(d_now, 1e-12)[:, None]
+    m_now = np.broadcast_to(np.asarray(margin_o, dtype=float), d_now.shape)
+    if X_pred is not None:
+        m_now = m_now + sea_margin_distance(np.hstack([n_now, 0.0 * n_now]), X_pred)
+    grad_r_now = -np.einsum("ki,kij->kj", n_now, J_p)
+    S_now = (
+        -eta - np.einsum("kj,kj->k", grad_r_now, f) - np.einsum("kj,kj->k", n_now, x_h_dot[:, :2])
+    )
+    return ApproachRows(
+        phi,
+        margin,
+        L,
+        S,
+        S_resolve,
+        grad_r,
+        grad_h,
+        a,
+        d_min + lookahead + m_now - d_now,
+        np.einsum("kj,kjm->km", grad_r_now, g),
+        S_now,
+    )
 
 
 def sea_margin_distance(grad_h: np.ndarray, X_pred: np.ndarray, kappa: float = 3.0) -> np.ndarray:  # noqa: N803

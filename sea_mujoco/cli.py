@@ -286,7 +286,8 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
         raise SeaMujocoError(f"--samples must be >= 1000, got {args.samples}")
     cfg = _config(args)
     robot = robot_class(args.robot)
-    envelope = Envelope(v_h_max=args.v_h_max, a_h_max=args.a_h_max)
+    a_h_max = cfg.human_accel_max if args.a_h_max is None else args.a_h_max
+    envelope = Envelope(v_h_max=args.v_h_max, a_h_max=a_h_max)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
 
@@ -382,7 +383,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--samples", type=int, default=100_000, help="sampled states (>= 1000)")
     p.add_argument("--seed", type=int, default=0, help="seed of the sampled states")
     p.add_argument("--v-h-max", type=float, default=3.0, help="envelope: human speed (m/s)")
-    p.add_argument("--a-h-max", type=float, default=1.0, help="envelope: human accel (m/s^2)")
+    p.add_argument(
+        "--a-h-max",
+        type=float,
+        help="envelope: human acceleration (m/s^2; default: the config's human_accel_max)",
+    )
     p.add_argument("--out", required=True, help="the JSON certificate (a PNG map beside it)")
     p = add("suite", "List or run the dm_control tasks, with a safety filter.", cmd_suite)
     p.add_argument("action", choices=("list", "run"), help="list the tasks, or run episodes")

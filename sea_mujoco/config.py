@@ -76,9 +76,12 @@ class Config:
     approach_resolve: bool = True
     # Bound (m/s^2) on the human acceleration the rows use (the belief's predicted
     # velocity change is saturated there): the certified envelope's a_h_max.
-    # Unsaturated, the first steps' unlearnt predictions (2-3 m/s^2) made SEA's
-    # rows infeasible in the crowd.
-    human_accel_max: float = 1.0
+    # The prediction is mostly noise (~0.5 m/s^2 for a standing human) and the
+    # rows weigh it by tau* (up to T): over 5 seeds of every suite cell, 15 cells
+    # were under 0.99 feasible with 1.0, 7 with 0.5, 2 with 0 (ignored); against
+    # fast walkers (2 humans, 0.8-3 m/s, 60 episodes) 0 dropped it to 4 SSA
+    # collisions (1 at fault) from 2 (0 at fault) with 0.5.
+    human_accel_max: float = 0.5
     # SSA's constant margin (m), and SEA's bound for other uncertainties (m)
     # added to its 3-sigma margin (27).
     ssa_margin: float = 0.3
@@ -155,14 +158,15 @@ class Config:
         _positive(self, "ts", "a_max", "omega_max", "k_v", "k_theta", "d_min", "k_phi")
         _positive(self, "w_pos", "w_vel", "gain0", "theta_mse0", "gain_max_trace")
         _positive(self, "sensor_range", "forget_after", "v_max", "horizon", "tau_min")
-        _positive(self, "human_accel_max")
         if self.tau_min > self.horizon:
             raise ConfigError(f"tau_min must be <= horizon, got {self.tau_min} > {self.horizon}")
         if not isinstance(self.approach_resolve, bool):
             raise ConfigError(
                 f"approach_resolve must be true or false, got {self.approach_resolve!r}"
             )
-        _nonnegative(self, "lookahead", "approach_eta", "ssa_margin", "sea_margin_o")
+        _nonnegative(
+            self, "lookahead", "approach_eta", "ssa_margin", "sea_margin_o", "human_accel_max"
+        )
         if self.index not in INDICES:
             raise ConfigError(f"index must be one of {INDICES}, got {self.index!r}")
         _nonnegative(self, "eta_r", "lambda_ssa", "lambda_o", "dtheta")

@@ -15,7 +15,7 @@ from sea_mujoco.belief import HumanBelief
 from sea_mujoco.config import ALGORITHMS, Config
 from sea_mujoco.errors import ConfigError, MeasurementError
 from sea_mujoco.qp import SOLVED, QPResult, SafeSetQP, is_feasible_2d
-from sea_mujoco.safety import SafeSet, safe_set
+from sea_mujoco.safety import INACTIVE_S, SafeSet, safe_set
 
 #: QP status reported when no filter runs (algorithm "none").
 UNFILTERED = "unfiltered"
@@ -85,9 +85,9 @@ class SafetyController:
             raise ConfigError(f"human_goals must have shape ({n_humans}, 2), got {goals.shape}")
         self.cfg, self.algorithm, self.n_humans = cfg, algorithm, int(n_humans)
         self.human_goals = goals
-        # The approach index adds the speed limit |v| <= v_max as two rows.
-        self._speed_rows = 2 if cfg.index == "approach" else 0
-        self.qp = SafeSetQP(cfg.Q, cfg.u_min, cfg.u_max, self.n_humans + self._speed_rows)
+        # The approach index adds the present-distance rows and the speed limit.
+        n_rows = 2 * self.n_humans + 2 if cfg.index == "approach" else self.n_humans
+        self.qp = SafeSetQP(cfg.Q, cfg.u_min, cfg.u_max, n_rows)
         self.reset()
 
     def reset(self) -> None:
@@ -108,6 +108,31 @@ class SafetyController:
             cfg.gain_max_trace,
             cfg.dtheta_tracking,
         )
+
+    def _approach_rows(self, rows: SafeSet, v: float) -> tuple[np.ndarray, np.ndarray]:
+        """L, S for the approach index: its certified rows, the present-distance rows
+        and the speed limit, with the tightest right-hand sides that still fit.
+
+        Rows: K window rows, K present-distance rows, 2 speed rows (|v| <= v_max).
+        Tried in order, the first feasible wins: S_resolve with the present rows,
+        S with them, S_resolve alone, then S alone (the certified safe set (6),
+        which the QP gets whatever happens, feasible or not). Rows left out are
+        0 u <= INACTIVE_S.
+        """
+        ts, cfg = self.cfg.ts, self.cfg
+        speed = np.array([(cfg.v_max - v) / ts, (cfg.v_max + v) / ts])
+        off = np.full(self.n_humans, INACTIVE_S)
+        L = np.vstack([rows.L, rows.L_now, [[1.0, 0.0], [-1.0, 0.0]]])
+        window = [rows.S_resolve, rows.S] if cfg.approach_resolve else [rows.S]
+        present = [rows.S_now, off] if rows.active_now.any() else [off]
+        if not (rows.active.any() or rows.active_now.any()):
+            return L, np.concatenate([rows.S, off, speed])
+        tiers = [(sw, sp) for sp in present for sw in window]
+        for sw, sp in tiers[:-1]:
+            S = np.concatenate([sw, sp, speed])
+            if is_feasible_2d(L, S, cfg.u_min, cfg.u_max):
+                return L, S
+        return L, np.concatenate([rows.S, off, speed])
 
     def step(
         self, x_r: np.ndarray, robot: ControlAffine, y_h: np.ndarray, u_ref: np.ndarray
@@ -154,16 +179,10 @@ class SafetyController:
                 u_box, u_ref, UNFILTERED, 0.0, 0.0, None, x_post, x_pred, X_pred, error, accepted
             )
         rows = safe_set(x_r, robot, x_post, x_pred, X_pred, self.cfg, self.algorithm)
-        L, S = rows.L, rows.S
-        if self._speed_rows:  # v_dot T_s <= v_max - v and -v_dot T_s <= v_max + v
-            v, ts = x_r[2], self.cfg.ts
-            speed = [(self.cfg.v_max - v) / ts, (self.cfg.v_max + v) / ts]
-            L = np.vstack([L, [[1.0, 0.0], [-1.0, 0.0]]])
-            S = np.concatenate([S, speed])
-            if self.cfg.approach_resolve and rows.active.any():
-                S_resolve = np.concatenate([rows.S_resolve, speed])
-                if is_feasible_2d(L, S_resolve, self.cfg.u_min, self.cfg.u_max):
-                    S = S_resolve  # close the shortfall by the closest approach too
+        if self.cfg.index == "approach":
+            L, S = self._approach_rows(rows, float(x_r[2]))
+        else:
+            L, S = rows.L, rows.S
         result: QPResult = self.qp.solve(u_ref, L, S)
         return ControlStep(
             result.u,

@@ -150,8 +150,12 @@ class SafeSet(NamedTuple):
     margin: np.ndarray  # (K,) SSA / SEA margin (NaN for an unknown human)
     d_star: np.ndarray  # (K,) D*, the level phi is measured from
     active: np.ndarray  # (K,) bool: phi >= 0 and the human is known
-    # (K,) approach index only: S tightened so that phi closes by the closest approach
+    # Approach index only: (K,) S tightened so that phi closes by the closest
+    # approach; the rows of the present distance (K, 2), (K,) and where active.
     S_resolve: np.ndarray | None = None
+    L_now: np.ndarray | None = None
+    S_now: np.ndarray | None = None
+    active_now: np.ndarray | None = None
 
 
 def safe_set(
@@ -202,8 +206,13 @@ def safe_set(
     )
     d_star = cfg.d_min + cfg.lookahead + rows.margin
     out = _finish(rows.L, rows.S, rows.phi, rows.margin, d_star, known)
-    S_resolve = np.where(out.active, rows.S_resolve, INACTIVE_S)
-    return out._replace(S_resolve=S_resolve)
+    now = (rows.phi_now >= 0.0) & known
+    return out._replace(
+        S_resolve=np.where(out.active, rows.S_resolve, INACTIVE_S),
+        L_now=np.where(now[:, None], rows.L_now, 0.0),
+        S_now=np.where(now, rows.S_now, INACTIVE_S),
+        active_now=now,
+    )
 
 
 def _rates(x_post: np.ndarray, x_pred: np.ndarray, cfg: Config) -> np.ndarray:
@@ -218,7 +227,7 @@ def _rates(x_post: np.ndarray, x_pred: np.ndarray, cfg: Config) -> np.ndarray:
     norm = np.sqrt((acc * acc).sum(axis=1))
     over = norm > cfg.human_accel_max
     if over.any():
-        rate[over, 2:] *= (cfg.human_accel_max / norm[over])[:, None]
+        rate[over, 2:] *= (cfg.human_accel_max / norm[over])[:, None]  # 0: ignored
     return rate
 
 

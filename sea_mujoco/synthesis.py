@@ -53,7 +53,7 @@ class Envelope:
     """
 
     v_h_max: float = 3.0  # human speed
-    a_h_max: float = 1.0  # human acceleration (the robot's a_max by default)
+    a_h_max: float = 0.5  # human acceleration: Config.human_accel_max, where the rows saturate it
     d_max: float = 15.0  # farthest human considered (m); the nearest is in contact
     margin_max: float = 1.0  # SSA / SEA margin m inside phi (m)
 
