@@ -106,3 +106,42 @@ def test_suite_list_and_run(tmp_path, capsys):
     assert len(result["episodes"]) == 2 and result["total"]["collisions"] >= 1
     assert main(["suite", "run", "--domain", "tank"]) == 2
     assert "valid domains" in capsys.readouterr().err
+
+
+def test_synthesize_writes_the_certificate_and_its_map(tmp_path, capsys):
+    out = tmp_path / "cert" / "unicycle.json"
+    assert main(["synthesize", "--robot", "unicycle", "--samples", "5000", "--out", str(out)]) == 0
+    cert = json.loads(out.read_text())
+    assert {"samples", "feasible_fraction", "parameters", "breakdown", "adversarial"} <= set(cert)
+    assert cert["samples"] == 5000 and cert["feasible_fraction"] >= 0.99
+    assert (out.parent / cert["map"]).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["synthesize", "--samples", "10", "--out", str(out)]) == 2
+    assert "--samples must be >= 1000" in capsys.readouterr().err
+
+
+FEASIBILITY_KEYS = {
+    "active_steps",
+    "feasible_fraction",
+    "collision_events",
+    "at_fault_collision_events",
+    "reached_goal",
+    "time_to_goal",
+    "min_distance",
+}
+
+
+def test_feasibility_keys_in_run_and_suite_outputs_and_valid_json(tmp_path):
+    assert main(["run", "--scenario", "head_on", "--algo", "ssa", "--out", str(tmp_path)]) == 0
+    text = (tmp_path / "metrics_ssa.json").read_text()
+    assert "NaN" not in text and FEASIBILITY_KEYS <= set(json.loads(text))
+    out = tmp_path / "suite.json"
+    argv = ["suite", "run", "--task", "head_on", "--policy", "random", "--episodes", "2"]
+    assert main([*argv, "--out", str(out)]) == 0
+    text = out.read_text()
+    result = json.loads(text)
+    assert "NaN" not in text and result["index"] == "approach"
+    assert all(FEASIBILITY_KEYS <= set(row) for row in result["episodes"])
+    assert FEASIBILITY_KEYS <= set(result["total"]) and result["total"]["collision_events"] == 0
+    assert main(["reproduce", "--index", "paper", "--out", str(tmp_path / "paper")]) == 0
+    paper = json.loads((tmp_path / "paper" / "metrics.json").read_text())
+    assert paper["index"] == "paper" and paper["sea"]["feasible_fraction"] < 0.1
