@@ -1,4 +1,14 @@
-"""sea_mujoco: SSA and SEA (Liu & Tomizuka, ACC 2015) for safe human-robot interaction in MuJoCo."""
+"""sea_mujoco: SSA and SEA (Liu & Tomizuka, ACC 2015) for safe human-robot interaction in MuJoCo.
+
+Importing the package picks a headless GL back-end (`sea_mujoco.gl.choose_backend`:
+egl when MUJOCO_GL is unset and no display exists) before MuJoCo is loaded.
+"""
+
+from sea_mujoco import gl
+
+gl.choose_backend()
+
+# ruff: noqa: E402 - the back-end is chosen before anything imports MuJoCo
 
 from sea_mujoco.belief import HumanBelief, Prediction
 from sea_mujoco.config import Config

@@ -1,14 +1,12 @@
 """The `sea-mujoco` command line.
 
-Exit codes: 0 on success, 2 on bad usage or bad input (the message names the value).
+Exit codes: 0 on success, 2 on bad usage or bad input (one line that names the
+flag or the value, checked by `sea_mujoco.usage` before any work), 1 when the
+system fails part-way (a full disk), 130 on Ctrl-C. Outputs are written
+atomically (`sea_mujoco.files`): a failure leaves no partial file.
 """
 
 from __future__ import annotations
-
-import os
-
-if not os.environ.get("MUJOCO_GL"):  # headless rendering unless the user chose a back-end
-    os.environ["MUJOCO_GL"] = "egl"
 
 import argparse
 import json
@@ -16,8 +14,10 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from sea_mujoco import __version__, usage
 from sea_mujoco.config import Config
-from sea_mujoco.errors import SeaMujocoError
+from sea_mujoco.errors import ConfigError, SeaMujocoError
+from sea_mujoco.files import write_text
 
 EXAMPLES = {
     "run": "example: sea-mujoco run --robot unicycle --scenario crossing --algo sea --out out/run",
@@ -34,7 +34,12 @@ EXAMPLES = {
 
 
 def load_config(path: str | None) -> Config:
-    """The config from a TOML file (every key a Config field), or the defaults."""
+    """The config from a TOML file (every key a Config field), or the defaults.
+
+    Raises:
+        SeaMujocoError: the file is missing, not TOML, or holds a bad value; the
+            message names the file.
+    """
     if path is None:
         return Config()
     if sys.version_info >= (3, 11):
@@ -51,7 +56,10 @@ def load_config(path: str | None) -> Config:
     for key, value in values.items():  # TOML arrays -> tuples (q)
         if isinstance(value, list):
             values[key] = tuple(tuple(v) if isinstance(v, list) else v for v in value)
-    return Config.from_mapping(values)
+    try:
+        return Config.from_mapping(values)
+    except ConfigError as exc:
+        raise ConfigError(f"config file {path!r}: {exc}") from None
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
@@ -81,7 +89,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     plots.prediction_error(logs["sea"], out / "fig7_prediction_error.png")
     for algo, log in logs.items():
         log.save(out / f"episode_{algo}.npz", cfg)
-    (out / "metrics.json").write_text(json.dumps(result, indent=2) + "\n")
+    write_text(out / "metrics.json", json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=2))
     print(f"wrote figures, logs and metrics.json to {out}")
     return 0
@@ -104,7 +112,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     log.save(out / f"episode_{args.algo}.npz", cfg)
     result = metrics(log, cfg)
-    (out / f"metrics_{args.algo}.json").write_text(json.dumps(result, indent=2) + "\n")
+    write_text(out / f"metrics_{args.algo}.json", json.dumps(result, indent=2) + "\n")
     plots.profiles({args.algo: log}, cfg, out / f"profiles_{args.algo}.png")
     print(json.dumps(result, indent=2))
     print(f"wrote the log, metrics and profiles of {args.algo} to {out}")
@@ -123,9 +131,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     for key in keys:
         print(f"{key:28s} " + " ".join(f"{results[a][key]:>12.4g}" for a in ("ssa", "sea", "none")))
     if args.out:
-        out = Path(args.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps(results, indent=2) + "\n")
+        write_text(args.out, json.dumps(results, indent=2) + "\n")
     return 0
 
 
@@ -153,10 +159,11 @@ def cmd_video(args: argparse.Namespace) -> int:
 
 def cmd_plot(args: argparse.Namespace) -> int:
     from sea_mujoco import plots
-    from sea_mujoco.episode import EpisodeLog
+    from sea_mujoco.episode import EpisodeLog, saved_config
 
     log = EpisodeLog.load(args.log)
-    cfg = load_config(args.config)
+    # The run's own config (d_min, ...) unless --config overrides it.
+    cfg = load_config(args.config) if args.config else saved_config(args.log) or Config()
     out = Path(args.out) if args.out else Path(args.log).parent
     stem = Path(args.log).stem
     a = plots.profiles({log.algorithm: log}, cfg, out / f"{stem}_profiles.png")
@@ -172,9 +179,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     text = json.dumps(result, indent=2)
     print(text)
     if args.out:
-        out = Path(args.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(text + "\n")
+        write_text(args.out, text + "\n")
     return 0
 
 
@@ -224,10 +229,9 @@ def cmd_suite(args: argparse.Namespace) -> int:
         f"{total['mean_qp_us']:>10.0f} {total['max_qp_us']:>9.0f}"
     )
     if args.out:
-        out = Path(args.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
         meta = {k: getattr(args, k) for k in ("domain", "task", "filter", "policy", "seed")}
-        out.write_text(json.dumps({**meta, "episodes": rows, "total": total}, indent=2) + "\n")
+        result = {**meta, "episodes": rows, "total": total}
+        write_text(args.out, json.dumps(result, indent=2) + "\n")
     return 0
 
 
@@ -237,6 +241,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="sea-mujoco",
         description="Safe Set (SSA) and Safe Exploration (SEA) for human-robot interaction.",
     )
+    parser.add_argument("--version", action="version", version=f"sea-mujoco {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     def add(name: str, help_: str, fn) -> argparse.ArgumentParser:
@@ -281,6 +286,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("log", help="an episode log (.npz) written by run or reproduce")
     p.add_argument("--out", help="output folder (default: the log's folder)")
+    p.epilog += "\nThe figures use the config stored in the log unless --config is given."
     p = add(
         "reproduce", "Reproduce the paper's Figs. 3, 5, 6, 7 and write metrics.json.", cmd_reproduce
     )
@@ -311,10 +317,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        usage.check(args)
         return args.func(args)
     except (SeaMujocoError, ValueError, FileNotFoundError) as exc:  # RenderError included
-        print(f"sea-mujoco {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        return _error(args, exc, 2)
+    except OSError as exc:  # the system failed part-way; the output was not written
+        return _error(args, exc, 1)
+    except KeyboardInterrupt:
+        return _error(args, "interrupted", 130)
+
+
+def _error(args: argparse.Namespace, what: object, code: int) -> int:
+    """Print one line `sea-mujoco CMD: error: ...` on stderr; returns `code`."""
+    text = " ".join(str(what).split())  # one line, even for multi-line messages
+    print(f"sea-mujoco {args.command}: error: {text}", file=sys.stderr)
+    return code
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from sea_mujoco.errors import ConfigError
+from sea_mujoco.humans import CONTACT_DISTANCE
 
 ALGORITHMS = ("sea", "ssa", "none")
 
@@ -120,6 +121,7 @@ class Config:
         if not np.allclose(q, q.T) or np.linalg.eigvalsh(q).min() <= 0.0:
             raise ConfigError(f"q must be symmetric positive definite, got {self.q!r}")
         object.__setattr__(self, "q", tuple(tuple(float(x) for x in row) for row in q))
+        _physically_meaningful(self)
 
     @property
     def Q(self) -> np.ndarray:  # noqa: N802 - the paper's name
@@ -153,6 +155,21 @@ class Config:
     def to_dict(self) -> dict[str, Any]:
         """The config as plain JSON-friendly values."""
         return dataclasses.asdict(self)
+
+
+def _physically_meaningful(cfg: Config) -> None:
+    """Refuse values that pass their own range but make no sense together."""
+    if cfg.d_min <= CONTACT_DISTANCE:
+        raise ConfigError(
+            f"d_min must be > {CONTACT_DISTANCE} m, the distance at which robot and human "
+            f"touch (humans.CONTACT_DISTANCE), got {cfg.d_min!r}: a safe distance inside "
+            "the bodies allows collisions"
+        )
+    if cfg.ts >= cfg.forget_after:
+        raise ConfigError(
+            f"ts must be < forget_after ({cfg.forget_after!r} s), got {cfg.ts!r}: a human "
+            "missed for one sample would be forgotten, and the belief would never learn"
+        )
 
 
 def _value(cfg: Config, name: str) -> float:

@@ -10,6 +10,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import time
+import zipfile
+import zlib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -20,6 +22,7 @@ from sea_mujoco.baseline import baseline_control
 from sea_mujoco.config import Config
 from sea_mujoco.controller import ControlStep, SafetyController
 from sea_mujoco.dynamics import unicycle_f, unicycle_g, unicycle_step
+from sea_mujoco.files import atomic_path
 from sea_mujoco.humans import CONTACT_DISTANCE, HumanMotion, paper_human
 from sea_mujoco.sensing import HumanStateRebuilder, noisy_range_bearing, rebuild_states
 
@@ -29,6 +32,10 @@ PAPER_GOAL = (0.0, 5.0)
 PAPER_HUMAN_GOAL = (-5.0, 5.0)
 #: Steps of the paper's run (Fig. 5 shows k up to 302).
 PAPER_STEPS = 300
+
+
+#: What numpy raises on a truncated, corrupt or non-.npz file.
+_UNREADABLE = (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zlib.error)
 
 
 @dataclasses.dataclass
@@ -62,8 +69,6 @@ class EpisodeLog:
 
     def save(self, path: str | Path, cfg: Config | None = None) -> Path:
         """Write the log as .npz; returns the path."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         arrays = {
             f.name: getattr(self, f.name)
             for f in dataclasses.fields(self)
@@ -71,22 +76,55 @@ class EpisodeLog:
         }
         meta = dict(self.meta, algorithm=self.algorithm)
         config_json = json.dumps(cfg.to_dict() if cfg else {})
-        np.savez_compressed(path, meta_json=json.dumps(meta), config_json=config_json, **arrays)
-        return path
+        with atomic_path(path) as tmp, open(tmp, "wb") as f:
+            np.savez_compressed(f, meta_json=json.dumps(meta), config_json=config_json, **arrays)
+        return Path(path)
 
     @classmethod
     def load(cls, path: str | Path) -> EpisodeLog:
-        """Read a log written by `save`."""
+        """Read a log written by `save`.
+
+        Raises:
+            FileNotFoundError: no such file.
+            ValueError: the file is not a readable episode log (truncated, not .npz,
+                or arrays missing); the message names the file.
+        """
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"episode log {str(path)!r} does not exist")
+        names = [f.name for f in dataclasses.fields(cls) if f.name not in ("algorithm", "meta")]
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                missing = [n for n in [*names, "meta_json"] if n not in data]
+                arrays = {n: data[n] for n in names if n not in missing}
+                meta = {} if missing else json.loads(str(data["meta_json"]))
+        except _UNREADABLE as exc:
+            raise ValueError(
+                f"{path} is not a readable episode log (.npz written by run or reproduce): {exc}"
+            ) from None
+        if missing:
+            raise ValueError(f"{path} is not an episode log: missing arrays {missing}")
+        return cls(**arrays, algorithm=meta.pop("algorithm"), meta=meta)
+
+
+def saved_config(path: str | Path) -> Config | None:
+    """The config stored in an episode log's `config_json`, or None if it holds none.
+
+    Raises:
+        ValueError: the file is not a readable log, or its config is invalid.
+    """
+    try:
         with np.load(path, allow_pickle=False) as data:
-            names = [f.name for f in dataclasses.fields(cls) if f.name not in ("algorithm", "meta")]
-            missing = [n for n in names if n not in data]
-            if missing:
-                raise ValueError(f"{path} is not an episode log: missing arrays {missing}")
-            meta = json.loads(str(data["meta_json"]))
-            return cls(**{n: data[n] for n in names}, algorithm=meta.pop("algorithm"), meta=meta)
+            values = json.loads(str(data["config_json"])) if "config_json" in data else {}
+    except _UNREADABLE as exc:
+        raise ValueError(f"{path} is not a readable episode log: {exc}") from None
+    if not values:
+        return None
+    values["q"] = tuple(tuple(row) for row in values.get("q", Config.q))
+    try:
+        return Config.from_mapping(values)
+    except ValueError as exc:
+        raise ValueError(f"the config stored in {path} is not valid: {exc}") from None
 
 
 class Recorder:

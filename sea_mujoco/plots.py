@@ -14,6 +14,7 @@ import numpy as np  # noqa: E402
 from sea_mujoco.config import Config  # noqa: E402
 from sea_mujoco.episode import EpisodeLog  # noqa: E402
 from sea_mujoco.fig3 import Fig3Result  # noqa: E402
+from sea_mujoco.files import atomic_path  # noqa: E402
 from sea_mujoco.safety import gamma_ellipse, ssa_equivalent_radius  # noqa: E402
 
 _COLOURS = {"sea": "tab:blue", "ssa": "tab:orange", "none": "tab:gray"}
@@ -119,9 +120,10 @@ def prediction_error(log: EpisodeLog, path: str | Path, human: int = 0) -> Path:
 
 
 def _save(fig: plt.Figure, path: str | Path) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=110)
+    finally:
+        plt.close(fig)
+    return Path(path)

@@ -17,16 +17,14 @@ import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-if not os.environ.get("MUJOCO_GL"):  # headless by default; an explicit choice wins
-    os.environ["MUJOCO_GL"] = "egl"
+import mujoco
+import numpy as np
 
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-
-from sea_mujoco.config import Config  # noqa: E402
-from sea_mujoco.episode import EpisodeLog  # noqa: E402
-from sea_mujoco.errors import RenderError  # noqa: E402
-from sea_mujoco.safety import gamma_ellipse, ssa_equivalent_radius  # noqa: E402
+from sea_mujoco.config import Config
+from sea_mujoco.episode import EpisodeLog
+from sea_mujoco.errors import RenderError
+from sea_mujoco.files import atomic_path
+from sea_mujoco.safety import gamma_ellipse, ssa_equivalent_radius
 
 ROBOT_RGBA = np.array([0.2, 0.4, 0.9, 0.9], dtype=np.float32)
 HUMAN_RGBA = np.array([0.9, 0.3, 0.2, 0.9], dtype=np.float32)
@@ -203,17 +201,29 @@ def write_video(
 ) -> Path:
     """Encode frames(0..n_frames-1) to an H.264 MP4 at `fps`; returns the path.
 
-    The progress bar shows on a terminal only (`progress=None`).
+    The file is written atomically (`files.atomic_path`): an error while
+    rendering or encoding leaves no file. The progress bar shows on a terminal
+    only (`progress=None`).
+
+    Raises:
+        RenderError: an odd size (H.264 4:2:0 needs even sides), or encoding failed.
     """
+    width, height = size
+    if width % 2 or height % 2:
+        raise RenderError(f"H.264 needs an even frame size, got {width}x{height}")
+    show = sys.stderr.isatty() if progress is None else progress
+    with atomic_path(path) as tmp:
+        _encode(tmp, frames, n_frames, fps, size, show, Path(path).name)
+    return Path(path)
+
+
+def _encode(tmp: Path, frames, n_frames: int, fps: float, size, show: bool, name: str) -> None:
     import imageio_ffmpeg
     from tqdm import tqdm
 
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    width, height = size
     writer = imageio_ffmpeg.write_frames(
-        str(path),
-        (width, height),
+        str(tmp),
+        size,
         fps=fps,
         codec="libx264",
         pix_fmt_in="rgb24",
@@ -223,7 +233,6 @@ def write_video(
         output_params=["-preset", PRESET],
     )
     writer.send(None)
-    show = sys.stderr.isatty() if progress is None else progress
     # Encode while the next frame renders: a writer thread feeds ffmpeg's pipe.
     frames_q: queue.Queue = queue.Queue(maxsize=4)
     failure: list[BaseException] = []
@@ -240,7 +249,7 @@ def write_video(
     thread = threading.Thread(target=feed, daemon=True)
     thread.start()
     try:
-        for k in tqdm(range(n_frames), disable=not show, desc=path.name, unit="frame"):
+        for k in tqdm(range(n_frames), disable=not show, desc=f"rendering {name}", unit="frame"):
             frames_q.put(np.ascontiguousarray(frames(k)))
             if failure:
                 break
@@ -249,8 +258,7 @@ def write_video(
         thread.join()
         writer.close()
     if failure:
-        raise RenderError(f"encoding {path} failed: {failure[0]}")
-    return path
+        raise RenderError(f"encoding {name} failed: {failure[0]}")
 
 
 def record_run(robot: str, scenario: str, algorithm: str, seed: int, cfg: Config, duration=None):
@@ -298,13 +306,18 @@ def make_video(
         parts.append((frames, log.steps))
     n = max(steps for _, steps in parts)
 
+    middle: list[np.ndarray] = []
+
     def frame(k: int) -> np.ndarray:
         image = np.hstack([f(min(k, steps - 1)) for f, steps in parts])
         if still is not None and k == n // 2:
-            import imageio.v3 as iio
-
-            Path(still).parent.mkdir(parents=True, exist_ok=True)
-            iio.imwrite(still, image)
+            middle.append(image)
         return image
 
-    return write_video(out, frame, n, fps, (width * len(parts), height), progress)
+    path = write_video(out, frame, n, fps, (width * len(parts), height), progress)
+    if still is not None:
+        import imageio.v3 as iio
+
+        with atomic_path(still) as tmp:
+            iio.imwrite(tmp, middle[0])
+    return path

@@ -1,0 +1,167 @@
+"""Usage checks of the command line, run before any command does work.
+
+Each check raises `UsageError` (exit code 2) with one line that names the flag
+and the value, or returns the value to use. `check(args)` runs the checks that
+apply to the parsed arguments of any subcommand.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import math
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from sea_mujoco import gl
+from sea_mujoco.config import Config
+from sea_mujoco.errors import SeaMujocoError
+
+#: Subcommands whose --out is a folder (the others write one file).
+OUT_FOLDERS = ("run", "reproduce", "plot")
+#: Subcommands that render with MuJoCo's OpenGL context.
+RENDERING = ("video",)
+#: File suffixes the encoders accept.
+VIDEO_SUFFIXES = (".mp4", ".mov", ".mkv")
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
+#: Optional packages a subcommand needs: (module, extra of pyproject.toml).
+NEEDS = {"bench": ("daqp", "bench")}
+#: The smallest frame side (pixels) the renderer accepts.
+MIN_SIZE = 16
+
+
+class UsageError(SeaMujocoError, ValueError):
+    """A command-line value that cannot work; the message names the flag."""
+
+
+def writable_folder(path: str | Path, flag: str = "--out") -> Path:
+    """Create the folder if missing and check that a file can be written in it."""
+    path = Path(path)
+    problem = _folder_problem(path)
+    if problem:
+        raise UsageError(f"{flag} {str(path)!r}: {problem}")
+    return path
+
+
+def writable_file(
+    path: str | Path, flag: str = "--out", suffixes: tuple[str, ...] | None = None
+) -> Path:
+    """Check that `path` can be written: not a folder, an accepted suffix, a writable folder."""
+    path = Path(path)
+    if path.is_dir():
+        raise UsageError(f"{flag} {str(path)!r} is a folder; give a file name")
+    if suffixes is not None and path.suffix.lower() not in suffixes:
+        raise UsageError(f"{flag} {str(path)!r}: the file must end in one of {', '.join(suffixes)}")
+    problem = _folder_problem(path.parent)
+    if problem:
+        raise UsageError(f"{flag} {str(path)!r}: its folder {str(path.parent)!r} {problem}")
+    return path
+
+
+def _folder_problem(path: Path) -> str | None:
+    """Why no file can be written in folder `path` (created if missing), or None."""
+    if path.exists() and not path.is_dir():
+        return "is a file, not a folder"
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        return f"cannot be created: {exc.strerror or exc}"
+    try:
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as exc:
+        return f"is not writable: {exc.strerror or exc}"
+    return None
+
+
+def positive_finite(value: float, flag: str) -> float:
+    """`value` if it is a finite number > 0."""
+    if not math.isfinite(value) or value <= 0.0:
+        raise UsageError(f"{flag} must be a finite number > 0, got {value!r}")
+    return value
+
+
+def even_size(value: int, flag: str) -> int:
+    """A frame side in pixels, >= MIN_SIZE, rounded down to even (H.264 with 4:2:0 needs it)."""
+    if value < MIN_SIZE:
+        raise UsageError(f"{flag} must be >= {MIN_SIZE} pixels, got {value}")
+    if value % 2:
+        note(f"{flag} {value} rounded to {value - 1}: H.264 frames need even sizes")
+        return value - 1
+    return value
+
+
+def duration(value: float, flag: str, limit: float, ts: float) -> float:
+    """A simulated duration (s): finite, at least one control step, at most `limit`."""
+    positive_finite(value, flag)
+    if value > limit:
+        raise UsageError(
+            f"{flag} {value:g} s is longer than the scenario's time limit of {limit:g} s"
+        )
+    if value < ts:
+        raise UsageError(f"{flag} {value:g} s is shorter than one control step (ts = {ts:g} s)")
+    return value
+
+
+def optional(module: str, extra: str, command: str) -> None:
+    """Check that an optional package imports; name the pip extra that installs it."""
+    try:
+        importlib.import_module(module)
+    except ImportError:
+        raise UsageError(
+            f'{command} needs the optional package {module!r}: pip install "sea_mujoco[{extra}]"'
+        ) from None
+
+
+def backend(rendering: bool) -> None:
+    """The MUJOCO_GL back-end can load (and, when rendering, has what it needs)."""
+    try:
+        gl.check_backend(display_needed=rendering)
+    except SeaMujocoError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def note(message: str) -> None:
+    """One line on stderr about a value that was adjusted."""
+    print(f"sea-mujoco: note: {message}", file=sys.stderr)
+
+
+def check(args: argparse.Namespace) -> None:
+    """Every usage check that applies to `args` (any subcommand); adjusts sizes in place."""
+    from sea_mujoco.cli import load_config
+
+    command = args.command
+    backend(command in RENDERING)
+    if command in NEEDS:
+        optional(*NEEDS[command], command)
+    cfg = load_config(getattr(args, "config", None))
+    if command == "video":
+        _check_video(args, cfg)
+    out = getattr(args, "out", None)  # last: it creates the folder
+    if out is not None:
+        if command in OUT_FOLDERS:
+            writable_folder(out)
+        else:
+            writable_file(out, suffixes=VIDEO_SUFFIXES if command == "video" else None)
+
+
+def _check_video(args: argparse.Namespace, cfg: Config) -> None:
+    from sea_mujoco.scenarios import SCENARIOS
+
+    args.width = even_size(args.width, "--width")
+    args.height = even_size(args.height, "--height")
+    positive_finite(args.fps, "--fps")
+    if args.scenario not in SCENARIOS:
+        raise UsageError(
+            f"--scenario {args.scenario!r} is unknown; valid ones are {sorted(SCENARIOS)}"
+        )
+    limit = SCENARIOS[args.scenario](np.random.RandomState(args.seed)).time_limit
+    if args.duration is not None:
+        duration(args.duration, "--duration", limit, cfg.ts)
+    elif cfg.ts >= limit:
+        raise UsageError(f"ts = {cfg.ts:g} s is not shorter than the scenario ({limit:g} s)")
+    if args.still is not None:
+        writable_file(args.still, "--still", IMAGE_SUFFIXES)
