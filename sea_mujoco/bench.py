@@ -104,15 +104,17 @@ def bench_video(cfg: Config, frames: int = 50, repeats: int = 3) -> dict[str, fl
 
     Bare: a plain `mujoco.Renderer` loop (set the recorded state, forward,
     update_scene, render). Video: the same frames through the video pipeline,
-    overlays and H.264 encoding (ffmpeg in its own process) included.
+    overlays, labels and legend and H.264 encoding (ffmpeg in its own process)
+    included. `video_fps_panel` adds the live side panel (a 880x480 frame).
     """
     import tempfile
 
     import mujoco
 
-    from sea_mujoco.render import make_renderer, record_run, render_frames, write_video
+    from sea_mujoco.render import make_renderer, record_run, video_frames, write_video
 
-    world, log, states, scen = record_run("unicycle", "crossing", "sea", 0, cfg, frames * cfg.ts)
+    run = record_run("unicycle", "crossing", "sea", 0, cfg, frames * cfg.ts)
+    world, log, states, scen = run
     model = world.model
     renderer = make_renderer(model, 640, 480)
     data = mujoco.MjData(model)
@@ -126,22 +128,26 @@ def bench_video(cfg: Config, frames: int = 50, repeats: int = 3) -> dict[str, fl
             renderer.update_scene(data, camera="top")
             renderer.render()
 
-    frame = render_frames(world, states, log, cfg, scen.goal, "top", 640, 480)
-    bare_fps, video_fps = [], []
+    pipelines = {
+        name: video_frames([run], cfg, "top", 640, 480, labels=True, panel=panel)
+        for name, panel in (("video_fps", False), ("video_fps_panel", True))
+    }
+    fps: dict[str, list[float]] = {"bare_render_fps": [], **{name: [] for name in pipelines}}
     with tempfile.TemporaryDirectory() as tmp:
-        for _ in range(repeats):  # interleaved, so drift hits both alike
+        for _ in range(repeats):  # interleaved, so drift hits all alike
             t0 = time.perf_counter()
             bare()
-            bare_fps.append(n / (time.perf_counter() - t0))
-            t0 = time.perf_counter()
-            write_video(f"{tmp}/bench.mp4", frame, n, 10.0, (640, 480), progress=False)
-            video_fps.append(n / (time.perf_counter() - t0))
-    ratios = np.array(video_fps) / np.array(bare_fps)  # per interleaved pair
-    return {
-        "bare_render_fps": float(np.median(bare_fps)),
-        "video_fps": float(np.median(video_fps)),
-        "video_fps_ratio": float(np.median(ratios)),
-    }
+            fps["bare_render_fps"].append(n / (time.perf_counter() - t0))
+            for name, (frame, count, size) in pipelines.items():
+                t0 = time.perf_counter()
+                write_video(f"{tmp}/bench.mp4", frame, count, 10.0, size, progress=False)
+                fps[name].append(count / (time.perf_counter() - t0))
+    bare_fps = np.array(fps["bare_render_fps"])
+    out = {name: float(np.median(values)) for name, values in fps.items()}
+    # ratios per interleaved pair
+    out["video_fps_ratio"] = float(np.median(np.array(fps["video_fps"]) / bare_fps))
+    out["video_fps_ratio_panel"] = float(np.median(np.array(fps["video_fps_panel"]) / bare_fps))
+    return out
 
 
 def run_benchmarks(

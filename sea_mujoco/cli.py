@@ -23,7 +23,8 @@ EXAMPLES = {
     "run": "example: sea-mujoco run --robot unicycle --scenario crossing --algo sea --out out/run",
     "compare": "example: sea-mujoco compare --robot diff_drive --scenario head_on --seed 3",
     "video": "example: sea-mujoco video --scenario crossing --algo sea --out out/crossing.mp4\n"
-    "example: sea-mujoco video --scenario crossing --compare --out out/compare.mp4",
+    "example: sea-mujoco video --scenario crossing --compare --out out/compare.mp4\n"
+    "example: sea-mujoco video --scenario crowd --camera showcase --panel --out out/crowd.mp4",
     "plot": "example: sea-mujoco plot out/run/episode_sea.npz --out out/run",
     "reproduce": "example: sea-mujoco reproduce --out out/paper",
     "bench": "example: sea-mujoco bench --out out/bench.json",
@@ -152,6 +153,7 @@ def cmd_video(args: argparse.Namespace) -> int:
         compare=args.compare,
         duration=args.duration,
         still=args.still,
+        panel=args.panel,
     )
     print(f"wrote {path}" + (f" and {args.still}" if args.still else ""))
     return 0
@@ -273,7 +275,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="also write the metrics as JSON to this file")
     p = add("video", "Render a scenario to an MP4 (H.264), offscreen.", cmd_video)
     scenario_options(p)
-    p.add_argument("--camera", default="top", help="top or chase")
+    p.add_argument(
+        "--camera",
+        default="auto",
+        help="auto (top-down, frames robot, humans and goal), showcase (perspective), top, chase",
+    )
     p.add_argument("--width", type=int, default=640)
     p.add_argument("--height", type=int, default=480)
     p.add_argument("--fps", type=float, default=10.0, help="10 plays at the speed of T_s = 0.1 s")
@@ -281,6 +287,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, help="seconds of simulation (default: the scenario's)")
     p.add_argument("--out", default="out/video.mp4", help="the MP4 file")
     p.add_argument("--still", help="also save the middle frame as this PNG")
+    p.add_argument(
+        "--panel", action="store_true", help="a side panel of live distance, margin, feasibility"
+    )
     p = add(
         "plot", "Plot distance, speed, margin and prediction error of an episode log.", cmd_plot
     )

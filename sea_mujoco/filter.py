@@ -31,7 +31,8 @@ class SafetyFilter(dm_env.Environment):
 
     After each step, `diagnostics` holds: `margin` (K,) m^2/s, `qp_status`,
     `slack` (min_j S_j - L_j u; negative means violated), `active` (K,) bool,
-    `distance` (closest true distance, m), `controller_us`, `u_ref`, `u`.
+    `distance` (closest true distance, m), `controller_us`, `u_ref`, `u`, and the
+    prediction of each human `x_pred` (K, 4) and `X_pred` (K, 4, 4) (for overlays).
     """
 
     def __init__(self, env, filter: str = "sea", cfg: Config | None = None) -> None:  # noqa: A002
@@ -76,6 +77,8 @@ class SafetyFilter(dm_env.Environment):
             "controller_us": controller_us if step.status != UNFILTERED else 0.0,
             "u_ref": step.u_ref,
             "u": step.u,
+            "x_pred": step.x_pred,
+            "X_pred": step.X_pred,
         }
         return ts
 

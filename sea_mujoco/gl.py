@@ -13,6 +13,7 @@ import ctypes.util
 import importlib.util
 import logging
 import os
+import sys
 from collections.abc import MutableMapping
 
 from sea_mujoco.errors import RenderError
@@ -44,6 +45,11 @@ def choose_backend(environ: MutableMapping[str, str] = os.environ) -> str | None
         return None
     environ["MUJOCO_GL"] = "egl"
     log.info("MUJOCO_GL was unset and no display exists: rendering offscreen with egl")
+    if "mujoco" in sys.modules:
+        log.warning(
+            "mujoco was imported before sea_mujoco and may have chosen glfw already; "
+            "set MUJOCO_GL=egl in the environment, or import sea_mujoco first"
+        )
     return "egl"
 
 
