@@ -133,6 +133,7 @@ class Overlays:
         goal: (2,) the robot's goal, or None.
         regions: per human with a prediction: (centre (2,), semi-axes (2,), angle rad).
         trails: polylines (N, 2) with their RGBA colour.
+        landmarks: further points (2,) the computed cameras keep in view.
     """
 
     robot_xy: np.ndarray
@@ -141,6 +142,7 @@ class Overlays:
     goal: np.ndarray | None = None
     regions: list[tuple[np.ndarray, np.ndarray, float]] = dataclasses.field(default_factory=list)
     trails: list[tuple[np.ndarray, np.ndarray]] = dataclasses.field(default_factory=list)
+    landmarks: list[np.ndarray] = dataclasses.field(default_factory=list)
 
     @classmethod
     def from_log(cls, log: EpisodeLog, k: int, cfg: Config, goal: Sequence[float]) -> Overlays:
@@ -165,12 +167,15 @@ class Overlays:
         regions = []
         if "x_pred" in diag:
             regions = _regions(env.filter, diag["x_pred"], diag["X_pred"], cfg)
+        scenario = env.task.scenario
+        goal = np.asarray(scenario.goal, dtype=float)
         return cls(
             robot_xy=physics.robot_xy(),
             d_min=cfg.d_min,
             active=bool(np.any(diag.get("active", False))),
-            goal=np.asarray(env.task.scenario.goal, dtype=float),
+            goal=goal,
             regions=regions,
+            landmarks=[np.asarray(scenario.start[:2]), goal, *scenario.human_goals],
         )
 
 
@@ -291,13 +296,14 @@ def render(
 ) -> np.ndarray:
     """An RGB image (height, width, 3) of a suite environment's `physics`, with overlays.
 
-    `auto` and `showcase` frame the robot, the humans and the overlays' goal.
+    `auto` and `showcase` frame the robot, the humans and the overlays' landmarks
+    (the episode's start, goal and human goals: a steady view).
     Pass a `renderer` (from `make_renderer`) to reuse its GL context across calls.
     """
     model, data = physics.model.ptr, physics.data.ptr
     points = [physics.robot_xy(), *physics.human_xy()]
-    if overlays is not None and overlays.goal is not None:
-        points.append(overlays.goal)
+    if overlays is not None:
+        points += overlays.landmarks
     cam = _camera(model, camera, np.array(points), width, height)
     renderer = renderer or make_renderer(model, width, height)
     renderer.update_scene(data, camera=cam)

@@ -131,3 +131,57 @@ def test_a_back_end_that_cannot_start_names_the_variable(tmp_path):
         "MUJOCO_GL=glfw" in proc.stderr and "Set the environment variable MUJOCO_GL" in proc.stderr
     )
     assert "Traceback" not in proc.stderr
+
+
+def test_suite_physics_renders_with_the_filter_overlays():
+    from sea_mujoco import suite
+    from sea_mujoco.filter import SafetyFilter, goal_policy
+    from sea_mujoco.render import Overlays, render
+
+    env = SafetyFilter(suite.load("unicycle", "crossing", task_kwargs={"random": 0}), "sea")
+    ts = env.reset()
+    for _ in range(5):
+        ts = env.step(goal_policy(ts.observation, env.cfg))
+    overlays = Overlays.from_filter(env)
+    assert len(overlays.regions) == 1  # the human's Gamma(k)
+    np.testing.assert_allclose(overlays.regions[0][0], env.diagnostics["x_pred"][0, :2])
+    plain = render(env.physics, None, "auto", 96, 64)
+    drawn = render(env.physics, overlays, "auto", 96, 64)
+    assert plain.shape == drawn.shape == (64, 96, 3)
+    green = (drawn[..., 1] > 150) & (drawn[..., 0] < 120)  # the d_min ring and the goal
+    assert green.sum() > (plain[..., 1] > 150).sum() + 20
+
+
+def test_panel_adds_its_width(tmp_path):
+    path = make_video(tmp_path / "p.mp4", Config(), duration=0.5, width=160, height=120, panel=True)
+    meta, frames = _read(path)
+    assert meta["size"] == (160 + 240, 120) and len(frames) == 5
+
+
+def test_labels_touch_only_the_header_and_the_legend():
+    from sea_mujoco.annotate import FrameLabels
+
+    cfg = Config()
+    world, log, states, scen = record_run("unicycle", "crossing", "sea", 0, cfg, duration=1.0)
+    args = (world, states, log, cfg, scen.goal, "auto", 320, 240)
+    plain = render_frames(*args, labels=False)(5)
+    labelled = render_frames(*args, labels=True)(5)
+    labels = FrameLabels(log, 320, 240)
+    assert labels.header_text(5).startswith("SEA   t =   0.5 s   k =   5")
+    header = slice(0, labels.header_h)
+    legend_top = 240 - labels.legend.shape[0]
+    assert not np.array_equal(plain[header], labelled[header])
+    assert not np.array_equal(plain[legend_top:, :40], labelled[legend_top:, :40])
+    np.testing.assert_array_equal(
+        plain[labels.header_h : legend_top], labelled[labels.header_h : legend_top]
+    )
+
+
+def test_auto_camera_keeps_every_point_in_view():
+    from sea_mujoco.render import framing_camera
+
+    points = np.array([[-5.0, -5.0], [0.0, 5.0], [-5.0, 8.1]])
+    cam = framing_camera(points, 4 / 3, 45.0)
+    half_h = cam.distance * np.tan(np.radians(22.5))
+    assert np.all(np.abs(points[:, 1] - cam.lookat[1]) <= half_h)
+    assert np.all(np.abs(points[:, 0] - cam.lookat[0]) <= half_h * 4 / 3)
