@@ -39,21 +39,6 @@ def font(size: int) -> ImageFont.FreeTypeFont:
     return ImageFont.load_default(size)
 
 
-def _blend(frame: np.ndarray, rgba: np.ndarray, x: int, y: int) -> None:
-    """Alpha-blend the RGBA image `rgba` into `frame` at (x, y), in place, clipped."""
-    if y < 0 or x < 0:  # crop what lies above or left of the frame
-        rgba = rgba[max(0, -y) :, max(0, -x) :]
-        y, x = max(0, y), max(0, x)
-    h = min(rgba.shape[0], frame.shape[0] - y)
-    w = min(rgba.shape[1], frame.shape[1] - x)
-    if h <= 0 or w <= 0:
-        return
-    src = rgba[:h, :w]
-    alpha = src[..., 3:4].astype(np.float32) / 255.0
-    region = frame[y : y + h, x : x + w]
-    region[...] = (src[..., :3] * alpha + region * (1.0 - alpha)).astype(np.uint8)
-
-
 def legend_items(algorithm: str) -> list[tuple[str, str, tuple[int, int, int]]]:
     """(swatch kind, label, colour) of each legend line for a run of `algorithm`."""
     region = "Gamma(k): 3-sigma of the prediction" if algorithm == "sea" else "SSA margin circle"
@@ -91,8 +76,12 @@ class FrameLabels:
         self.font = font(self.size)
         self.title = title if title is not None else log.algorithm.upper()
         self.header_h = self.size + 8
-        self.header_w = width
+        self._dark = np.array(BACKGROUND, np.float32) * 0.6  # the header darkens 60%
         self.legend = self._legend(log.algorithm, height) if legend else None
+        if self.legend is not None:  # premultiplied once: a frame only blends
+            alpha = self.legend[..., 3:4].astype(np.float32) / 255.0
+            self._legend_rgb = self.legend[..., :3] * alpha
+            self._legend_keep = 1.0 - alpha
 
     def _legend(self, algorithm: str, height: int) -> np.ndarray:
         items = legend_items(algorithm)
@@ -122,14 +111,18 @@ class FrameLabels:
     def draw(self, frame: np.ndarray, k: int) -> np.ndarray:
         """Draw the labels of step k on `frame` (H, W, 3) in place; returns it."""
         h = min(self.header_h, frame.shape[0])
-        strip = Image.fromarray(frame[:h])
-        dark = Image.new("RGB", strip.size, BACKGROUND)
-        strip = Image.blend(strip, dark, 0.6)
+        strip = Image.fromarray((frame[:h] * 0.4 + self._dark).astype(np.uint8))
         colour = TEXT if self.log.qp_ok[k] else COLOURS["infeasible"]
         ImageDraw.Draw(strip).text((6, 3), self.header_text(k), colour, font=self.font)
         frame[:h] = np.asarray(strip)
         if self.legend is not None:
-            _blend(frame, self.legend, 0, self._legend_y)
+            y = max(0, self._legend_y)
+            h = min(frame.shape[0] - y, self.legend.shape[0])
+            w = min(frame.shape[1], self.legend.shape[1])
+            top = self.legend.shape[0] - h  # rows cut off when the frame is short
+            region = frame[y : y + h, :w]
+            keep, rgb = self._legend_keep[top:, :w], self._legend_rgb[top:, :w]
+            region[...] = (region * keep + rgb).astype(np.uint8)
         return frame
 
 
