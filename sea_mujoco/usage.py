@@ -130,7 +130,11 @@ def note(message: str) -> None:
 
 
 def check(args: argparse.Namespace) -> None:
-    """Every usage check that applies to `args` (any subcommand); adjusts sizes in place."""
+    """Every usage check that applies to `args` (any subcommand); adjusts sizes in place.
+
+    Order: environment and packages, config, values, then the outputs (checking
+    an output creates its folder, so it comes last).
+    """
     from sea_mujoco.cli import load_config
 
     command = args.command
@@ -138,30 +142,44 @@ def check(args: argparse.Namespace) -> None:
     if command in NEEDS:
         optional(*NEEDS[command], command)
     cfg = load_config(getattr(args, "config", None))
+    scenario = getattr(args, "scenario", None)
+    if scenario is not None:
+        _check_timing(args, cfg)
     if command == "video":
-        _check_video(args, cfg)
-    out = getattr(args, "out", None)  # last: it creates the folder
+        _check_video(args)
+    out = getattr(args, "out", None)
     if out is not None:
         if command in OUT_FOLDERS:
             writable_folder(out)
         else:
             writable_file(out, suffixes=VIDEO_SUFFIXES if command == "video" else None)
+    if getattr(args, "still", None) is not None:
+        writable_file(args.still, "--still", IMAGE_SUFFIXES)
 
 
-def _check_video(args: argparse.Namespace, cfg: Config) -> None:
+def _check_timing(args: argparse.Namespace, cfg: Config) -> None:
+    """--scenario is known; --duration (if any) and T_s fit in its time limit."""
     from sea_mujoco.scenarios import SCENARIOS
 
-    args.width = even_size(args.width, "--width")
-    args.height = even_size(args.height, "--height")
-    positive_finite(args.fps, "--fps")
     if args.scenario not in SCENARIOS:
         raise UsageError(
             f"--scenario {args.scenario!r} is unknown; valid ones are {sorted(SCENARIOS)}"
         )
     limit = SCENARIOS[args.scenario](np.random.RandomState(args.seed)).time_limit
-    if args.duration is not None:
+    if getattr(args, "duration", None) is not None:
         duration(args.duration, "--duration", limit, cfg.ts)
     elif cfg.ts >= limit:
         raise UsageError(f"ts = {cfg.ts:g} s is not shorter than the scenario ({limit:g} s)")
-    if args.still is not None:
-        writable_file(args.still, "--still", IMAGE_SUFFIXES)
+
+
+def _check_video(args: argparse.Namespace) -> None:
+    """Frame size, frame rate and a camera the robot's world has."""
+    from sea_mujoco.render import camera_names
+    from sea_mujoco.world import build_model
+
+    args.width = even_size(args.width, "--width")
+    args.height = even_size(args.height, "--height")
+    positive_finite(args.fps, "--fps")
+    cameras = camera_names(build_model(args.robot, 1))
+    if args.camera not in cameras:
+        raise UsageError(f"--camera {args.camera!r} is unknown; valid ones are {cameras}")

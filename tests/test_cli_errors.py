@@ -66,6 +66,13 @@ def test_an_out_folder_that_is_not_writable(tmp_path, capsys, monkeypatch):
     _fails(["run", "--out", str(tmp_path)], capsys, "--out", "not writable", "Permission denied")
 
 
+@pytest.mark.parametrize("command", ["run", "compare"])
+def test_an_unknown_scenario_before_any_work(command, tmp_path, capsys):
+    out = tmp_path / ("r" if command == "run" else "c.json")
+    _fails([command, "--scenario", "park", "--out", str(out)], capsys, "--scenario 'park'")
+    assert _files(tmp_path) == []
+
+
 def test_a_folder_given_for_a_file(tmp_path, capsys):
     _fails(["bench", "--out", str(tmp_path)], capsys, "--out", "is a folder")
 
@@ -94,6 +101,7 @@ def test_durations_are_positive_finite_and_within_the_scenario(value, needle, tm
         ("--fps", "0", "--fps must be a finite number > 0"),
         ("--width", "8", "--width must be >= 16 pixels"),
         ("--scenario", "park", "--scenario 'park' is unknown; valid ones are"),
+        ("--camera", "side", "--camera 'side' is unknown; valid ones are ['auto', 'showcase'"),
         ("--still", "x.gif", "--still"),
         ("--out", "x.avi", "the file must end in one of .mp4"),
     ],
