@@ -18,6 +18,8 @@ from sea_mujoco.files import atomic_path  # noqa: E402
 from sea_mujoco.safety import gamma_ellipse, ssa_equivalent_radius  # noqa: E402
 
 _COLOURS = {"sea": "tab:blue", "ssa": "tab:orange", "none": "tab:gray"}
+#: Radius (m) of a human's body disc (its collision cylinder).
+HUMAN_RADIUS = 0.3
 
 
 #: Steps of the rolling median that smooths a +-3 sigma band for reading.
@@ -88,7 +90,7 @@ def trajectories(logs: Mapping[str, EpisodeLog], cfg: Config, path: str | Path) 
     from matplotlib.patches import Patch
 
     marks = [3, 52, 102, 206, 299]  # the paper's k = 3 ... 302, within our 300 steps
-    fig, axes = plt.subplots(1, len(logs), figsize=(5.5 * len(logs), 5.8), squeeze=False)
+    fig, axes = plt.subplots(1, len(logs), figsize=(5.5 * len(logs), 7.0), squeeze=False)
     for ax, (name, log) in zip(axes[0], logs.items(), strict=True):
         ks = [k for k in marks if k < log.steps]
         colour = _COLOURS.get(name, "k")
@@ -104,10 +106,14 @@ def trajectories(logs: Mapping[str, EpisodeLog], cfg: Config, path: str | Path) 
             ax.plot(x, y, marker=(3, 0, np.degrees(th) - 90), ms=10, color=(0, 0, shade))
             for j in range(log.humans.shape[1]):
                 hx, hy = log.humans[k, j, :2]
-                ax.add_patch(plt.Circle((hx, hy), 0.3, color=(shade, 0, 0)))
+                ax.add_patch(plt.Circle((hx, hy), HUMAN_RADIUS, color=(shade, 0, 0)))
                 r = uncertainty_radius(log, k, j, cfg)
                 if np.isfinite(r):
                     ax.add_patch(plt.Circle((hx, hy), r, color=(shade, 0, 0), alpha=0.15))
+                    # where the body may be: the region grown by the body's radius,
+                    # so a region smaller than the body (SSA's) still shows
+                    grown = plt.Circle((hx, hy), r + HUMAN_RADIUS, fill=False, ls="--", lw=0.8)
+                    ax.add_patch(grown)
         start, goal = log.robot[0, :2], log.meta.get("goal")
         ax.plot(*start, "s", color=colour, ms=9, mfc="none", mew=2)
         if goal is not None:
@@ -123,10 +129,13 @@ def trajectories(logs: Mapping[str, EpisodeLog], cfg: Config, path: str | Path) 
             Line2D([], [], marker="^", ls="", color="navy", label="robot at k (heading)"),
             Line2D([], [], marker="o", ls="", color="darkred", label="human at k"),
             Patch(color="r", alpha=0.15, label=region),
+            Line2D([], [], color="k", ls="--", lw=0.8, label="the same, grown by the body"),
             Line2D([], [], marker="s", ls="", mfc="none", mew=2, color=colour, label="start"),
             Line2D([], [], marker="*", ls="", ms=12, color="tab:green", mec="k", label="goal"),
         ]
-        ax.legend(handles=handles, fontsize=7, loc="best", framealpha=0.85)
+        ax.legend(
+            handles=handles, fontsize=7, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.1)
+        )
     return _save(fig, path)
 
 
@@ -214,7 +223,7 @@ def _save(fig: plt.Figure, path: str | Path) -> Path:
     fig.tight_layout()
     try:
         with atomic_path(path) as tmp:
-            fig.savefig(tmp, dpi=110)
+            fig.savefig(tmp, dpi=110, bbox_inches="tight")
     finally:
         plt.close(fig)
     return Path(path)
