@@ -93,6 +93,8 @@ def paper_human() -> WaypointHuman:
 
 #: Robot radius + human radius (m): their bodies touch at this distance.
 CONTACT_DISTANCE = 0.6
+#: Radius (m) of a human's body: its collision cylinder (models/human/human.xml).
+HUMAN_RADIUS = 0.3
 
 
 class ReactiveHuman:

@@ -15,11 +15,10 @@ from sea_mujoco.config import Config  # noqa: E402
 from sea_mujoco.episode import EpisodeLog  # noqa: E402
 from sea_mujoco.fig3 import Fig3Result  # noqa: E402
 from sea_mujoco.files import atomic_path  # noqa: E402
+from sea_mujoco.humans import HUMAN_RADIUS  # noqa: E402
 from sea_mujoco.safety import gamma_ellipse, ssa_equivalent_radius  # noqa: E402
 
 _COLOURS = {"sea": "tab:blue", "ssa": "tab:orange", "none": "tab:gray"}
-#: Radius (m) of a human's body disc (its collision cylinder).
-HUMAN_RADIUS = 0.3
 
 
 #: Steps of the rolling median that smooths a +-3 sigma band for reading.

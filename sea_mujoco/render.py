@@ -37,6 +37,7 @@ from sea_mujoco.config import Config
 from sea_mujoco.episode import EpisodeLog
 from sea_mujoco.errors import RenderError
 from sea_mujoco.files import atomic_path
+from sea_mujoco.humans import HUMAN_RADIUS
 from sea_mujoco.safety import gamma_ellipse, ssa_equivalent_radius
 
 ROBOT_RGBA = np.array([0.2, 0.4, 0.9, 0.9], dtype=np.float32)
@@ -47,8 +48,6 @@ ACTIVE_RGBA = np.array([0.95, 0.1, 0.1, 0.9], dtype=np.float32)
 RING_SEGMENTS = 48
 GOAL_RGBA = np.array([0.1, 0.9, 0.2, 0.8], dtype=np.float32)
 REGION_RGBA = np.array([0.95, 0.55, 0.45, 0.9], dtype=np.float32)
-#: Radius (m) of a human's body (its collision cylinder, models/human/human.xml).
-HUMAN_RADIUS = 0.3
 #: Computed cameras that frame the robot, the humans and the goal.
 FRAMING = ("auto", "showcase")
 TRAIL_LENGTH = 150  # steps of trail drawn

@@ -76,3 +76,13 @@ def test_waypoint_validation():
         WaypointHuman([(0, 0)], [])
     with pytest.raises(ConfigError, match="durations"):
         WaypointHuman([(0, 0), (1, 1)], [-1.0])
+
+
+def test_human_radius_is_the_collision_cylinder_of_the_model():
+    import mujoco
+
+    from sea_mujoco.humans import HUMAN_RADIUS
+    from sea_mujoco.world import HUMAN_XML
+
+    model = mujoco.MjModel.from_xml_path(str(HUMAN_XML))
+    assert model.geom("body_collision").size[0] == HUMAN_RADIUS
