@@ -1,10 +1,11 @@
 """Text and live plots drawn on video frames with Pillow, cheaply.
 
-What does not change from frame to frame (the legend, the panel's axes and
-labels) is drawn once into an RGBA image; each frame then blends it into a
-small region of the frame (numpy on that region only) and draws only what
-moves: the header's time and k, the panel's curves up to k. Colours match the
-in-scene overlays of `sea_mujoco.render`.
+What does not change from frame to frame is drawn once: the legend (an RGBA
+image, premultiplied, that each frame blends into its corner with numpy) and
+the panel's axes and its curves over the whole run (each frame copies the part
+left of its k). A frame draws only its header line and the panel's running
+feasibility share as text. Colours match the in-scene overlays of
+`sea_mujoco.render`.
 """
 
 from __future__ import annotations
@@ -41,16 +42,17 @@ def font(size: int) -> ImageFont.FreeTypeFont:
 
 def legend_items(algorithm: str) -> list[tuple[str, str, tuple[int, int, int]]]:
     """(swatch kind, label, colour) of each legend line for a run of `algorithm`."""
-    region = "Gamma(k): 3-sigma of the prediction" if algorithm == "sea" else "SSA margin circle"
+    region = "Gamma(k), 3-sigma" if algorithm == "sea" else "SSA margin circle"
     items = [
         ("disc", region, COLOURS["gamma"]),
+        ("ring", "the same grown by the body", COLOURS["gamma"]),
         ("ring", "d_min ring (green)", COLOURS["safe"]),
         ("ring", "red: a safety row is active", COLOURS["active"]),
         ("line", "robot trail", COLOURS["robot"]),
         ("line", "human trail", COLOURS["human"]),
         ("disc", "goal", COLOURS["goal"]),
     ]
-    return items if algorithm != "none" else [items[i] for i in (1, 3, 4, 5)]
+    return items if algorithm != "none" else items[2:]
 
 
 class FrameLabels:
@@ -129,8 +131,8 @@ class FrameLabels:
 class Panel:
     """A side panel of live plots: closest distance, margin and QP feasibility against k.
 
-    Static parts (axes, labels, the d_min line) are drawn once; each frame copies
-    them and draws the curves of every run up to k with Pillow lines.
+    Axes, labels, the d_min line and every curve over the whole run are drawn
+    once (Pillow lines); the frame of step k shows the curves left of k.
 
     Args:
         logs: (name, log) of each run; curves in `ALGO_COLOURS`.
