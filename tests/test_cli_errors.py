@@ -213,3 +213,19 @@ def test_version(capsys):
         main(["--version"])
     assert exc.value.code == 0
     assert capsys.readouterr().out.strip() == f"sea-mujoco {__version__}"
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["video", "--width", "abc"], "argument --width: invalid int value: 'abc'"),
+        (["suite", "walk"], "argument action: invalid choice: 'walk'"),
+        ([], "the following arguments are required: command"),
+    ],
+)
+def test_argument_errors_are_one_line_too(argv, needle, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and needle in err and "--help" in err
