@@ -8,9 +8,10 @@
   <asset>
     <texture name="skybox" type="skybox" builtin="gradient" rgb1="0.3 0.5 0.7" rgb2="0 0 0" width="512"
       height="3072"/>
-    <texture name="grid" type="2d" builtin="checker" mark="edge" rgb1="0.2 0.3 0.4" rgb2="0.1 0.2 0.3"
-      markrgb="0.8 0.8 0.8" width="300" height="300"/>
-    <material name="grid" texture="grid" texrepeat="20 20" texuniform="true"/>
+    <!-- 1 m squares, so distances read off the floor. -->
+    <texture name="grid" type="2d" builtin="checker" mark="edge" rgb1="0.30 0.34 0.38"
+      rgb2="0.25 0.29 0.33" markrgb="0.45 0.5 0.55" width="512" height="512"/>
+    <material name="grid" texture="grid" texrepeat="1 1" texuniform="true"/>
   </asset>
 
   <worldbody>
