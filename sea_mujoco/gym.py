@@ -112,8 +112,9 @@ class SafeHriEnv(gymnasium.Env):
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Start an episode; a `seed` restarts the task's random source (scenario and noise)."""
         super().reset(seed=seed)
-        if seed is not None:
+        if seed is not None:  # a new task random source: a new environment
             self._close_renderer()
+            self._env.close()
             self._env = self._load(seed)
         ts = self._env.reset()
         return self._observation(ts.observation), {"cost": 0.0, "collision": False}
