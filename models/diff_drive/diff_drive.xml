@@ -31,7 +31,7 @@
       <geom name="nose_visual" class="visual" type="box" pos="0.2 0 0.06" size="0.05 0.05 0.01"
         rgba="1 0.9 0.2 1"/>
       <site name="sensor_site" pos="0 0 0.05"/>
-      <camera name="chase" mode="trackcom" pos="-4 0 3" xyaxes="0 -1 0 0.6 0 0.8"/>
+      <camera name="chase" mode="trackcom" pos="-5 0 3" xyaxes="0 -1 0 0.35 0 0.94" fovy="60"/>
       <body name="left_wheel" pos="0 0.21 0" zaxis="0 1 0">
         <joint name="left_wheel" type="hinge" axis="0 0 1"/>
         <geom name="left_wheel_collision" class="wheel"/>

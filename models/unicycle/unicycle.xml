@@ -28,7 +28,7 @@
         rgba="1 0.9 0.2 1"/>
       <geom name="base_collision" class="collision" type="cylinder" size="0.3 0.12" mass="10"/>
       <site name="sensor_site" pos="0 0 0"/>
-      <camera name="chase" mode="trackcom" pos="-4 0 3" xyaxes="0 -1 0 0.6 0 0.8"/>
+      <camera name="chase" mode="trackcom" pos="-5 0 3" xyaxes="0 -1 0 0.35 0 0.94" fovy="60"/>
     </body>
   </worldbody>
 
