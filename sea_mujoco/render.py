@@ -536,7 +536,7 @@ def video_frames(
         images = [f(min(k, steps - 1)) for f, steps in parts]
         if side is not None:
             images.append(side.frame(k))
-        return np.hstack(images)
+        return images[0] if len(images) == 1 else np.hstack(images)
 
     total_w = width * len(parts) + (side.width if side is not None else 0)
     return frame, n, (total_w, height)
