@@ -20,8 +20,9 @@ from sea_mujoco import gl
 from sea_mujoco.config import Config
 from sea_mujoco.errors import SeaMujocoError
 
-#: Subcommands whose --out is a folder (the others write one file).
-OUT_FOLDERS = ("run", "reproduce", "plot")
+#: Subcommands whose --out is a folder (the others write one file). `sweep`
+#: (DESIGN.md: `sweep EXPERIMENT.toml --out DIR`) is listed for when it lands.
+OUT_FOLDERS = ("run", "reproduce", "plot", "sweep")
 #: Subcommands that render with MuJoCo's OpenGL context.
 RENDERING = ("video",)
 #: File suffixes the encoders accept.
