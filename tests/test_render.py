@@ -185,3 +185,10 @@ def test_auto_camera_keeps_every_point_in_view():
     half_h = cam.distance * np.tan(np.radians(22.5))
     assert np.all(np.abs(points[:, 1] - cam.lookat[1]) <= half_h)
     assert np.all(np.abs(points[:, 0] - cam.lookat[0]) <= half_h * 4 / 3)
+
+
+def test_progress_covers_the_simulation_and_the_rendering(tmp_path, capsys):
+    make_video(tmp_path / "a.mp4", Config(), duration=0.3, width=64, height=48, progress=True)
+    err = capsys.readouterr().err
+    assert "simulating sea" in err and "3/3" in err
+    assert "rendering a.mp4" in err
