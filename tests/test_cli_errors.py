@@ -2,6 +2,8 @@
 no partial output. Run in-process through `cli.main` (the checks read the
 environment at call time), so each case costs no import."""
 
+import os
+import subprocess
 import sys
 
 import imageio_ffmpeg
@@ -229,3 +231,14 @@ def test_argument_errors_are_one_line_too(argv, needle, capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and needle in err and "--help" in err
+
+
+def test_without_mujoco_gl_and_display_the_cli_renders_with_egl(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY")}
+    out = tmp_path / "v.mp4"
+    argv = ["video", "--duration", "0.2", "--width", "32", "--height", "32", "--out", str(out)]
+    proc = subprocess.run(
+        [sys.executable, "-m", "sea_mujoco", *argv], env=env, capture_output=True, text=True
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert _frame_size(out) == (32, 32)
