@@ -1,14 +1,12 @@
 """The `sea-mujoco` command line.
 
-Exit codes: 0 on success, 2 on bad usage or bad input (the message names the value).
+Exit codes: 0 on success, 2 on bad usage or bad input (one line that names the
+flag or the value, checked by `sea_mujoco.usage` before any work), 1 when the
+system fails part-way (a full disk), 130 on Ctrl-C. Outputs are written
+atomically (`sea_mujoco.files`): a failure leaves no partial file.
 """
 
 from __future__ import annotations
-
-import os
-
-if not os.environ.get("MUJOCO_GL"):  # headless rendering unless the user chose a back-end
-    os.environ["MUJOCO_GL"] = "egl"
 
 import argparse
 import dataclasses
@@ -16,15 +14,19 @@ import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
+from sea_mujoco import __version__, usage
 from sea_mujoco.config import Config
-from sea_mujoco.errors import SeaMujocoError
+from sea_mujoco.errors import ConfigError, SeaMujocoError
+from sea_mujoco.files import write_text
 
 EXAMPLES = {
     "run": "example: sea-mujoco run --robot unicycle --scenario crossing --algo sea --out out/run",
     "compare": "example: sea-mujoco compare --robot diff_drive --scenario head_on --seed 3",
     "video": "example: sea-mujoco video --scenario crossing --algo sea --out out/crossing.mp4\n"
-    "example: sea-mujoco video --scenario crossing --compare --out out/compare.mp4",
+    "example: sea-mujoco video --scenario crossing --compare --out out/compare.mp4\n"
+    "example: sea-mujoco video --scenario crowd --camera showcase --panel --out out/crowd.mp4",
     "plot": "example: sea-mujoco plot out/run/episode_sea.npz --out out/run",
     "reproduce": "example: sea-mujoco reproduce --out out/paper\n"
     "example: sea-mujoco reproduce --index paper --out out/paper_index",
@@ -41,6 +43,10 @@ def load_config(path: str | None, index: str | None = None) -> Config:
 
     index "paper" starts from `Config.paper()` (the paper's index and set-up),
     "approach" (or None) from `Config()`; the file's values override either.
+
+    Raises:
+        SeaMujocoError: the file is missing, not TOML, or holds a bad value; the
+            message names the file.
     """
     base = Config.paper if index == "paper" else Config
     if path is None:
@@ -59,19 +65,22 @@ def load_config(path: str | None, index: str | None = None) -> Config:
     for key, value in values.items():  # TOML arrays -> tuples (q)
         if isinstance(value, list):
             values[key] = tuple(tuple(v) if isinstance(v, list) else v for v in value)
-    Config.from_mapping(values)  # names an unknown key or a bad value
-    return base(**values)
+    try:
+        Config.from_mapping(values)  # names an unknown key or a bad value
+        return base(**values)
+    except ConfigError as exc:
+        raise ConfigError(f"config file {path!r}: {exc}") from None
 
 
 def _config(args: argparse.Namespace) -> Config:
     return load_config(args.config, getattr(args, "index", None))
 
 
-def _write_json(path: Path, value) -> None:
-    """Write valid JSON (null, never NaN)."""
+def _write_json(path: str | Path, value) -> None:
+    """Write valid JSON (null, never NaN), atomically."""
     from sea_mujoco.metrics import json_safe
 
-    path.write_text(json.dumps(json_safe(value), indent=2) + "\n")
+    write_text(path, json.dumps(json_safe(value), indent=2) + "\n")
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
@@ -145,9 +154,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         cells = [results[a][key] for a in ("ssa", "sea", "none")]
         print(f"{key:28s} " + " ".join(f"{_cell(c):>12s}" for c in cells))
     if args.out:
-        out = Path(args.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        _write_json(out, results)
+        _write_json(args.out, results)
     return 0
 
 
@@ -175,6 +182,7 @@ def cmd_video(args: argparse.Namespace) -> int:
         compare=args.compare,
         duration=args.duration,
         still=args.still,
+        panel=args.panel,
     )
     print(f"wrote {path}" + (f" and {args.still}" if args.still else ""))
     return 0
@@ -182,10 +190,14 @@ def cmd_video(args: argparse.Namespace) -> int:
 
 def cmd_plot(args: argparse.Namespace) -> int:
     from sea_mujoco import plots
-    from sea_mujoco.episode import EpisodeLog
+    from sea_mujoco.episode import EpisodeLog, saved_config
 
     log = EpisodeLog.load(args.log)
-    cfg = _config(args)
+    # The run's own config (d_min, ...) unless --config or --index overrides it.
+    if args.config or args.index:
+        cfg = _config(args)
+    else:
+        cfg = saved_config(args.log) or Config()
     out = Path(args.out) if args.out else Path(args.log).parent
     stem = Path(args.log).stem
     a = plots.profiles({log.algorithm: log}, cfg, out / f"{stem}_profiles.png")
@@ -201,9 +213,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     text = json.dumps(result, indent=2)
     print(text)
     if args.out:
-        out = Path(args.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(text + "\n")
+        write_text(args.out, text + "\n")
     return 0
 
 
@@ -246,10 +256,8 @@ def cmd_suite(args: argparse.Namespace) -> int:
         f"{total['max_qp_us']:>9.0f}"
     )
     if args.out:
-        out = Path(args.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
         meta = {k: getattr(args, k) for k in ("domain", "task", "filter", "policy", "seed")}
-        _write_json(out, {**meta, "index": cfg.index, "episodes": rows, "total": total})
+        _write_json(args.out, {**meta, "index": cfg.index, "episodes": rows, "total": total})
     return 0
 
 
@@ -289,7 +297,6 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
     a_h_max = cfg.human_accel_max if args.a_h_max is None else args.a_h_max
     envelope = Envelope(v_h_max=args.v_h_max, a_h_max=a_h_max)
     out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
 
     def progress(done: int, total: int) -> None:
         print(f"closed-loop check {done}/{total}", file=sys.stderr, flush=True)
@@ -305,12 +312,20 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
     return 0
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (exit code 2), like every usage error."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="sea-mujoco",
         description="Safe Set (SSA) and Safe Exploration (SEA) for human-robot interaction.",
     )
+    parser.add_argument("--version", action="version", version=f"sea-mujoco {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     def add(name: str, help_: str, fn) -> argparse.ArgumentParser:
@@ -348,7 +363,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="also write the metrics as JSON to this file")
     p = add("video", "Render a scenario to an MP4 (H.264), offscreen.", cmd_video)
     scenario_options(p)
-    p.add_argument("--camera", default="top", help="top or chase")
+    p.add_argument(
+        "--camera",
+        default="auto",
+        help="auto (top-down, frames robot, humans and goal), showcase (perspective), top, chase",
+    )
     p.add_argument("--width", type=int, default=640)
     p.add_argument("--height", type=int, default=480)
     p.add_argument("--fps", type=float, default=10.0, help="10 plays at the speed of T_s = 0.1 s")
@@ -356,11 +375,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, help="seconds of simulation (default: the scenario's)")
     p.add_argument("--out", default="out/video.mp4", help="the MP4 file")
     p.add_argument("--still", help="also save the middle frame as this PNG")
+    p.add_argument(
+        "--panel", action="store_true", help="a side panel of live distance, margin, feasibility"
+    )
     p = add(
         "plot", "Plot distance, speed, margin and prediction error of an episode log.", cmd_plot
     )
     p.add_argument("log", help="an episode log (.npz) written by run or reproduce")
     p.add_argument("--out", help="output folder (default: the log's folder)")
+    p.epilog += "\nThe figures use the config stored in the log unless --config is given."
     p = add(
         "reproduce", "Reproduce the paper's Figs. 3, 5, 6, 7 and write metrics.json.", cmd_reproduce
     )
@@ -406,10 +429,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        usage.check(args)
         return args.func(args)
     except (SeaMujocoError, ValueError, FileNotFoundError) as exc:  # RenderError included
-        print(f"sea-mujoco {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        return _error(args, exc, 2)
+    except OSError as exc:  # the system failed part-way; the output was not written
+        return _error(args, exc, 1)
+    except KeyboardInterrupt:
+        return _error(args, "interrupted", 130)
+
+
+def _error(args: argparse.Namespace, what: object, code: int) -> int:
+    """Print one line `sea-mujoco CMD: error: ...` on stderr; returns `code`."""
+    text = " ".join(str(what).split())  # one line, even for multi-line messages
+    print(f"sea-mujoco {args.command}: error: {text}", file=sys.stderr)
+    return code
 
 
 if __name__ == "__main__":

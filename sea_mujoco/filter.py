@@ -36,7 +36,8 @@ class SafetyFilter(dm_env.Environment):
     `qp_status`, `feasible` (bool: the QP was a projection; True when no row is
     active), `violation` (largest row violation of u), `slack` (min_j S_j -
     L_j u; negative means violated), `intervention` (|u - clip(u_ref)|),
-    `distance` (closest true distance, m), `controller_us`, `u_ref`, `u`.
+    `distance` (closest true distance, m), `controller_us`, `u_ref`, `u`, and the
+    prediction of each human `x_pred` (K, 4) and `X_pred` (K, 4, 4) (for overlays).
     """
 
     def __init__(self, env, filter: str = "sea", cfg: Config | None = None) -> None:  # noqa: A002
@@ -89,6 +90,8 @@ class SafetyFilter(dm_env.Environment):
             "controller_us": controller_us if step.status != UNFILTERED else 0.0,
             "u_ref": step.u_ref,
             "u": step.u,
+            "x_pred": step.x_pred,
+            "X_pred": step.X_pred,
         }
         return ts
 

@@ -366,8 +366,9 @@ def feasibility_map(cfg: Config, robot, envelope: Envelope, path: str | Path) ->
         f"approach index: l = {cfg.lookahead} m, T = {cfg.horizon} s, tau_0 = {cfg.tau_min} s "
         f"(a_max {cfg.a_max}, omega_max {cfg.omega_max}, v_max {cfg.v_max})"
     )
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=80)
+    from sea_mujoco.files import atomic_path
+
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=80)
     plt.close(fig)
-    return path
+    return Path(path)
