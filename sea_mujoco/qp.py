@@ -1,23 +1,38 @@
-"""The projection onto the set of safe control (16), solved by proxsuite.
+"""The projection onto the set of safe control (16): proxsuite, certified, with an exact fallback.
 
     min_u 1/2 (u - u_ref)^T Q (u - u_ref)   s.t.  L u <= S,  u_min <= u <= u_max
 
-proxsuite 0.8's dense solver with its default settings returns wrong answers
-marked solved on tiny problems like this one (see DESIGN.md). The settings in
-`_configure` are the ones measured right over 20,000 random problems (see
-tests/test_qp.py): absolute tolerance 1e-9 with no relative part, the
-duality-gap check (1e-9 absolute plus 1e-10 relative; 0 relative left a
-well-scaled problem at max_iter), and infeasibility tolerances of 1e-15,
-without which the gap check gives false "primal infeasible" verdicts on
-nearly degenerate problems. With detection that strict proxsuite takes thousands of
-iterations (milliseconds) to call a problem infeasible, so feasibility is
-decided first and exactly by `is_feasible_2d`, a vertex enumeration that costs
-a few microseconds for u in R^2.
+proxsuite 0.8 alone is not reliable on this problem: on adversarial data it
+marks wrong answers solved, gives false "primal infeasible" verdicts and can
+run for seconds (DESIGN.md, "Facts measured"). So every solve goes:
 
-When the safety rows conflict with the bounds, the least-violation answer is
-returned instead and flagged: one slack s_j >= 0 per row with a weight of
-1e3 x the largest eigenvalue of Q, L u - s <= S, the bounds kept hard.
-(A weight of 1e6 left proxsuite unable to converge on 1 in 12 problems.)
+1. **Scale.** u = c + h z maps the box onto z in [-1, 1]^n; each row is divided
+   by its length (a_j z <= b_j, |a_j| = 1); rows the whole box satisfies are
+   dropped; the cost is divided by lambda_max(h Q h). Rows from 1e-6 to 1e6
+   then look alike to every stage below.
+2. **Feasible?** In 2-D, exactly: tau* = min over the box of max_j (a_j z - b_j)
+   by vertex enumeration (`_qp_kernels.minmax_lp`); feasible when
+   tau* <= FEASIBILITY_TOL (1e-12 of the half box). For n > 2 an LP (HiGHS).
+3. **proxsuite, on a budget**: `max_iter_in = 1`, `max_iter = MAX_ITER`, the
+   dense workspace reused across solves (only g, C and the upper bounds change).
+4. **Certificate (polish and verify).** The active set is read off proxsuite's
+   multipliers (and, failing that, the rows tight at its x); the equality-
+   constrained QP on that set is solved exactly, and the result is accepted
+   only if it is a KKT point: primal feasible on the unit rows (PRIMAL_TOL),
+   multipliers >= -1e-9 lambda_min (an error below 1e-9 half box), stationary
+   to rounding; complementarity holds by construction. A residual threshold
+   alone cannot tell right from wrong answers; this check can.
+5. **Fallback.** If the certificate fails (or the budget ran out with no
+   certifiable answer), an exact method answers: active-set enumeration in
+   2-D, daqp through qpsolvers for n > 2. `SafeSetQP.fallbacks` counts them.
+6. **Least violation** when no u in the box meets every row. First the least
+   largest violation t* = min_u max_j (L_j u - S_j) over the box (in the rows'
+   own units; the 2-D LP by vertex enumeration), then u_ref projected in the
+   Q-norm onto {L u <= S + t*} within the box (the exact enumeration again).
+   Status INFEASIBLE, `violation` = max_j (L_j u - S_j) = t*.
+
+Every stage is bounded: the worst solve costs the proxsuite budget plus a
+few enumerations of O(K^3) candidates (K rows).
 """
 
 from __future__ import annotations
@@ -27,6 +42,7 @@ from typing import NamedTuple
 import numpy as np
 import proxsuite
 
+from sea_mujoco import _qp_kernels as _k
 from sea_mujoco.errors import ConfigError
 
 _px = proxsuite.proxqp
@@ -36,34 +52,37 @@ _INF = 1e20  # proxsuite's stand-in for an absent bound
 SOLVED = "solved"
 INFEASIBLE = "infeasible"
 
+#: proxsuite's outer-iteration budget (with max_iter_in = 1 it bounds the work).
+MAX_ITER = 30
+#: A constraint a z <= q of the scaled problem holds when a z - q <= PRIMAL_TOL (1 + |q|).
+PRIMAL_TOL = 1e-13
+#: The rows are feasible when tau* <= FEASIBILITY_TOL (unit rows, box half-width 1).
+FEASIBILITY_TOL = 1e-12
+
 
 class QPResult(NamedTuple):
     """The answer of one projection."""
 
-    u: np.ndarray  # the safe control, shape (2,)
+    u: np.ndarray  # the safe control, shape (n,), finite and within the bounds
     status: str  # SOLVED, or INFEASIBLE (least-violation answer)
-    violation: float  # max_j (L_j u - S_j)^+, 0 when feasible
+    violation: float  # max_j (L_j u - S_j)^+ in the rows' units; 0.0 when SOLVED
     slack: np.ndarray  # S - L u per row (>= 0 where satisfied)
-    iterations: int
+    iterations: (
+        int  # all stages: proxsuite's iterations + 1 per exact stage (LP, polish, enumeration)
+    )
+    fallback: bool = False  # True when proxsuite's answer failed its certificate
 
     @property
     def feasible(self) -> bool:
-        """True when u satisfies every safety row (within 1e-6)."""
+        """True when u satisfies every safety row (to FEASIBILITY_TOL of the box)."""
         return self.status == SOLVED
 
 
-def _configure(qp: _px.dense.QP, max_iter: int) -> None:
-    s = qp.settings
-    s.max_iter = max_iter
-    s.eps_abs = 1e-9
-    s.eps_rel = 0.0
-    s.check_duality_gap = True
-    s.eps_duality_gap_abs = 1e-9
-    s.eps_duality_gap_rel = 1e-10
-    s.eps_primal_inf = 1e-15
-    s.eps_dual_inf = 1e-15
-    s.initial_guess = _px.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
-    s.verbose = False
+def _check_box(lb: np.ndarray, ub: np.ndarray) -> None:
+    if lb.ndim != 1 or ub.shape != lb.shape or not np.all(lb < ub):
+        raise ConfigError(f"need u_min < u_max elementwise, got {lb}, {ub}")
+    if not np.all(np.isfinite(lb)) or not np.all(np.isfinite(ub)):
+        raise ConfigError(f"u_min and u_max must be finite, got {lb}, {ub}")
 
 
 def is_feasible_2d(
@@ -73,75 +92,36 @@ def is_feasible_2d(
     ub: np.ndarray,
     tol: float = 1e-9,
 ) -> bool:
-    """Whether {u in R^2 : L u <= S + tol, lb <= u <= ub} is non-empty.
+    """Whether {u in R^2 : L u <= S, lb <= u <= ub} is non-empty, to tol.
 
-    The set is a bounded polygon, so it is non-empty exactly when one of its
-    candidate vertices is in it: the box corners, each row's line cut with the
-    box edges, and the pairwise crossings of the rows' lines.
+    Exactly: tau* = min over the box of the largest row violation, each row
+    normalised to unit length in the box scaled to [-1, 1]^2, is computed by
+    vertex enumeration; the set counts as non-empty when tau* <= tol.
     """
-    if L.shape[0] == 1:  # one row: its minimum over the box, in floats
-        a, b, s = float(L[0, 0]), float(L[0, 1]), float(S[0])
-        low = min(a * lb[0], a * ub[0]) + min(b * lb[1], b * ub[1])
-        return low <= s + tol * (1.0 + abs(s))
-    scale = S + tol * (1.0 + np.abs(S))
-    corners = np.array([[lb[0], lb[1]], [lb[0], ub[1]], [ub[0], lb[1]], [ub[0], ub[1]]])
-    at_corners = corners @ L.T <= scale
-    if not at_corners.any(axis=0).all():  # some row excludes the whole box
+    L, S = np.asarray(L, dtype=float), np.asarray(S, dtype=float)  # noqa: N806
+    lb, ub = np.asarray(lb, dtype=float), np.asarray(ub, dtype=float)
+    _check_box(lb, ub)
+    k = L.shape[0]
+    c, h = 0.5 * (lb + ub), 0.5 * (ub - lb)
+    a, b, nrm, live = np.empty((k, 2)), np.empty(k), np.empty(k), np.empty(k, dtype=np.bool_)
+    const = _k.prepare(L, S, c, h, a, b, nrm, live)
+    if const > 0.0:
         return False
-    if at_corners.all(axis=1).any():  # a corner satisfies every row
-        return True
-    cand = [corners]
-    a, b = L[:, 0], L[:, 1]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for x in (lb[0], ub[0]):  # row lines on the vertical edges
-            cand.append(np.column_stack([np.full_like(a, x), (S - a * x) / b]))
-        for y in (lb[1], ub[1]):  # and on the horizontal edges
-            cand.append(np.column_stack([(S - b * y) / a, np.full_like(b, y)]))
-        i, j = np.triu_indices(L.shape[0], 1)
-        det = a[i] * b[j] - a[j] * b[i]
-        cand.append(
-            np.column_stack([(S[i] * b[j] - S[j] * b[i]) / det, (a[i] * S[j] - a[j] * S[i]) / det])
-        )
-    pts = np.vstack(cand)
-    pts = pts[np.all(np.isfinite(pts), axis=1)]
-    inside = np.all(pts >= lb - tol, axis=1) & np.all(pts <= ub + tol, axis=1)
-    inside &= np.all(pts @ L.T <= scale, axis=1)
-    return bool(inside.any())
+    tau, _ = _k.minmax_lp(a, b, np.ones(k), live, -np.inf, np.empty(2))
+    return bool(tau <= tol)
 
 
-class _Workspace:
-    """One proxsuite dense QP of fixed size, Hessian and bounds.
-
-    It is initialised on the first solve; later solves update only the parts
-    that change (g, C and the upper side of C u), which is what makes reuse pay.
-    """
-
-    def __init__(
-        self,
-        H: np.ndarray,  # noqa: N803
-        n_in: int,
-        lb: np.ndarray,
-        ub: np.ndarray,
-        max_iter: int,
-    ):
-        self.qp = _px.dense.QP(H.shape[0], 0, n_in, True)
-        _configure(self.qp, max_iter)
-        self.H, self.lb, self.ub = H, lb, ub
-        self.lower = np.full(n_in, -_INF)
-        self.initialised = False
-
-    def solve(self, g, C, upper, H=None) -> tuple[np.ndarray, object, int]:  # noqa: N803
-        """Solve with new g, C, upper (and H when given); returns (x, status, iterations)."""
-        if self.initialised:
-            self.qp.update(H, g, None, None, C, None, upper, None, None)
-        else:
-            self.qp.init(
-                self.H if H is None else H, g, None, None, C, self.lower, upper, self.lb, self.ub
-            )
-            self.initialised = True
-        self.qp.solve()
-        res = self.qp.results
-        return res.x.copy(), res.info.status, int(res.info.iter)
+def _configure(qp: _px.dense.QP) -> None:
+    s = qp.settings
+    s.max_iter = MAX_ITER
+    s.max_iter_in = 1
+    s.eps_abs = 1e-9
+    s.eps_rel = 0.0
+    s.check_duality_gap = False  # the certificate decides, not proxsuite's status
+    s.eps_primal_inf = 1e-15
+    s.eps_dual_inf = 1e-15
+    s.initial_guess = _px.InitialGuess.NO_INITIAL_GUESS
+    s.verbose = False
 
 
 class SafeSetQP:
@@ -149,11 +129,13 @@ class SafeSetQP:
 
     Args:
         Q: the positive-definite weight of (16), shape (n, n).
-        u_min, u_max: saturation bounds of u, shape (n,).
-        n_rows: number of safety rows K (one per human).
-        slack_weight: weight of the squared slacks, relative to the largest
-            eigenvalue of Q, in the least-violation problem.
-        tol: a row is satisfied when L u - S <= tol.
+        u_min, u_max: saturation bounds of u, shape (n,), finite.
+        n_rows: number of rows L u <= S per solve (safety rows, speed limits, ...).
+
+    Attributes:
+        solves: number of `solve` calls.
+        fallbacks: solves of a feasible problem whose proxsuite answer failed
+            the certificate, so that the exact method answered.
     """
 
     def __init__(
@@ -162,28 +144,38 @@ class SafeSetQP:
         u_min: np.ndarray,
         u_max: np.ndarray,
         n_rows: int,
-        slack_weight: float = 1e3,
-        tol: float = 1e-6,
     ) -> None:
         if int(n_rows) != n_rows or n_rows < 1:
             raise ConfigError(f"n_rows must be an integer >= 1, got {n_rows!r}")
         self.u_min = np.asarray(u_min, dtype=float).copy()
         self.u_max = np.asarray(u_max, dtype=float).copy()
-        self.n = self.u_min.size
-        if self.u_max.shape != (self.n,) or not np.all(self.u_min < self.u_max):
-            raise ConfigError(f"need u_min < u_max elementwise, got {self.u_min}, {self.u_max}")
+        _check_box(self.u_min, self.u_max)
+        self.n = n = self.u_min.size
         self.Q = np.array(Q, dtype=float)
-        if self.Q.shape != (self.n, self.n) or not np.all(np.isfinite(self.Q)):
-            raise ConfigError(f"Q must be a finite {self.n}x{self.n} matrix, got {Q!r}")
+        if self.Q.shape != (n, n) or not np.all(np.isfinite(self.Q)):
+            raise ConfigError(f"Q must be a finite {n}x{n} matrix, got {Q!r}")
         if not np.allclose(self.Q, self.Q.T) or np.linalg.eigvalsh(self.Q).min() <= 0:
             raise ConfigError(f"Q must be symmetric positive definite, got {Q!r}")
-        self.n_rows = int(n_rows)
-        self.slack_weight = float(slack_weight)
-        self.tol = float(tol)
-        # Feasible problems take at most ~60 iterations (20,000 random ones).
-        self._exact = _Workspace(self.Q, self.n_rows, self.u_min, self.u_max, max_iter=1000)
-        self._relaxed: _Workspace | None = None  # built on the first infeasible step
-        self._relaxed_C = np.hstack([np.zeros((self.n_rows, self.n)), -np.eye(self.n_rows)])
+        self.n_rows = k = int(n_rows)
+        self.solves = 0
+        self.fallbacks = 0
+        self._c = 0.5 * (self.u_min + self.u_max)
+        self._h = 0.5 * (self.u_max - self.u_min)
+        H = self._h[:, None] * self.Q * self._h[None, :]  # noqa: N806 - the cost in z
+        eig = np.linalg.eigvalsh(0.5 * (H + H.T))
+        if eig.min() <= 0.0:
+            raise ConfigError(f"Q is too ill-conditioned for the bounds, got {Q!r}")
+        self._cost_scale = float(eig.max())
+        self._H = H / self._cost_scale
+        self._Hinv = np.linalg.inv(self._H)
+        self._dual_tol = 1e-9 * float(eig.min()) / self._cost_scale
+        self._a, self._b = np.empty((k, n)), np.empty(k)
+        self._nrm, self._live = np.empty(k), np.empty(k, dtype=np.bool_)
+        self._z = np.empty(n)
+        self._zero = np.zeros(k)
+        self._qp = _px.dense.QP(n, 0, k, True)
+        _configure(self._qp)
+        self._initialised = False
 
     def solve(
         self,
@@ -193,12 +185,17 @@ class SafeSetQP:
     ) -> QPResult:
         """Project u_ref onto {u : L u <= S, u_min <= u <= u_max} in the Q-norm.
 
+        Args:
+            u_ref: the reference control, shape (n,).
+            L: the rows, shape (n_rows, n); S: their bounds, shape (n_rows,).
         Returns:
-            A `QPResult`; its u is always finite and within the bounds.
+            A `QPResult`; its u is always finite and within the bounds. When
+            no u in the box meets every row, the least-violation answer
+            (status INFEASIBLE, module docstring, step 6).
         Raises:
-            ValueError: on wrong shapes or non-finite data.
+            ValueError: on wrong shapes or non-finite data (naming the argument).
         """
-        u_ref, L, S = (np.asarray(a, dtype=float) for a in (u_ref, L, S))
+        u_ref, L, S = (np.asarray(x, dtype=float) for x in (u_ref, L, S))  # noqa: N806
         k, n = self.n_rows, self.n
         if u_ref.shape != (n,) or L.shape != (k, n) or S.shape != (k,):
             raise ValueError(
@@ -206,52 +203,185 @@ class SafeSetQP:
                 f"got {u_ref.shape}, {L.shape}, {S.shape}"
             )
         if not np.isfinite(u_ref.sum() + L.sum() + S.sum()):  # one check; name the culprit
-            for name, a in (("u_ref", u_ref), ("L", L), ("S", S)):
-                if not np.all(np.isfinite(a)):
-                    raise ValueError(f"{name} must be finite, got {a}")
-        g = -self.Q @ u_ref
-        if n == 2 and not is_feasible_2d(L, S, self.u_min, self.u_max):
-            return self._least_violation(g, L, S)
-        u, status, iters = self._exact.solve(g, L, S)
-        if status == _px.QPSolverOutput.PROXQP_SOLVED and np.all(np.isfinite(u)):
-            u = np.clip(u, self.u_min, self.u_max)
-            slack = S - L @ u
-            if slack.min() >= -self.tol:
-                return QPResult(u, SOLVED, 0.0, slack, iters)
-        return self._least_violation(g, L, S)
+            for name, x in (("u_ref", u_ref), ("L", L), ("S", S)):
+                if not np.all(np.isfinite(x)):
+                    raise ValueError(f"{name} must be finite, got {x}")
+        self.solves += 1
+        if n == 2:
+            return self._solve_2d(u_ref, L, S)
+        return self._solve_nd(u_ref, L, S)
 
-    def _least_violation(self, g, L, S) -> QPResult:  # noqa: N803
-        """min 1/2 |u - u_ref|_Q^2 + rho/2 |s|^2 s.t. L u - s <= S, s >= 0, u in the box.
+    # -- the 2-D path --------------------------------------------------------------------
 
-        Solved in the scaled variables s = sigma t, sigma = max(1, |S|_inf), with
-        the objective divided by rho sigma^2: the same minimiser, but data of
-        order 1 when the margins are huge (|S| ~ 1e4 took proxsuite 10,000
-        iterations unscaled and 10 scaled).
-        """
-        k, n = self.n_rows, self.n
-        sigma = max(1.0, float(np.abs(S).max()))
-        rho = self.slack_weight * float(np.linalg.eigvalsh(self.Q).max())
-        scale = 1.0 / (rho * sigma**2)
-        H = np.eye(n + k)
-        H[:n, :n] = self.Q * scale
-        if self._relaxed is None:
-            lb = np.concatenate([self.u_min, np.zeros(k)])
-            ub = np.concatenate([self.u_max, np.full(k, _INF)])
-            self._relaxed = _Workspace(H, k, lb, ub, max_iter=2000)
-        C = self._relaxed_C.copy()
-        C[:, :n] = L / sigma
-        z, status, iters = self._relaxed.solve(
-            np.concatenate([g * scale, np.zeros(k)]), C, S / sigma, H=H
-        )
-        u = z[:n]
-        if status != _px.QPSolverOutput.PROXQP_SOLVED or not np.all(np.isfinite(u)):
-            # Not reached in the tests: the box corner of least violation.
-            corners = (
-                np.array(np.meshgrid(*zip(self.u_min, self.u_max, strict=True))).reshape(n, -1).T
-            )
-            u = corners[np.argmin((corners @ L.T - S).max(axis=1))]
-        u = np.clip(u, self.u_min, self.u_max)
+    def _result(self, z: np.ndarray, L, S, status, iters, fallback) -> QPResult:  # noqa: N803
+        u = np.clip(self._c + self._h * z, self.u_min, self.u_max)
         slack = S - L @ u
-        violation = float(max(0.0, -slack.min()))
-        status_out = SOLVED if violation <= self.tol else INFEASIBLE
-        return QPResult(u, status_out, violation, slack, iters)
+        violation = 0.0 if status == SOLVED else float(max(0.0, -slack.min()))
+        return QPResult(u, status, violation, slack, iters, fallback)
+
+    def _solve_2d(self, u_ref, L, S) -> QPResult:  # noqa: N803
+        a, b, nrm, live, z = self._a, self._b, self._nrm, self._live, self._z
+        const = _k.prepare(L, S, self._c, self._h, a, b, nrm, live)
+        g = -self._H @ ((u_ref - self._c) / self._h)
+        if const > 0.0:
+            return self._least_violation(g, L, S, const, 0)
+        tau, _ = _k.minmax_lp(a, b, np.ones(self.n_rows), live, -np.inf, z)
+        if tau > FEASIBILITY_TOL:
+            return self._least_violation(g, L, S, const, 1)
+        x, zdual, px_iters = self._proxsuite(g, a, b)
+        iters = 1 + px_iters + 1  # feasibility LP, proxsuite, polish
+        if np.isfinite(x.sum() + zdual.sum()):
+            ok, n_sys = _k.polish(
+                self._H,
+                g,
+                a,
+                b,
+                live,
+                x,
+                zdual[: self.n_rows],
+                zdual[self.n_rows :],
+                PRIMAL_TOL,
+                self._dual_tol,
+                z,
+            )
+            if ok:
+                return self._result(z, L, S, SOLVED, iters, False)
+        self.fallbacks += 1
+        extra = np.maximum(tau, 0.0) + self._zero  # tau* <= FEASIBILITY_TOL: meet it
+        found, _ = _k.enumerate_qp(self._H, self._Hinv, g, a, b, extra, live, PRIMAL_TOL, z)
+        if not found:  # cannot happen for tau <= FEASIBILITY_TOL; keep u in the box anyway
+            z[:] = 0.0
+        return self._result(z, L, S, SOLVED, iters + 1, True)
+
+    def _proxsuite(self, g, a, b) -> tuple[np.ndarray, np.ndarray, int]:  # noqa: N803
+        """One budgeted proxsuite solve of the scaled problem; returns (x, duals, iterations)."""
+        if self._initialised:
+            self._qp.update(None, g, None, None, a, None, b, None, None)
+        else:
+            n = self.n
+            self._qp.init(
+                self._H, g, None, None, a, np.full(self.n_rows, -_INF), b, -np.ones(n), np.ones(n)
+            )
+            self._initialised = True
+        self._qp.solve()
+        res = self._qp.results
+        return res.x, res.z, int(res.info.iter)
+
+    def _least_violation(self, g, L, S, const, iters) -> QPResult:  # noqa: N803
+        """t* = min_u max_j (L_j u - S_j) over the box; u_ref projected onto {L u <= S + t*}."""
+        a, b, nrm, live, z = self._a, self._b, self._nrm, self._live, self._z
+        t_star, _ = _k.minmax_lp(a, b, nrm, live, const, z)
+        # in the scaled rows: a_j z <= b_j + t*/|L_j h|, a little slack for rounding
+        extra = np.where(live, t_star / np.where(live, nrm, 1.0), 0.0)
+        extra += PRIMAL_TOL * (1.0 + np.abs(extra))
+        z_lp = z.copy()
+        found, _ = _k.enumerate_qp(self._H, self._Hinv, g, a, b, extra, live, PRIMAL_TOL, z)
+        if not found:  # rounding left no candidate: the LP's own vertex attains t*
+            z[:] = z_lp
+        return self._result(z, L, S, INFEASIBLE, iters + 2, False)
+
+    # -- n > 2: the same stages with an LP (HiGHS), a generic KKT check and daqp ----------
+
+    def _solve_nd(self, u_ref, L, S) -> QPResult:  # noqa: N803
+        n, k = self.n, self.n_rows
+        A = L * self._h  # noqa: N806 - rows in z
+        r = S - L @ self._c
+        l1 = np.abs(A).sum(axis=1)
+        live = l1 > r  # rows that some point of the box violates
+        zero = live & (l1 < 1e-280)
+        const = float(np.max(-r[zero])) if zero.any() else -np.inf
+        live &= ~zero
+        nrm = np.where(live, np.linalg.norm(A, axis=1), 1.0)
+        a = np.where(live[:, None], A / nrm[:, None], np.eye(1, n))
+        b = np.where(live, r / nrm, 2.0)
+        g = -self._H @ ((u_ref - self._c) / self._h)
+        if const > 0.0:
+            return self._least_violation_nd(g, L, S, a, b, nrm, live, const, 0)
+        tau, _ = _minmax_lp_nd(a[live], b[live], np.ones(int(live.sum())), -np.inf)
+        if tau > FEASIBILITY_TOL:
+            return self._least_violation_nd(g, L, S, a, b, nrm, live, const, 1)
+        x, zdual, px_iters = self._proxsuite(g, a, b)
+        iters = 1 + px_iters + 1
+        z = _polish_nd(self._H, g, a[live], b[live], x, zdual[:k][live], zdual[k:], self._dual_tol)
+        if z is not None:
+            return self._result(z, L, S, SOLVED, iters, False)
+        self.fallbacks += 1
+        z = _daqp(self._H, g, a[live], b[live] + max(tau, 0.0) + PRIMAL_TOL)
+        return self._result(np.zeros(n) if z is None else z, L, S, SOLVED, iters + 1, True)
+
+    def _least_violation_nd(self, g, L, S, a, b, nrm, live, const, iters) -> QPResult:  # noqa: N803
+        t_star, z_lp = _minmax_lp_nd(a[live], b[live], nrm[live], const)
+        extra = t_star / nrm[live]
+        z = _daqp(self._H, g, a[live], b[live] + extra + PRIMAL_TOL * (1.0 + np.abs(extra)))
+        return self._result(z_lp if z is None else z, L, S, INFEASIBLE, iters + 2, False)
+
+
+def _minmax_lp_nd(a, b, w, const) -> tuple[float, np.ndarray]:  # noqa: N803
+    """min over z in [-1, 1]^n of max(const, max_j w_j (a_j z - b_j)), by HiGHS; (t*, z)."""
+    from scipy.optimize import linprog
+
+    n = a.shape[1] if a.size else 0
+    if a.shape[0] == 0:
+        return const, np.zeros(n)
+    c = np.zeros(n + 1)
+    c[-1] = 1.0
+    res = linprog(
+        c,
+        A_ub=np.hstack([w[:, None] * a, -np.ones((a.shape[0], 1))]),
+        b_ub=w * b,
+        bounds=[(-1.0, 1.0)] * n + [(const if np.isfinite(const) else None, None)],
+        method="highs",
+    )
+    return float(res.x[-1]), res.x[:n]
+
+
+def _polish_nd(H, g, a, b, x, y, zb, dual_tol) -> np.ndarray | None:  # noqa: N803
+    """The KKT certificate of `_qp_kernels.polish` for any n (numpy): z, or None."""
+    n = H.shape[0]
+    P = np.vstack([a, np.eye(n), -np.eye(n)])  # noqa: N806
+    q = np.concatenate([b, np.ones(2 * n)])
+    mult = np.concatenate([y, np.maximum(zb, 0.0), np.maximum(-zb, 0.0)])
+    scale = 1.0 + np.abs(g).sum()
+    pos = mult > 1e-8 * scale
+    tight = P @ x - q >= -1e-7 * (1.0 + np.abs(q))
+    for act in (pos, pos | tight):
+        idx = np.flatnonzero(act)
+        if idx.size > n:
+            continue
+        m = idx.size
+        K = np.zeros((n + m, n + m))  # noqa: N806
+        K[:n, :n], K[:n, n:], K[n:, :n] = H, P[idx].T, P[idx]
+        try:
+            sol = np.linalg.solve(K, np.concatenate([-g, q[idx]]))
+        except np.linalg.LinAlgError:
+            continue
+        z, mu = sol[:n], sol[n:]
+        stat = H @ z + g + P[idx].T @ mu
+        if (
+            np.all(mu >= -dual_tol)
+            and np.all(P @ z - q <= PRIMAL_TOL * (1.0 + np.abs(q)))
+            and np.abs(stat).sum() <= 1e-12 * (scale + np.abs(H @ z).sum() + np.abs(mu).sum())
+        ):
+            return z
+    return None
+
+
+def _daqp(H, g, a, b) -> np.ndarray | None:  # noqa: N803
+    """min 1/2 z'Hz + g'z s.t. a z <= b, z in [-1, 1]^n by daqp (qpsolvers); None if it fails."""
+    from qpsolvers import solve_qp
+
+    n = H.shape[0]
+    z = solve_qp(H, g, a, b, lb=-np.ones(n), ub=np.ones(n), solver="daqp")
+    return z if z is not None and np.all(np.isfinite(z)) else None
+
+
+__all__ = [
+    "FEASIBILITY_TOL",
+    "INFEASIBLE",
+    "MAX_ITER",
+    "PRIMAL_TOL",
+    "SOLVED",
+    "QPResult",
+    "SafeSetQP",
+    "is_feasible_2d",
+]

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from qp_families import Problem, reference
 from qpsolvers import solve_qp
 
 from sea_mujoco.qp import INFEASIBLE, SOLVED, SafeSetQP
@@ -12,20 +13,10 @@ def _random_spd(rng):
     return A @ A.T + 0.1 * np.eye(2)
 
 
-def _slack_reference(qp, Q, u_ref, L, S, lb, ub):  # noqa: N803
-    """The least-violation problem of `qp` (slack per row, weight rho) solved by quadprog."""
-    k = L.shape[0]
-    rho = qp.slack_weight * np.linalg.eigvalsh(Q).max()
-    H = np.block([[Q, np.zeros((2, k))], [np.zeros((k, 2)), rho * np.eye(k)]])
-    return solve_qp(
-        H,
-        np.concatenate([-Q @ u_ref, np.zeros(k)]),
-        np.hstack([L, -np.eye(k)]),
-        S,
-        lb=np.concatenate([lb, np.zeros(k)]),
-        ub=np.concatenate([ub, np.full(k, np.inf)]),
-        solver="quadprog",
-    )
+def _least_violation_reference(Q, u_ref, L, S, lb, ub):  # noqa: N803
+    """t* = min_u max_j (L_j u - S_j) over the box, and the Q-projection of u_ref onto
+    {L u <= S + t*}: the exact long-double enumeration of tests/qp_families.py."""
+    return reference(Q, lb, ub, Problem(u_ref, L, S))
 
 
 def _random_feasible(rng):
@@ -105,9 +96,10 @@ def test_infeasible_rows_get_the_least_violation_answer_flagged():
         assert res.violation == pytest.approx(max(0.0, np.max(L @ res.u - S)))
         # no point of the box satisfies row 0 better than its best corner
         assert res.violation >= np.sum(np.minimum(L[0] * lb, L[0] * ub)) - S[0] - 1e-9
-        # the same slack problem solved by quadprog
-        ref = _slack_reference(qp, Q, u_ref, L, S, lb, ub)
-        np.testing.assert_allclose(res.u, ref[:2], atol=1e-6)
+        # the exact least-violation answer (t* first, then the projection)
+        ref = _least_violation_reference(Q, u_ref, L, S, lb, ub)
+        assert res.violation == pytest.approx(ref.t_star, rel=1e-9)
+        np.testing.assert_allclose(res.u, ref.u, atol=1e-6)
 
 
 def test_workspace_recovers_after_an_infeasible_step():
@@ -172,6 +164,7 @@ def test_least_violation_with_huge_margins_is_well_scaled():
         S = -rng.uniform(1e3, 5e4, k)
         qp = SafeSetQP(Q, lb, ub, k)
         res = qp.solve(u_ref, L, S)
-        ref = _slack_reference(qp, Q, u_ref, L, S, lb, ub)
+        ref = _least_violation_reference(Q, u_ref, L, S, lb, ub)
         assert res.status == INFEASIBLE and res.iterations < 200
-        np.testing.assert_allclose(res.u, ref[:2], atol=1e-6)
+        assert res.violation == pytest.approx(ref.t_star, rel=1e-9)
+        np.testing.assert_allclose(res.u, ref.u, atol=1e-6)
