@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import numba
 import numpy as np
 
 from sea_mujoco.errors import ConfigError, MeasurementError
@@ -203,3 +204,252 @@ class HumanBelief:
         """The parameter MSEE X_theta as the n(n+m) x n(n+m) matrix of (40)."""
         k = self.n * self.p
         return self.X_theta.reshape(k, k).copy()
+
+
+class BankStep(NamedTuple):
+    """What one call of `BeliefBank.update` did, for all K agents (fresh arrays)."""
+
+    posterior: np.ndarray  # x_hat_j(k|k), (K, n); NaN where nothing was ever measured
+    prediction: np.ndarray  # x_hat_j(k+1|k), (K, n)
+    covariance: np.ndarray  # X_j(k+1|k), (K, n, n)
+    error: np.ndarray  # a-priori errors y_j(k) - x_hat_j(k|k-1), (K, n), NaN where none
+    accepted: np.ndarray  # (K,) bool: the measurement of j was used
+
+
+class BeliefBank:
+    """K independent `HumanBelief`s updated together in one compiled call.
+
+    Same model, same parameters and the same arithmetic as K `HumanBelief`
+    objects (equal to rounding; tests/test_belief.py checks 1e-9 on recorded
+    runs), at a fraction of the cost: the whole step for all K agents is one
+    numba kernel (cache=True) instead of ~50 numpy calls per agent.
+
+    Args:
+        n_agents: K >= 1.
+        C0, W, forgetting, gain0, theta_mse0, dtheta, gain_max_trace,
+            dtheta_tracking: as for `HumanBelief`, shared by all K agents.
+
+    API (what the controller uses):
+        `update(y, u) -> BankStep`: y (K, n) measurements, a row with any
+            non-finite entry meaning "not measured" (as y = None in
+            `HumanBelief.update`); u (K, m) inputs, finite. Returns a
+            `BankStep` (posterior (K, n), prediction (K, n), covariance
+            (K, n, n), error (K, n), accepted (K,)), in new arrays.
+        `reset(j)`: agent j restarts from the prior (C0, gain0, theta_mse0),
+            as a new `HumanBelief` would.
+        `C`: the K estimates [A_hat, B_hat], (K, n, n+m) (read-only use).
+
+    Raises:
+        MeasurementError: y or u of the wrong shape, or u not finite.
+    """
+
+    def __init__(
+        self,
+        n_agents: int,
+        C0: np.ndarray,  # noqa: N803 - the paper's name
+        W: np.ndarray,  # noqa: N803
+        forgetting: float,
+        gain0: float,
+        theta_mse0: float,
+        dtheta: float,
+        gain_max_trace: float = np.inf,
+        dtheta_tracking: float = 0.0,
+    ) -> None:
+        if int(n_agents) != n_agents or n_agents < 1:
+            raise ConfigError(f"n_agents must be an integer >= 1, got {n_agents!r}")
+        # one HumanBelief validates the parameters and gives the prior state
+        proto = HumanBelief(
+            C0, W, forgetting, gain0, theta_mse0, dtheta, gain_max_trace, dtheta_tracking
+        )
+        self._proto = proto
+        self.K, self.n, self.p = K, n, p = int(n_agents), proto.n, proto.p
+        self._params = np.array(
+            [proto.forgetting, proto.gain_max_trace, proto.dtheta_floor, proto.dtheta_tracking]
+        )
+        self._W = proto.W.copy()
+        self.C = np.empty((K, n, p))
+        self._F = np.empty((K, p, p))
+        self._X = np.empty((K, n * p, n * p))
+        self._E = np.empty((K, n, p))
+        self._dth = np.empty((K, n, p))
+        self._rate = np.empty((K, n, p))
+        self._phi = np.empty((K, p))
+        self._flags = np.zeros((K, 2), dtype=np.bool_)  # phi(k-1) measured, prediction exists
+        self._mean = np.empty((K, n))
+        self._cov = np.empty((K, n, n))
+        for j in range(K):
+            self.reset(j)
+
+    def reset(self, j: int) -> None:
+        """Agent j forgets everything learnt and restarts from the prior."""
+        proto = self._proto
+        self.C[j] = proto.C
+        self._F[j] = proto.F
+        self._X[j] = proto.theta_mse()
+        self._E[j] = 0.0
+        self._dth[j] = proto.dtheta_floor
+        self._rate[j] = 0.0
+        self._flags[j] = False
+        self._mean[j] = np.nan
+        self._cov[j] = np.nan
+
+    def update(self, y: np.ndarray, u: np.ndarray) -> BankStep:
+        """Take the K measurements y(k) and inputs u(k); learn and predict k+1 for each agent."""
+        y = np.asarray(y, dtype=float)
+        u = np.asarray(u, dtype=float)
+        K, n, m = self.K, self.n, self.p - self.n  # noqa: N806
+        if y.shape != (K, n):
+            raise MeasurementError(f"y must have shape ({K}, {n}), got {y.shape}")
+        if u.shape != (K, m):
+            raise MeasurementError(f"u must have shape ({K}, {m}), got {u.shape}")
+        if not np.isfinite(u.sum()):
+            raise MeasurementError(f"u must be finite, got {u}")
+        post, err, acc = np.empty((K, n)), np.empty((K, n)), np.empty(K, dtype=np.bool_)
+        _bank_update(
+            self.C, self._F, self._X, self._E, self._dth, self._rate, self._phi, self._flags,
+            self._mean, self._cov, self._W, self._params, y, u, post, err, acc,
+        )  # fmt: skip
+        return BankStep(post, self._mean.copy(), self._cov.copy(), err, acc)
+
+
+@numba.njit(cache=True)
+def _bank_update(C, F, X, E, dth, rate, phi, flags, mean, cov, W, params, y, u, post, err, acc):  # noqa: N803, C901
+    """One `HumanBelief.update` per agent j, on stacked state; see `HumanBelief` for the math."""
+    K, n, p = C.shape
+    k = n * p
+    lam, gmax, dfloor, beta = params[0], params[1], params[2], params[3]
+    Fphi = np.empty(p)
+    g = np.empty(p)
+    wv = np.empty((k, n))
+    er = np.empty(k)
+    dd = np.empty(k)
+    Xphi = np.empty((n, p, n))
+    cov_in = np.empty((n, n))
+    for j in range(K):
+        accepted = True
+        for i in range(n):
+            accepted = accepted and np.isfinite(y[j, i])
+        acc[j] = accepted
+        err[j, :] = np.nan
+        measured, has_pred = flags[j, 0], flags[j, 1]
+        if not accepted and not has_pred:  # nothing measured yet: nothing to predict
+            flags[j, 0] = False
+            post[j, :] = np.nan
+            continue
+        drift = not accepted or not measured
+        if accepted and has_pred:
+            for i in range(n):
+                err[j, i] = y[j, i] - mean[j, i]  # (35)
+        if accepted and has_pred and measured:  # learn: (15), (37), (39), (40)
+            ph = phi[j]
+            den = lam
+            for a in range(p):
+                s = 0.0
+                for b in range(p):
+                    s += F[j, a, b] * ph[b]
+                Fphi[a] = s
+                den += ph[a] * s
+            tr = 0.0
+            for a in range(p):
+                for b in range(p):
+                    F[j, a, b] = (F[j, a, b] - Fphi[a] * Fphi[b] / den) / lam
+                tr += F[j, a, a]
+            if tr > gmax:
+                f = gmax / tr
+                for a in range(p):
+                    for b in range(p):
+                        F[j, a, b] *= f
+            for a in range(p):
+                s = 0.0
+                for b in range(p):
+                    s += F[j, a, b] * ph[b]
+                g[a] = s
+            for i in range(n):  # E(k+1) = E - (E phi) g^T + d (39), C += e g^T (37)
+                ephi = 0.0
+                for a in range(p):
+                    ephi += E[j, i, a] * ph[a]
+                for a in range(p):
+                    C[j, i, a] += err[j, i] * g[a]
+                    E[j, i, a] = E[j, i, a] - ephi * g[a] + dth[j, i, a]
+            for i in range(n):  # X phi, as [i, a, j']
+                for a in range(p):
+                    for jj in range(n):
+                        s = 0.0
+                        for b in range(p):
+                            s += X[j, i * p + a, jj * p + b] * ph[b]
+                        Xphi[i, a, jj] = s
+            # (40) as X - Y - Y^T, Y = (X phi - X_xx g / 2) g^T - (e - d/2) d^T, per row r = (i, a)
+            # and column c = (jj, b); Y + Y^T is symmetric, so the upper triangle suffices
+            for r in range(k):
+                i, a = r // p, r % p
+                er[r] = E[j, i, a] - 0.5 * dth[j, i, a]
+                dd[r] = dth[j, i, a]
+                for jj in range(n):
+                    wv[r, jj] = Xphi[i, a, jj] - 0.5 * cov[j, i, jj] * g[a]
+            for r in range(k):
+                i, a = r // p, r % p
+                for c in range(r, k):
+                    jj, b = c // p, c % p
+                    v = X[j, r, c] - (
+                        wv[r, jj] * g[b] - er[r] * dd[c] + wv[c, i] * g[a] - er[c] * dd[r]
+                    )
+                    X[j, r, c] = v
+                    X[j, c, r] = v
+            if beta > 0.0:
+                for i in range(n):
+                    for a in range(p):
+                        rate[j, i, a] = beta * rate[j, i, a] + (1.0 - beta) * err[j, i] * g[a]
+                        dth[j, i, a] = dfloor + abs(rate[j, i, a])
+        elif has_pred and drift:  # (38-40) with F = 0
+            for i in range(n):
+                for a in range(p):
+                    E[j, i, a] += dth[j, i, a]
+            for r in range(k):  # + O + O^T, O = (e - d/2) d^T
+                i, a = r // p, r % p
+                er[r] = E[j, i, a] - 0.5 * dth[j, i, a]
+                dd[r] = dth[j, i, a]
+            for r in range(k):
+                for c in range(r, k):
+                    v = X[j, r, c] + er[r] * dd[c] + er[c] * dd[r]
+                    X[j, r, c] = v
+                    X[j, c, r] = v
+        # the posterior (alpha = 1 (41)) and the prediction (34), (36)
+        use_cov = not accepted
+        for i in range(n):
+            post[j, i] = y[j, i] if accepted else mean[j, i]
+            for jj in range(n):
+                cov_in[i, jj] = cov[j, i, jj]
+        for i in range(n):
+            phi[j, i] = post[j, i]
+        for a in range(p - n):
+            phi[j, n + a] = u[j, a]
+        ph = phi[j]
+        for i in range(n):
+            s = 0.0
+            for a in range(p):
+                s += C[j, i, a] * ph[a]
+            mean[j, i] = s
+        for i in range(n):
+            for a in range(p):
+                for jj in range(n):
+                    s = 0.0
+                    for b in range(p):
+                        s += X[j, i * p + a, jj * p + b] * ph[b]
+                    Xphi[i, a, jj] = s
+        for i in range(n):
+            for jj in range(n):
+                s = W[i, jj]
+                for a in range(p):
+                    s += Xphi[i, a, jj] * ph[a]
+                if use_cov:  # + A X(k|k-1) A^T: the state in phi is a prediction
+                    for q in range(n):
+                        for r in range(n):
+                            s += C[j, i, q] * cov_in[q, r] * C[j, jj, r]
+                cov[j, i, jj] = s
+        for i in range(n):
+            for jj in range(i + 1, n):
+                avg = 0.5 * (cov[j, i, jj] + cov[j, jj, i])
+                cov[j, i, jj] = avg
+                cov[j, jj, i] = avg
+        flags[j, 0] = accepted
+        flags[j, 1] = True

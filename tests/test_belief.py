@@ -182,3 +182,72 @@ def test_fig3_with_constant_dtheta_has_no_such_contrast():
         tracked.sigma[(k >= 100) & (k < 500)]
     )
     assert ratio_tracked > ratio
+
+
+def _recorded_run(seed, K, steps, **kw):  # noqa: N803
+    """Inputs of a seeded run: K walkers' states (some steps unmeasured) and u_cl per step."""
+    from sea_mujoco.controller import human_prior
+
+    rng = np.random.default_rng(seed)
+    pos, vel = rng.uniform(-5, 5, (K, 2)), rng.normal(0, 0.5, (K, 2))
+    ys, us = [], []
+    for _ in range(steps):
+        vel += rng.normal(0, 0.3, (K, 2)) * 0.1
+        pos += vel * 0.1
+        y = np.hstack([pos, vel]) + rng.normal(0, 0.01, (K, 4))
+        y[rng.random(K) < 0.15] = np.nan  # not measured this step
+        ys.append(y)
+        us.append(np.hstack([rng.normal(0, 2, (K, 4)), rng.uniform(-5, 5, (K, 2))]))
+    cfg = dict(
+        C0=human_prior(0.1),
+        W=np.diag([1e-4, 1e-4, 1e-2, 1e-2]),
+        forgetting=0.98,
+        gain0=0.1,
+        theta_mse0=1.0,
+        dtheta=1e-4,
+        gain_max_trace=100.0,
+    )
+    cfg.update(kw)
+    return ys, us, cfg
+
+
+@pytest.mark.parametrize("tracking", [0.0, 0.9])
+def test_belief_bank_equals_human_belief_on_a_recorded_run(tracking):
+    """BeliefBank.update == K HumanBelief.update calls to 1e-9, missing rows and resets included."""
+    from sea_mujoco.belief import BeliefBank
+
+    K = 4  # noqa: N806
+    ys, us, cfg = _recorded_run(12, K, 300, dtheta_tracking=tracking)
+    ys[0][1] = np.nan  # an agent unseen at the start
+    singles = [HumanBelief(**cfg) for _ in range(K)]
+    bank = BeliefBank(K, **cfg)
+    for k, (y, u) in enumerate(zip(ys, us, strict=True)):
+        if k == 150:  # restart agent 2, as the controller does for a forgotten human
+            singles[2] = HumanBelief(**cfg)
+            bank.reset(2)
+        out = bank.update(y, u)
+        for j in range(K):
+            ref = singles[j].update(y[j] if np.isfinite(y[j]).all() else None, u[j])
+            assert out.accepted[j] == ref.accepted
+            for got, want in [
+                (out.posterior[j], ref.posterior),
+                (out.prediction[j], ref.prediction.mean),
+                (out.covariance[j], ref.prediction.cov),
+                (out.error[j], ref.error),
+            ]:
+                np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9, equal_nan=True)
+    for j in range(K):
+        np.testing.assert_allclose(bank.C[j], singles[j].C, rtol=1e-9, atol=1e-12)
+
+
+def test_belief_bank_rejects_bad_shapes_and_inputs():
+    from sea_mujoco.belief import BeliefBank
+
+    _, _, cfg = _recorded_run(0, 1, 1)
+    bank = BeliefBank(2, **cfg)
+    with pytest.raises(MeasurementError, match="y must have shape"):
+        bank.update(np.zeros((3, 4)), np.zeros((2, 6)))
+    with pytest.raises(MeasurementError, match="u must be finite"):
+        bank.update(np.zeros((2, 4)), np.full((2, 6), np.nan))
+    with pytest.raises(ConfigError, match="n_agents"):
+        BeliefBank(0, **cfg)
