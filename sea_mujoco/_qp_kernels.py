@@ -75,13 +75,30 @@ def _solve2(p0, p1, pr, q0, q1, qr):
 
 @numba.njit(cache=True)
 def _max_weighted(a, b, w, live, const, z0, z1):
-    t = const
+    """max(const, max_j w_j (a_j z - b_j)), the max taken from its most accurate tied row.
+
+    Rows tied at a vertex share one exact value, but rounding perturbs row j's
+    value by ~ w_j eps (1 + |b_j|): a row of size 1e5 can be off by 1e-11
+    where a row of size 1e-6 is off by 1e-15. The tied row with the least
+    error gives the value, so that vertices are compared, and t* is fixed,
+    as finely as the most sensitive row needs (t* / w_j sets its boundary).
+    """
+    eps = 4.0 * 2.220446049250313e-16
+    t_max, err_max = -np.inf, 0.0
     for j in range(a.shape[0]):
         if live[j]:
             v = w[j] * (a[j, 0] * z0 + a[j, 1] * z1 - b[j])
-            if v > t:
-                t = v
-    return t
+            if v > t_max:
+                t_max, err_max = v, w[j] * eps * (1.0 + abs(b[j]))
+    best, best_err = t_max, err_max
+    for j in range(a.shape[0]):
+        if live[j]:
+            err = w[j] * eps * (1.0 + abs(b[j]))
+            if err < best_err:
+                v = w[j] * (a[j, 0] * z0 + a[j, 1] * z1 - b[j])
+                if v >= t_max - (err + err_max):
+                    best, best_err = v, err
+    return max(best, const)
 
 
 @numba.njit(cache=True)
@@ -335,3 +352,58 @@ def polish(H, g, a, b, live, x, y, zb, tol, dual_tol, z_out):  # noqa: N803, C90
     tries += 1
     act[0] = -1
     return _verify(H, g, P, q, act, 0, tol, dual_tol, z_out), tries
+
+
+@numba.njit(cache=True)
+def front(u_ref, L, S, c, h, H, a, b, nrm, live, g, z):  # noqa: N803
+    """Check the data, scale it (`prepare`), build g and decide feasibility (`minmax_lp`).
+
+    Returns (bad, const, tau): bad = 0, or 1, 2, 3 when u_ref, L or S is not
+    finite; const the unavoidable violation; tau the normalised least largest
+    violation (+inf when const > 0, the LP being pointless then).
+    """
+    for i in range(u_ref.size):
+        if not np.isfinite(u_ref[i]):
+            return 1, 0.0, 0.0
+    for j in range(L.shape[0]):
+        if not (np.isfinite(L[j, 0]) and np.isfinite(L[j, 1])):
+            return 2, 0.0, 0.0
+        if not np.isfinite(S[j]):
+            return 3, 0.0, 0.0
+    const = prepare(L, S, c, h, a, b, nrm, live)
+    r0 = (u_ref[0] - c[0]) / h[0]
+    r1 = (u_ref[1] - c[1]) / h[1]
+    g[0] = -(H[0, 0] * r0 + H[0, 1] * r1)
+    g[1] = -(H[1, 0] * r0 + H[1, 1] * r1)
+    if const > 0.0:
+        return 0, const, np.inf
+    tau, _ = minmax_lp(a, b, np.ones(a.shape[0]), live, -np.inf, z)
+    return 0, const, tau
+
+
+@numba.njit(cache=True)
+def finish(z, c, h, lb, ub, L, S, u, slack):  # noqa: N803
+    """u = c + h z clipped to the box, slack = S - L u; returns max(0, -min slack)."""
+    for i in range(2):
+        u[i] = min(max(c[i] + h[i] * z[i], lb[i]), ub[i])
+    worst = 0.0
+    for j in range(L.shape[0]):
+        slack[j] = S[j] - (L[j, 0] * u[0] + L[j, 1] * u[1])
+        worst = max(worst, -slack[j])
+    return worst
+
+
+@numba.njit(cache=True)
+def relaxed_bounds(a, b, nrm, live, t, z_lp, q):  # noqa: N803
+    """q_j = max(b_j + t / nrm_j, a_j z_lp): the rows met with violation t.
+
+    In exact arithmetic the max is b_j + t / nrm_j (z_lp attains t). In floats
+    it keeps the LP's vertex z_lp inside the set and spares the rows that
+    attain t the cancellation of b_j + t / nrm_j (both ~1e10 for a row of
+    size 1e-6 and S ~ 1e4), which no tolerance could absorb.
+    """
+    for j in range(a.shape[0]):
+        if live[j]:
+            q[j] = max(b[j] + t / nrm[j], a[j, 0] * z_lp[0] + a[j, 1] * z_lp[1])
+        else:
+            q[j] = b[j]

@@ -8,10 +8,11 @@ from collections.abc import Callable
 import numpy as np
 from qpsolvers import solve_qp
 
+from sea_mujoco.belief import BeliefBank, HumanBelief
 from sea_mujoco.config import Config
 from sea_mujoco.episode import run_numeric
 from sea_mujoco.humans import WaypointHuman, paper_human
-from sea_mujoco.qp import SafeSetQP
+from sea_mujoco.qp import SOLVED, QPResult, SafeSetQP
 
 
 def median_us(fn: Callable[[int], object], n: int, warmup: int = 20) -> float:
@@ -26,29 +27,136 @@ def median_us(fn: Callable[[int], object], n: int, warmup: int = 20) -> float:
     return float(np.median(times) * 1e6)
 
 
-def _qp_problems(cfg: Config, n: int, seed: int) -> list[tuple[np.ndarray, ...]]:
+def _qp_problems(cfg: Config, n: int, seed: int, rows: int = 1) -> list[tuple[np.ndarray, ...]]:
+    """n random feasible QPs: a point of the box meets every row, with some margin."""
     rng = np.random.default_rng(seed)
     out = []
     for _ in range(n):
-        L = rng.normal(size=(1, 2))
-        S = L @ rng.uniform(cfg.u_min, cfg.u_max) + rng.exponential(0.3, 1)
+        L = rng.normal(size=(rows, 2))
+        S = L @ rng.uniform(cfg.u_min, cfg.u_max) + rng.exponential(0.3, rows)
         out.append((rng.normal(scale=2.0, size=2), L, S))
     return out
 
 
-def bench_qp(cfg: Config, n: int = 2000, seed: int = 0) -> dict[str, float]:
-    """qp_solve_us (proxsuite, workspace reused as in the controller) and daqp_qp_solve_us."""
-    probs = _qp_problems(cfg, n + 20, seed)
-    qp = SafeSetQP(cfg.Q, cfg.u_min, cfg.u_max, 1)
+def _time_against_daqp(cfg: Config, probs: list[tuple[np.ndarray, ...]]) -> tuple[np.ndarray, ...]:
+    """Wall times (us) of SafeSetQP and of qpsolvers' daqp, back to back per problem, and
+    SafeSetQP's thread CPU times (us), one workspace for all (as in the controller)."""
+    qp = SafeSetQP(cfg.Q, cfg.u_min, cfg.u_max, probs[0][1].shape[0])
     Q = cfg.Q
-    prox = median_us(lambda i: qp.solve(*probs[i]), n)
+    for p in probs[:20]:  # warm-up (numba's compiled code is loaded on first use)
+        qp.solve(*p)
+    ours, theirs, cpu = np.empty(len(probs)), np.empty(len(probs)), np.empty(len(probs))
+    for i, (u_ref, L, S) in enumerate(probs):
+        t0, c0 = time.perf_counter(), time.thread_time()
+        qp.solve(u_ref, L, S)
+        ours[i], cpu[i] = time.perf_counter() - t0, time.thread_time() - c0
+        t0 = time.perf_counter()
+        solve_qp(Q, -Q @ u_ref, L, S, lb=cfg.u_min, ub=cfg.u_max, solver="daqp")
+        theirs[i] = time.perf_counter() - t0
+    return ours * 1e6, theirs * 1e6, cpu * 1e6
 
-    def daqp(i: int) -> object:
-        u_ref, L, S = probs[i]
-        return solve_qp(Q, -Q @ u_ref, L, S, lb=cfg.u_min, ub=cfg.u_max, solver="daqp")
 
-    ref = median_us(daqp, n)
-    return {"qp_solve_us": prox, "daqp_qp_solve_us": ref, "qp_vs_daqp_ratio": prox / ref}
+def _captured_qp_problems(cfg: Config, episodes: int, seed: int) -> list[tuple[np.ndarray, ...]]:
+    """The (u_ref, L, S) of every QP the SEA controller solves in numeric paper episodes."""
+    captured = []
+    solve = SafeSetQP.solve
+
+    def record(self: SafeSetQP, u_ref, L, S) -> QPResult:  # noqa: N803
+        captured.append((np.array(u_ref, float), np.array(L, float), np.array(S, float)))
+        return solve(self, u_ref, L, S)
+
+    SafeSetQP.solve = record
+    try:
+        for e in range(episodes):
+            run_numeric(cfg, "sea", seed=seed + e)
+    finally:
+        SafeSetQP.solve = solve
+    return captured
+
+
+def bench_qp(cfg: Config, n: int = 2000, seed: int = 0) -> dict[str, float]:
+    """The QP as the controller uses it (1 row), against daqp on the same problems, same run.
+
+    Problems: n random feasible ones (a point of the box meets the row) and
+    every QP of 3 numeric SEA paper episodes (some infeasible:
+    `qp_infeasible_fraction`), one workspace reused for all. Each problem is solved by
+    `SafeSetQP` and by qpsolvers' daqp back to back, so drift hits both alike.
+    qp_fallbacks: certificate failures per 10,000 solves over the same set,
+    repeated to at least 10,000 solves. `*_10_rows`: n random feasible QPs of
+    10 rows (10 humans).
+    """
+    feasible = _qp_problems(cfg, n, seed)
+    captured = _captured_qp_problems(cfg, 3, seed)
+    probs = feasible + captured
+    ours, theirs, cpu = _time_against_daqp(cfg, probs)
+    counter = SafeSetQP(cfg.Q, cfg.u_min, cfg.u_max, 1)
+    infeasible = 0
+    while counter.solves < 10_000:
+        for p in probs:
+            infeasible += counter.solve(*p).status != SOLVED
+    out = {
+        "qp_solve_us": float(np.median(ours)),
+        "qp_solve_p99_us": float(np.percentile(ours, 99)),
+        "qp_solve_max_us": float(ours.max()),
+        "qp_solve_max_cpu_us": float(cpu.max()),  # CPU time: preemption left out
+        "daqp_qp_solve_us": float(np.median(theirs)),
+        "daqp_qp_solve_p99_us": float(np.percentile(theirs, 99)),
+        "qp_solve_feasible_us": float(np.median(ours[:n])),
+        "daqp_qp_solve_feasible_us": float(np.median(theirs[:n])),
+        "qp_solve_captured_us": float(np.median(ours[n:])),
+        "daqp_qp_solve_captured_us": float(np.median(theirs[n:])),
+        "qp_fallbacks": 1e4 * counter.fallbacks / counter.solves,
+        "qp_problems": float(len(probs)),
+        "qp_infeasible_fraction": infeasible / counter.solves,
+    }
+    ours10, theirs10, cpu10 = _time_against_daqp(cfg, _qp_problems(cfg, n, seed + 1, rows=10))
+    out["qp_solve_us_10_rows"] = float(np.median(ours10))
+    out["qp_solve_p99_us_10_rows"] = float(np.percentile(ours10, 99))
+    out["qp_solve_max_cpu_us_10_rows"] = float(cpu10.max())
+    out["daqp_qp_solve_us_10_rows"] = float(np.median(theirs10))
+    for key in ("", "_p99"):
+        out[f"qp_vs_daqp{key}_ratio"] = out[f"qp_solve{key}_us"] / out[f"daqp_qp_solve{key}_us"]
+    for ours_key, daqp_key, ratio in (
+        ("qp_solve_feasible_us", "daqp_qp_solve_feasible_us", "qp_vs_daqp_feasible_ratio"),
+        ("qp_solve_us_10_rows", "daqp_qp_solve_us_10_rows", "qp_vs_daqp_10_rows_ratio"),
+    ):
+        out[ratio] = out[ours_key] / out[daqp_key]
+    return out
+
+
+def bench_belief(cfg: Config, n: int = 2000, seed: int = 0) -> dict[str, float]:
+    """belief_step_us_{1_human,10_humans}: one `BeliefBank.update` of K humans, against
+    K `HumanBelief.update` calls (the baseline) on the same inputs, interleaved.
+
+    Inputs are random-walk human states (5% unmeasured) and u_cl = [x_R, G_H].
+    """
+    from sea_mujoco.controller import human_prior
+
+    args = (
+        human_prior(cfg.ts), cfg.W, cfg.forgetting, cfg.gain0, cfg.theta_mse0, cfg.dtheta,
+        cfg.gain_max_trace, cfg.dtheta_tracking,
+    )  # fmt: skip
+    rng = np.random.default_rng(seed)
+    out = {}
+    for K, label in ((1, "1_human"), (10, "10_humans")):  # noqa: N806
+        bank = BeliefBank(K, *args)
+        singles = [HumanBelief(*args) for _ in range(K)]
+        pos = np.cumsum(rng.normal(0, 0.1, (n, K, 2)), axis=0)
+        y = np.concatenate([pos, np.gradient(pos, cfg.ts, axis=0)], axis=2)
+        y[rng.random((n, K)) < 0.05] = np.nan
+        u = np.concatenate([rng.normal(0, 1, (n, K, 4)), rng.uniform(-5, 5, (n, K, 2))], axis=2)
+        ours, theirs = np.empty(n), np.empty(n)
+        for k in range(n):
+            t0 = time.perf_counter()
+            bank.update(y[k], u[k])
+            t1 = time.perf_counter()
+            for j in range(K):
+                singles[j].update(y[k, j] if np.isfinite(y[k, j]).all() else None, u[k, j])
+            theirs[k], ours[k] = time.perf_counter() - t1, t1 - t0
+        out[f"belief_step_us_{label}"] = float(np.median(ours[20:]) * 1e6)
+        out[f"human_belief_step_us_{label}"] = float(np.median(theirs[20:]) * 1e6)
+        out[f"belief_bank_speedup_{label}"] = float(np.median(theirs[20:]) / np.median(ours[20:]))
+    return out
 
 
 def bench_controller(cfg: Config, n_humans: int, episodes: int = 3, seed: int = 0) -> float:
@@ -151,6 +259,7 @@ def run_benchmarks(
     cfg = cfg or Config()
     n = 200 if quick else 2000
     out = bench_qp(cfg, n=n)
+    out.update(bench_belief(cfg, n=n))
     episodes = 1 if quick else 5
     out["controller_step_us_1_human"] = bench_controller(cfg, 1, episodes)
     out["controller_step_us_10_humans"] = bench_controller(cfg, 10, episodes)

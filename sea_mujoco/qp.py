@@ -56,6 +56,8 @@ INFEASIBLE = "infeasible"
 MAX_ITER = 30
 #: A constraint a z <= q of the scaled problem holds when a z - q <= PRIMAL_TOL (1 + |q|).
 PRIMAL_TOL = 1e-13
+#: The same, on the set {L u <= S + t*} of a least-violation answer (t* met to rounding).
+LV_TOL = 1e-15
 #: The rows are feasible when tau* <= FEASIBILITY_TOL (unit rows, box half-width 1).
 FEASIBILITY_TOL = 1e-12
 
@@ -76,6 +78,12 @@ class QPResult(NamedTuple):
     def feasible(self) -> bool:
         """True when u satisfies every safety row (to FEASIBILITY_TOL of the box)."""
         return self.status == SOLVED
+
+
+def _name_non_finite(u_ref: np.ndarray, L: np.ndarray, S: np.ndarray) -> None:  # noqa: N803
+    for name, x in (("u_ref", u_ref), ("L", L), ("S", S)):
+        if not np.all(np.isfinite(x)):
+            raise ValueError(f"{name} must be finite, got {x}")
 
 
 def _check_box(lb: np.ndarray, ub: np.ndarray) -> None:
@@ -115,7 +123,7 @@ def _configure(qp: _px.dense.QP) -> None:
     s = qp.settings
     s.max_iter = MAX_ITER
     s.max_iter_in = 1
-    s.eps_abs = 1e-9
+    s.eps_abs = 1e-6  # enough to read the active set; the certificate does the rest
     s.eps_rel = 0.0
     s.check_duality_gap = False  # the certificate decides, not proxsuite's status
     s.eps_primal_inf = 1e-15
@@ -171,8 +179,10 @@ class SafeSetQP:
         self._dual_tol = 1e-9 * float(eig.min()) / self._cost_scale
         self._a, self._b = np.empty((k, n)), np.empty(k)
         self._nrm, self._live = np.empty(k), np.empty(k, dtype=np.bool_)
-        self._z = np.empty(n)
+        self._z = np.empty(n)  # the answer, in z
+        self._z_lp = np.empty(n)  # the vertex of the last min-max LP
         self._zero = np.zeros(k)
+        self._g = np.empty(n)
         self._qp = _px.dense.QP(n, 0, k, True)
         _configure(self._qp)
         self._initialised = False
@@ -202,56 +212,47 @@ class SafeSetQP:
                 f"expected u_ref {(n,)}, L {(k, n)}, S {(k,)}; "
                 f"got {u_ref.shape}, {L.shape}, {S.shape}"
             )
-        if not np.isfinite(u_ref.sum() + L.sum() + S.sum()):  # one check; name the culprit
-            for name, x in (("u_ref", u_ref), ("L", L), ("S", S)):
-                if not np.all(np.isfinite(x)):
-                    raise ValueError(f"{name} must be finite, got {x}")
+        if n != 2:
+            if not np.isfinite(u_ref.sum() + L.sum() + S.sum()):
+                _name_non_finite(u_ref, L, S)
+            self.solves += 1
+            return self._solve_nd(u_ref, L, S)
+        a, b, nrm, live, z, g = self._a, self._b, self._nrm, self._live, self._z, self._g
+        bad, const, tau = _k.front(
+            u_ref, L, S, self._c, self._h, self._H, a, b, nrm, live, g, self._z_lp
+        )
+        if bad:
+            _name_non_finite(u_ref, L, S)
         self.solves += 1
-        if n == 2:
-            return self._solve_2d(u_ref, L, S)
-        return self._solve_nd(u_ref, L, S)
-
-    # -- the 2-D path --------------------------------------------------------------------
-
-    def _result(self, z: np.ndarray, L, S, status, iters, fallback) -> QPResult:  # noqa: N803
-        u = np.clip(self._c + self._h * z, self.u_min, self.u_max)
-        slack = S - L @ u
-        violation = 0.0 if status == SOLVED else float(max(0.0, -slack.min()))
-        return QPResult(u, status, violation, slack, iters, fallback)
-
-    def _solve_2d(self, u_ref, L, S) -> QPResult:  # noqa: N803
-        a, b, nrm, live, z = self._a, self._b, self._nrm, self._live, self._z
-        const = _k.prepare(L, S, self._c, self._h, a, b, nrm, live)
-        g = -self._H @ ((u_ref - self._c) / self._h)
-        if const > 0.0:
-            return self._least_violation(g, L, S, const, 0)
-        tau, _ = _k.minmax_lp(a, b, np.ones(self.n_rows), live, -np.inf, z)
         if tau > FEASIBILITY_TOL:
             return self._least_violation(g, L, S, const, 1)
         x, zdual, px_iters = self._proxsuite(g, a, b)
         iters = 1 + px_iters + 1  # feasibility LP, proxsuite, polish
-        if np.isfinite(x.sum() + zdual.sum()):
-            ok, n_sys = _k.polish(
-                self._H,
-                g,
-                a,
-                b,
-                live,
-                x,
-                zdual[: self.n_rows],
-                zdual[self.n_rows :],
-                PRIMAL_TOL,
-                self._dual_tol,
-                z,
-            )
-            if ok:
-                return self._result(z, L, S, SOLVED, iters, False)
+        ok, _ = _k.polish(
+            self._H, g, a, b, live, x, zdual[:k], zdual[k:], PRIMAL_TOL, self._dual_tol, z
+        )
+        if ok:
+            return self._result(z, L, S, SOLVED, iters, False)
         self.fallbacks += 1
-        extra = np.maximum(tau, 0.0) + self._zero  # tau* <= FEASIBILITY_TOL: meet it
-        found, _ = _k.enumerate_qp(self._H, self._Hinv, g, a, b, extra, live, PRIMAL_TOL, z)
-        if not found:  # cannot happen for tau <= FEASIBILITY_TOL; keep u in the box anyway
-            z[:] = 0.0
+        q = b
+        if tau > 0.0:  # tau <= FEASIBILITY_TOL: meet every row to tau
+            q = np.empty(k)
+            _k.relaxed_bounds(a, b, np.ones(k), live, tau, self._z_lp, q)
+        z_lp = self._z_lp.copy()
+        found, _ = _k.enumerate_qp(self._H, self._Hinv, g, a, q, self._zero, live, PRIMAL_TOL, z)
+        if not found:  # not seen; the LP's vertex is feasible to tau
+            z[:] = z_lp
         return self._result(z, L, S, SOLVED, iters + 1, True)
+
+    def _result(self, z: np.ndarray, L, S, status, iters, fallback) -> QPResult:  # noqa: N803
+        if self.n == 2:
+            u, slack = np.empty(2), np.empty(self.n_rows)
+            worst = _k.finish(z, self._c, self._h, self.u_min, self.u_max, L, S, u, slack)
+        else:
+            u = np.clip(self._c + self._h * z, self.u_min, self.u_max)
+            slack = S - L @ u
+            worst = float(max(0.0, -slack.min()))
+        return QPResult(u, status, 0.0 if status == SOLVED else worst, slack, iters, fallback)
 
     def _proxsuite(self, g, a, b) -> tuple[np.ndarray, np.ndarray, int]:  # noqa: N803
         """One budgeted proxsuite solve of the scaled problem; returns (x, duals, iterations)."""
@@ -269,13 +270,11 @@ class SafeSetQP:
 
     def _least_violation(self, g, L, S, const, iters) -> QPResult:  # noqa: N803
         """t* = min_u max_j (L_j u - S_j) over the box; u_ref projected onto {L u <= S + t*}."""
-        a, b, nrm, live, z = self._a, self._b, self._nrm, self._live, self._z
-        t_star, _ = _k.minmax_lp(a, b, nrm, live, const, z)
-        # in the scaled rows: a_j z <= b_j + t*/|L_j h|, a little slack for rounding
-        extra = np.where(live, t_star / np.where(live, nrm, 1.0), 0.0)
-        extra += PRIMAL_TOL * (1.0 + np.abs(extra))
-        z_lp = z.copy()
-        found, _ = _k.enumerate_qp(self._H, self._Hinv, g, a, b, extra, live, PRIMAL_TOL, z)
+        a, b, nrm, live, z, z_lp = self._a, self._b, self._nrm, self._live, self._z, self._z_lp
+        t_star, _ = _k.minmax_lp(a, b, nrm, live, const, z_lp)
+        q = np.empty(self.n_rows)  # in the scaled rows: a_j z <= b_j + t*/|L_j h|
+        _k.relaxed_bounds(a, b, nrm, live, t_star, z_lp, q)
+        found, _ = _k.enumerate_qp(self._H, self._Hinv, g, a, q, self._zero, live, LV_TOL, z)
         if not found:  # rounding left no candidate: the LP's own vertex attains t*
             z[:] = z_lp
         return self._result(z, L, S, INFEASIBLE, iters + 2, False)

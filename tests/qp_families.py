@@ -10,6 +10,7 @@ scripts/qp_adversarial.py (the full set).
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
+from fractions import Fraction
 from itertools import combinations
 from typing import NamedTuple
 
@@ -315,6 +316,33 @@ class Check(NamedTuple):
     error: float  # |u - u_exact|_inf / box size (NaN for band)
     violation_error: float  # |violation - t*| / row size (0 unless infeasible)
     in_box: bool
+    at_rounding: bool = False  # see `_at_rounding`
+
+
+def _exact_max_violation(L, S, u) -> Fraction:  # noqa: N803
+    return max(
+        Fraction(L[j, 0]) * Fraction(u[0]) + Fraction(L[j, 1]) * Fraction(u[1]) - Fraction(S[j])
+        for j in range(len(S))
+    )
+
+
+def _at_rounding(prob: Problem, u: np.ndarray, ref: Reference, size: float) -> bool:
+    """A least-violation answer that differs from the reference only below double rounding.
+
+    Where a row is 1e9 times smaller than the largest one, t* must be known to
+    below the rounding of the large rows' values (eps times their size) to place
+    the small row's boundary to 1e-6 of the box: beyond double arithmetic, and at
+    times beyond the long-double reference too. Such an answer is accepted when,
+    in exact rational arithmetic, its largest violation is within 8 eps of the
+    rows' size of t* (it is as least-violating as doubles can tell).
+    """
+    norms = np.linalg.norm(prob.L, axis=1)
+    row = float(np.max(norms * size + np.abs(prob.S)))
+    live = norms[norms > 0]
+    if live.size == 0 or live.min() * size > 1e-9 * row:
+        return False
+    gap = _exact_max_violation(prob.L, prob.S, u) - Fraction(ref.t_star)
+    return abs(float(gap)) <= 8 * 2.220446049250313e-16 * row
 
 
 def judge(Q, lb, ub, prob: Problem, res) -> Check:  # noqa: N803
@@ -329,8 +357,9 @@ def judge(Q, lb, ub, prob: Problem, res) -> Check:  # noqa: N803
     else:
         return Check("band", False, float("nan"), 0.0, in_box)
     err = float(np.max(np.abs(res.u - ref.u))) / size
-    v_err = 0.0
+    v_err, at_rounding = 0.0, False
     if kind == "infeasible":
         row = float(np.max(np.linalg.norm(prob.L, axis=1) * size + np.abs(prob.S)))
         v_err = abs(res.violation - ref.t_star) / row
-    return Check(kind, wrong, err, v_err, in_box)
+        at_rounding = err > 1e-6 and _at_rounding(prob, res.u, ref, size)
+    return Check(kind, wrong, err, v_err, in_box, at_rounding)

@@ -168,3 +168,100 @@ def test_least_violation_with_huge_margins_is_well_scaled():
         assert res.status == INFEASIBLE and res.iterations < 200
         assert res.violation == pytest.approx(ref.t_star, rel=1e-9)
         np.testing.assert_allclose(res.u, ref.u, atol=1e-6)
+
+
+def test_adversarial_sample_against_the_long_double_reference():
+    """2,250 problems of the families of tests/qp_families.py, 10 per workspace.
+
+    Feasible ones are solved, infeasible ones flagged with the exact t*, every
+    answer within 1e-6 of the box size of the exact one, finite and in the box.
+    """
+    from qp_families import groups, judge
+
+    counts = {"feasible": 0, "infeasible": 0, "band": 0, "at_rounding": 0}
+    bad = []
+    for grp in groups(seed=99, n_groups_per_family=25):
+        qp = SafeSetQP(grp.Q, grp.lb, grp.ub, grp.problems[0].L.shape[0])
+        for prob in grp.problems:
+            res = qp.solve(*prob)
+            c = judge(grp.Q, grp.lb, grp.ub, prob, res)
+            counts[c.kind] += 1
+            counts["at_rounding"] += c.at_rounding
+            off = c.error > 1e-6 and not c.at_rounding
+            if not c.in_box or c.wrong_status or off or c.violation_error > 1e-6:
+                bad.append((grp.family, c))
+    assert not bad, f"{len(bad)} wrong answers, the first: {bad[:3]}"
+    assert counts["feasible"] > 1500 and counts["infeasible"] > 400  # both paths exercised
+    # least-violation answers decided below double rounding (qp_families._at_rounding): rare
+    assert counts["at_rounding"] <= 3
+
+
+def test_infeasible_families_report_the_exact_least_violation():
+    """t* of the reference on scaled, zero-row and nearly parallel infeasible problems."""
+    from qp_families import groups, reference
+
+    checked = 0
+    for grp in groups(seed=5, n_groups_per_family=10):
+        if grp.family not in ("scales", "zero_rows", "near_parallel"):
+            continue
+        qp = SafeSetQP(grp.Q, grp.lb, grp.ub, grp.problems[0].L.shape[0])
+        for prob in grp.problems:
+            res = qp.solve(*prob)
+            ref = reference(grp.Q, grp.lb, grp.ub, prob)
+            if ref.tau > 1e-9:
+                size = np.max(np.linalg.norm(prob.L, axis=1) * np.max(grp.ub - grp.lb))
+                assert res.status == INFEASIBLE
+                assert abs(res.violation - ref.t_star) <= 1e-9 * (size + np.abs(prob.S).max())
+                checked += 1
+    assert checked > 50
+
+
+def test_three_inputs_agree_with_quadprog_and_count_fallbacks():
+    """n = 3 (proxsuite, certified; daqp as the fallback) against quadprog."""
+    rng = np.random.default_rng(17)
+    for _ in range(100):
+        A = rng.normal(size=(3, 3))
+        Q = A @ A.T + 0.1 * np.eye(3)
+        lb, ub = -rng.uniform(0.1, 3, 3), rng.uniform(0.1, 3, 3)
+        k = int(rng.integers(1, 6))
+        L = rng.normal(size=(k, 3))
+        S = L @ rng.uniform(lb, ub) + rng.exponential(0.5, k)
+        u_ref = rng.normal(scale=3, size=3)
+        qp = SafeSetQP(Q, lb, ub, k)
+        res = qp.solve(u_ref, L, S)
+        ref = solve_qp(Q, -Q @ u_ref, L, S, lb=lb, ub=ub, solver="quadprog")
+        assert res.status == SOLVED and qp.fallbacks == int(res.fallback)
+        np.testing.assert_allclose(res.u, ref, atol=1e-6)
+
+
+def test_three_inputs_least_violation_meets_the_lp_value():
+    """n = 3, a row beyond the box: violation = min over the box of the row's value."""
+    rng = np.random.default_rng(23)
+    for _ in range(50):
+        lb, ub = -rng.uniform(0.1, 3, 3), rng.uniform(0.1, 3, 3)
+        L = rng.normal(size=(1, 3))
+        best = np.sum(np.minimum(L[0] * lb, L[0] * ub))  # min over the box of L u
+        S = np.array([best - rng.uniform(0.1, 1.0)])
+        res = SafeSetQP(np.eye(3), lb, ub, 1).solve(rng.normal(size=3), L, S)
+        assert res.status == INFEASIBLE
+        assert res.violation == pytest.approx(best - S[0], rel=1e-9)
+        assert np.all(res.u >= lb) and np.all(res.u <= ub)
+
+
+def test_an_uncertified_proxsuite_answer_falls_back_and_is_counted():
+    """With proxsuite starved (1 iteration) its answers fail the certificate; the exact
+    enumeration answers instead, each time counted, and the answers stay right."""
+    rng = np.random.default_rng(31)
+    Q, lb, ub = np.diag([1.0, 4.0]), -np.ones(2), np.ones(2)
+    qp = SafeSetQP(Q, lb, ub, 3)
+    qp._qp.settings.max_iter = 1
+    n_fallback = 0
+    for _ in range(200):
+        L = rng.normal(size=(3, 2))
+        S = L @ rng.uniform(lb, ub) + rng.exponential(0.2, 3)
+        u_ref = rng.normal(scale=3, size=2)
+        res = qp.solve(u_ref, L, S)
+        n_fallback += res.fallback
+        ref = solve_qp(Q, -Q @ u_ref, L, S, lb=lb, ub=ub, solver="daqp")
+        np.testing.assert_allclose(res.u, ref, atol=1e-6)
+    assert qp.fallbacks == n_fallback > 20 and qp.solves == 200
