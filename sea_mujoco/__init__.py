@@ -1,6 +1,6 @@
 """sea_mujoco: SSA and SEA (Liu & Tomizuka, ACC 2015) for safe human-robot interaction in MuJoCo."""
 
-from sea_mujoco.belief import HumanBelief, Prediction
+from sea_mujoco.belief import BeliefBank, HumanBelief, Prediction
 from sea_mujoco.config import Config
 from sea_mujoco.controller import ControlStep, SafetyController
 from sea_mujoco.errors import (
@@ -17,6 +17,7 @@ from sea_mujoco.safety import SafeSet, safe_set, safety_gradients, safety_index
 __version__ = "0.1.0"
 
 __all__ = [
+    "BeliefBank",
     "Config",
     "ConfigError",
     "ControlStep",
