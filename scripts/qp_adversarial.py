@@ -11,8 +11,9 @@ reference only below double rounding (`_at_rounding` in tests/qp_families.py),
 violation errors, answers outside the box,
 fallbacks (proxsuite's answer failed its certificate, on the scaled problem),
 the same certificate's failures when proxsuite gets the unscaled problem, and
-the worst solve time (CPU time of the thread, so that a
-preemption by another process does not count).
+the worst solve time: CPU time of the thread, so that a preemption by another
+process does not count, and a solve over 500 us is timed 3 more times and its
+least time kept (on the shared 2-core machine CPU time itself jumps by ms).
 """
 
 from __future__ import annotations
@@ -94,6 +95,8 @@ def main(argv: list[str] | None = None) -> int:
             res = qp.solve(*prob)
             dt = (time.thread_time() - c0) * 1e6  # CPU time: a preempted solve is not slow
             gc.enable()
+            if dt > 500.0:  # shared machine: retime, keep the least (the solve's own cost)
+                dt = min(dt, *(_cpu_us(qp, prob) for _ in range(3)))
             times.append(dt)
             walls.append((time.perf_counter() - t0) * 1e6)
             if res.status == SOLVED:
@@ -142,6 +145,15 @@ def main(argv: list[str] | None = None) -> int:
         )
     bad = total["wrong_status"] + total["off_1e-6"] + total["viol_err_1e-6"] + total["out_of_box"]
     return 0 if bad == 0 else 1
+
+
+def _cpu_us(qp: SafeSetQP, prob) -> float:
+    gc.disable()
+    c0 = time.thread_time()
+    qp.solve(*prob)
+    dt = (time.thread_time() - c0) * 1e6
+    gc.enable()
+    return dt
 
 
 def _fmt(col: str, v: float) -> str:
