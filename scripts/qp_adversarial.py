@@ -69,7 +69,7 @@ class RawProxsuite:
         gz = -qp._H @ ((u_ref - qp._c) / qp._h)
         if not np.all(np.isfinite(z)):
             return False
-        ok, _ = _qp_kernels.polish(
+        ok = _qp_kernels.polish(
             qp._H, gz, a, b, live, z, y, zb, PRIMAL_TOL, qp._dual_tol, np.empty(2)
         )
         return bool(ok)

@@ -105,17 +105,15 @@ def _max_weighted(a, b, w, live, const, z0, z1):
 def minmax_lp(a, b, w, live, const, z_out):  # noqa: C901
     """min over z in [-1, 1]^2 of max(const, max_j w_j (a_j z - b_j)); z_out gets the argmin.
 
-    Returns (t*, number of candidate vertices examined). The optimum of an LP
+    Returns t*. The optimum of an LP
     over a pointed polyhedron is a vertex, where 3 constraints of (z, t) are
     active: 2 faces + 1 row (a corner), 1 face + 2 rows, or 3 rows.
     """
     k = a.shape[0]
     best = np.inf
-    count = 0
     for s0 in (-1.0, 1.0):  # the corners
         for s1 in (-1.0, 1.0):
             t = _max_weighted(a, b, w, live, const, s0, s1)
-            count += 1
             if t < best:
                 best, z_out[0], z_out[1] = t, s0, s1
     for i in range(k):
@@ -136,7 +134,6 @@ def minmax_lp(a, b, w, live, const, z_out):  # noqa: C901
                         continue
                     z0, z1 = (s, zq) if p == 0 else (zq, s)
                     t = _max_weighted(a, b, w, live, const, z0, z1)
-                    count += 1
                     if t < best:
                         best, z_out[0], z_out[1] = t, z0, z1
             # three rows: w_r (a_r z - b_r) = t for r = i, j, l
@@ -156,10 +153,9 @@ def minmax_lp(a, b, w, live, const, z_out):  # noqa: C901
                 if not (abs(z0) <= 1.0 and abs(z1) <= 1.0):
                     continue
                 t = _max_weighted(a, b, w, live, const, z0, z1)
-                count += 1
                 if t < best:
                     best, z_out[0], z_out[1] = t, z0, z1
-    return best, count
+    return best
 
 
 @numba.njit(cache=True)
@@ -207,7 +203,7 @@ def enumerate_qp(H, Hinv, g, a, b, extra, live, tol, z_out):  # noqa: N803
 
     Every active set of at most two constraints gives a candidate (the
     minimiser on the intersection of their lines); the optimum is the feasible
-    candidate of least cost. Returns (found, candidates examined).
+    candidate of least cost. Returns whether a candidate was feasible.
     """
     P, q, _ = _constraints(a, b, extra, live)
     m = P.shape[0]
@@ -215,7 +211,6 @@ def enumerate_qp(H, Hinv, g, a, b, extra, live, tol, z_out):  # noqa: N803
     u1 = -(Hinv[1, 0] * g[0] + Hinv[1, 1] * g[1])
     best = np.inf
     found = False
-    count = 1
     if _feasible(P, q, tol, u0, u1):
         best, z_out[0], z_out[1], found = _cost(H, g, u0, u1), u0, u1, True
     for i in range(m):  # one active constraint
@@ -224,7 +219,6 @@ def enumerate_qp(H, Hinv, g, a, b, extra, live, tol, z_out):  # noqa: N803
         s = P[i, 0] * d0 + P[i, 1] * d1
         mu = (P[i, 0] * u0 + P[i, 1] * u1 - q[i]) / s
         z0, z1 = u0 - mu * d0, u1 - mu * d1
-        count += 1
         if _feasible(P, q, tol, z0, z1):
             cost = _cost(H, g, z0, z1)
             if cost < best:
@@ -234,12 +228,11 @@ def enumerate_qp(H, Hinv, g, a, b, extra, live, tol, z_out):  # noqa: N803
             ok, z0, z1 = _solve2(P[i, 0], P[i, 1], q[i], P[j, 0], P[j, 1], q[j])
             if not ok:
                 continue
-            count += 1
             if _feasible(P, q, tol, z0, z1):
                 cost = _cost(H, g, z0, z1)
                 if cost < best:
                     best, z_out[0], z_out[1], found = cost, z0, z1, True
-    return found, count
+    return found
 
 
 @numba.njit(cache=True)
@@ -304,7 +297,7 @@ def polish(H, g, a, b, live, x, y, zb, tol, dual_tol, z_out):  # noqa: N803, C90
     every set of at most two candidates. For each, the equality-constrained QP
     is solved exactly; the first that is a KKT point (primal feasible to tol,
     multipliers >= -dual_tol, stationary) is the optimum, the problem being
-    strictly convex. Returns (accepted, equality systems solved).
+    strictly convex. Returns whether one was accepted.
     """
     extra = np.zeros(a.shape[0])
     P, q, idx = _constraints(a, b, extra, live)
@@ -335,23 +328,19 @@ def polish(H, g, a, b, live, x, y, zb, tol, dual_tol, z_out):  # noqa: N803, C90
                 cand[n_cand] = i
                 n_cand += 1
     act = np.full(2, -1, dtype=np.int64)
-    tries = 1
     if n_pos <= 2:
         act[0], act[1] = cand[0], cand[1]
         if _verify(H, g, P, q, act, n_pos, tol, dual_tol, z_out):
-            return True, tries
+            return True
     for s0 in range(-1, n_cand):  # every set of at most two candidates
         for s1 in range(s0 + 1, n_cand):
             if s0 == -1:
                 act[0], n_act = cand[s1], 1
             else:
                 act[0], act[1], n_act = cand[s0], cand[s1], 2
-            tries += 1
             if _verify(H, g, P, q, act, n_act, tol, dual_tol, z_out):
-                return True, tries
-    tries += 1
-    act[0] = -1
-    return _verify(H, g, P, q, act, 0, tol, dual_tol, z_out), tries
+                return True
+    return _verify(H, g, P, q, act, 0, tol, dual_tol, z_out)
 
 
 @numba.njit(cache=True)
@@ -377,7 +366,7 @@ def front(u_ref, L, S, c, h, H, a, b, nrm, live, g, z):  # noqa: N803
     g[1] = -(H[1, 0] * r0 + H[1, 1] * r1)
     if const > 0.0:
         return 0, const, np.inf
-    tau, _ = minmax_lp(a, b, np.ones(a.shape[0]), live, -np.inf, z)
+    tau = minmax_lp(a, b, np.ones(a.shape[0]), live, -np.inf, z)
     return 0, const, tau
 
 

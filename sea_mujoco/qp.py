@@ -69,9 +69,7 @@ class QPResult(NamedTuple):
     status: str  # SOLVED, or INFEASIBLE (least-violation answer)
     violation: float  # max_j (L_j u - S_j)^+ in the rows' units; 0.0 when SOLVED
     slack: np.ndarray  # S - L u per row (>= 0 where satisfied)
-    iterations: (
-        int  # all stages: proxsuite's iterations + 1 per exact stage (LP, polish, enumeration)
-    )
+    iterations: int  # proxsuite's iterations + 1 per exact stage (LP, polish, enumeration)
     fallback: bool = False  # True when proxsuite's answer failed its certificate
 
     @property
@@ -115,7 +113,7 @@ def is_feasible_2d(
     const = _k.prepare(L, S, c, h, a, b, nrm, live)
     if const > 0.0:
         return False
-    tau, _ = _k.minmax_lp(a, b, np.ones(k), live, -np.inf, np.empty(2))
+    tau = _k.minmax_lp(a, b, np.ones(k), live, -np.inf, np.empty(2))
     return bool(tau <= tol)
 
 
@@ -228,7 +226,7 @@ class SafeSetQP:
             return self._least_violation(g, L, S, const, 1)
         x, zdual, px_iters = self._proxsuite(g, a, b)
         iters = 1 + px_iters + 1  # feasibility LP, proxsuite, polish
-        ok, _ = _k.polish(
+        ok = _k.polish(
             self._H, g, a, b, live, x, zdual[:k], zdual[k:], PRIMAL_TOL, self._dual_tol, z
         )
         if ok:
@@ -239,7 +237,7 @@ class SafeSetQP:
             q = np.empty(k)
             _k.relaxed_bounds(a, b, np.ones(k), live, tau, self._z_lp, q)
         z_lp = self._z_lp.copy()
-        found, _ = _k.enumerate_qp(self._H, self._Hinv, g, a, q, self._zero, live, PRIMAL_TOL, z)
+        found = _k.enumerate_qp(self._H, self._Hinv, g, a, q, self._zero, live, PRIMAL_TOL, z)
         if not found:  # not seen; the LP's vertex is feasible to tau
             z[:] = z_lp
         return self._result(z, L, S, SOLVED, iters + 1, True)
@@ -271,10 +269,10 @@ class SafeSetQP:
     def _least_violation(self, g, L, S, const, iters) -> QPResult:  # noqa: N803
         """t* = min_u max_j (L_j u - S_j) over the box; u_ref projected onto {L u <= S + t*}."""
         a, b, nrm, live, z, z_lp = self._a, self._b, self._nrm, self._live, self._z, self._z_lp
-        t_star, _ = _k.minmax_lp(a, b, nrm, live, const, z_lp)
+        t_star = _k.minmax_lp(a, b, nrm, live, const, z_lp)
         q = np.empty(self.n_rows)  # in the scaled rows: a_j z <= b_j + t*/|L_j h|
         _k.relaxed_bounds(a, b, nrm, live, t_star, z_lp, q)
-        found, _ = _k.enumerate_qp(self._H, self._Hinv, g, a, q, self._zero, live, LV_TOL, z)
+        found = _k.enumerate_qp(self._H, self._Hinv, g, a, q, self._zero, live, LV_TOL, z)
         if not found:  # rounding left no candidate: the LP's own vertex attains t*
             z[:] = z_lp
         return self._result(z, L, S, INFEASIBLE, iters + 2, False)
@@ -319,7 +317,7 @@ def _minmax_lp_nd(a, b, w, const) -> tuple[float, np.ndarray]:  # noqa: N803
     """min over z in [-1, 1]^n of max(const, max_j w_j (a_j z - b_j)), by HiGHS; (t*, z)."""
     from scipy.optimize import linprog
 
-    n = a.shape[1] if a.size else 0
+    n = a.shape[1]
     if a.shape[0] == 0:
         return const, np.zeros(n)
     c = np.zeros(n + 1)

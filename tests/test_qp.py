@@ -246,6 +246,12 @@ def test_three_inputs_least_violation_meets_the_lp_value():
         assert res.status == INFEASIBLE
         assert res.violation == pytest.approx(best - S[0], rel=1e-9)
         assert np.all(res.u >= lb) and np.all(res.u <= ub)
+    # a zero row with S < 0 is violated by -S wherever u is; u_ref is then kept (clipped)
+    res = SafeSetQP(np.eye(3), -np.ones(3), np.ones(3), 1).solve(
+        np.array([0.5, 2.0, -0.2]), np.zeros((1, 3)), np.array([-0.3])
+    )
+    assert res.status == INFEASIBLE and res.violation == pytest.approx(0.3)
+    np.testing.assert_allclose(res.u, [0.5, 1.0, -0.2], atol=1e-6)
 
 
 def test_an_uncertified_proxsuite_answer_falls_back_and_is_counted():
