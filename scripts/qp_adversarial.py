@@ -94,11 +94,12 @@ def main(argv: list[str] | None = None) -> int:
             t0, c0 = time.perf_counter(), time.thread_time()
             res = qp.solve(*prob)
             dt = (time.thread_time() - c0) * 1e6  # CPU time: a preempted solve is not slow
+            walls.append((time.perf_counter() - t0) * 1e6)
             gc.enable()
+            r["fallbacks"] += res.fallback  # of this solve, not of the retimings
             if dt > 500.0:  # shared machine: retime, keep the least (the solve's own cost)
                 dt = min(dt, *(_cpu_us(qp, prob) for _ in range(3)))
             times.append(dt)
-            walls.append((time.perf_counter() - t0) * 1e6)
             if res.status == SOLVED:
                 r["cert_fail_unscaled"] += not raw.certified(*prob)
             c = judge(grp.Q, grp.lb, grp.ub, prob, res)
@@ -113,7 +114,6 @@ def main(argv: list[str] | None = None) -> int:
             r["viol_err_1e-6"] += c.violation_error > 1e-6
             r["out_of_box"] += not c.in_box
             r["worst_us"] = max(r["worst_us"], dt)
-        r["fallbacks"] += qp.fallbacks
     cols = [
         "problems",
         "feasible",
