@@ -8,8 +8,8 @@ run for seconds (DESIGN.md, "Facts measured"). So every solve goes:
 
 1. **Scale.** u = c + h z maps the box onto z in [-1, 1]^n; each row is divided
    by its length (a_j z <= b_j, |a_j| = 1); rows the whole box satisfies are
-   dropped; the cost is divided by lambda_max(h Q h). Rows from 1e-6 to 1e6
-   then look alike to every stage below.
+   left out (proxsuite gets z_1 <= 2 in their place); the cost is divided by
+   lambda_max(h Q h). Rows from 1e-6 to 1e6 then look alike to every stage.
 2. **Feasible?** In 2-D, exactly: tau* = min over the box of max_j (a_j z - b_j)
    by vertex enumeration (`_qp_kernels.minmax_lp`); feasible when
    tau* <= FEASIBILITY_TOL (1e-12 of the half box). For n > 2 an LP (HiGHS).
@@ -29,10 +29,15 @@ run for seconds (DESIGN.md, "Facts measured"). So every solve goes:
    largest violation t* = min_u max_j (L_j u - S_j) over the box (in the rows'
    own units; the 2-D LP by vertex enumeration), then u_ref projected in the
    Q-norm onto {L u <= S + t*} within the box (the exact enumeration again).
-   Status INFEASIBLE, `violation` = max_j (L_j u - S_j) = t*.
+   Status INFEASIBLE, `violation` = max_j (L_j u - S_j) = t*. Rows tied at the
+   LP's vertex give t* from the one least perturbed by rounding, and the
+   bounds S + t* are kept through that vertex (`_qp_kernels.relaxed_bounds`):
+   a row of size 1e-6 next to one of size 1e6 needs both.
 
-Every stage is bounded: the worst solve costs the proxsuite budget plus a
-few enumerations of O(K^3) candidates (K rows).
+Every stage is bounded: the proxsuite budget, one or two min-max LPs of
+O(K^3) vertices (O(K^4) work, K rows) and at most one enumeration of O(K^2)
+active sets (O(K^3) work). Measured worst solve, K <= 10: under 1 ms
+(BENCHMARKS.md).
 """
 
 from __future__ import annotations
