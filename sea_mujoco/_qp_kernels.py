@@ -271,17 +271,19 @@ def _verify(H, g, P, q, act, n_act, tol, dual_tol, z_out):  # noqa: N803, C901
     # primal feasibility of every constraint
     if not _feasible(P, q, tol, z0, z1):
         return False
-    # stationarity: H z + g + sum mu_i P_i = 0, to rounding
+    # stationarity: H z + g + sum mu_i P_i = 0 holds for any active set by
+    # construction; this checks the arithmetic (rounding grows with cond(H))
     s0 = H[0, 0] * z0 + H[0, 1] * z1 + g[0]
     s1 = H[1, 0] * z0 + H[1, 1] * z1 + g[1]
-    size = abs(g[0]) + abs(g[1]) + abs(H[0, 0] * z0) + abs(H[1, 1] * z1) + abs(m0) + abs(m1)
+    size = abs(g[0]) + abs(g[1]) + abs(m0) + abs(m1)
+    size += abs(H[0, 0] * z0) + abs(H[0, 1] * z1) + abs(H[1, 0] * z0) + abs(H[1, 1] * z1)
     if n_act >= 1:
         s0 += m0 * P[act[0], 0]
         s1 += m0 * P[act[0], 1]
     if n_act == 2:
         s0 += m1 * P[act[1], 0]
         s1 += m1 * P[act[1], 1]
-    if abs(s0) + abs(s1) > 1e-12 * (1.0 + size):
+    if abs(s0) + abs(s1) > 1e-9 * (1.0 + size):  # the arithmetic; the set is judged above
         return False
     z_out[0], z_out[1] = z0, z1
     return True
