@@ -271,3 +271,17 @@ def test_an_uncertified_proxsuite_answer_falls_back_and_is_counted():
         ref = solve_qp(Q, -Q @ u_ref, L, S, lb=lb, ub=ub, solver="daqp")
         np.testing.assert_allclose(res.u, ref, atol=1e-6)
     assert qp.fallbacks == n_fallback > 20 and qp.solves == 200
+
+
+@pytest.mark.parametrize("n", [2, 3])
+def test_non_finite_input_names_the_argument(n):
+    qp = SafeSetQP(np.eye(n), -np.ones(n), np.ones(n), 2)
+    u_ref, L, S = np.zeros(n), np.ones((2, n)), np.ones(2)
+    for name, bad in [
+        ("u_ref", (np.full(n, np.inf), L, S)),
+        ("L", (u_ref, np.where(np.eye(2, n) > 0, np.nan, L), S)),
+        ("S", (u_ref, L, np.array([1.0, -np.inf]))),
+    ]:
+        with pytest.raises(ValueError, match=f"{name} must be finite"):
+            qp.solve(*bad)
+    assert qp.solves == 0  # nothing counted for rejected data
