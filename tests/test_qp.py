@@ -285,3 +285,14 @@ def test_non_finite_input_names_the_argument(n):
         with pytest.raises(ValueError, match=f"{name} must be finite"):
             qp.solve(*bad)
     assert qp.solves == 0  # nothing counted for rejected data
+
+
+def test_iterations_count_every_stage():
+    """proxsuite's iterations + 1 per exact stage: feasibility LP and certificate when
+    proxsuite's answer holds; the two LPs and the projection when the rows conflict."""
+    qp = SafeSetQP(np.eye(2), -np.ones(2), np.ones(2), 1)
+    res = qp.solve(np.array([0.9, 0.9]), np.array([[1.0, 1.0]]), np.array([0.5]))
+    assert res.status == SOLVED and not res.fallback
+    assert res.iterations == qp._qp.results.info.iter + 2 > 2
+    res = qp.solve(np.zeros(2), np.array([[1.0, 0.0]]), np.array([-5.0]))
+    assert res.status == INFEASIBLE and res.iterations == 3
