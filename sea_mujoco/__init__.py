@@ -10,7 +10,7 @@ gl.choose_backend()
 
 # ruff: noqa: E402 - the back-end is chosen before anything imports MuJoCo
 
-from sea_mujoco.belief import HumanBelief, Prediction
+from sea_mujoco.belief import BeliefBank, HumanBelief, Prediction
 from sea_mujoco.config import Config
 from sea_mujoco.controller import ControlStep, SafetyController
 from sea_mujoco.errors import (
@@ -27,6 +27,7 @@ from sea_mujoco.safety import SafeSet, safe_set, safety_gradients, safety_index
 __version__ = "0.1.0"
 
 __all__ = [
+    "BeliefBank",
     "Config",
     "ConfigError",
     "ControlStep",

@@ -11,7 +11,7 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from sea_mujoco.belief import HumanBelief
+from sea_mujoco.belief import BeliefBank
 from sea_mujoco.config import ALGORITHMS, Config
 from sea_mujoco.errors import ConfigError, MeasurementError
 from sea_mujoco.qp import SOLVED, QPResult, SafeSetQP, is_feasible_2d
@@ -46,6 +46,7 @@ class ControlStep(NamedTuple):
     X_pred: np.ndarray  # X_j(k+1|k), (K, 4, 4)
     error: np.ndarray  # a-priori errors y_j(k) - x_hat_j(k|k-1), (K, 4)
     accepted: np.ndarray  # (K,) bool: the measurement of j was used
+    fallback: bool = False  # the QP's certificate failed: an exact method answered
 
 
 def human_prior(ts: float) -> np.ndarray:
@@ -92,13 +93,9 @@ class SafetyController:
 
     def reset(self) -> None:
         """Forget everything learnt: a new episode."""
-        self.beliefs = [self._new_belief() for _ in range(self.n_humans)]
-        self._unseen = np.zeros(self.n_humans, dtype=int)
-        self._forget_steps = int(round(self.cfg.forget_after / self.cfg.ts))
-
-    def _new_belief(self) -> HumanBelief:
         cfg = self.cfg
-        return HumanBelief(
+        self.beliefs = BeliefBank(
+            self.n_humans,
             human_prior(cfg.ts),
             cfg.W,
             cfg.forgetting,
@@ -108,6 +105,10 @@ class SafetyController:
             cfg.gain_max_trace,
             cfg.dtheta_tracking,
         )
+        self._unseen = np.zeros(self.n_humans, dtype=int)
+        self._forget_steps = int(round(cfg.forget_after / cfg.ts))
+        self._u_cl = np.zeros((self.n_humans, 6))  # u_H^cl = [x_R, G_H] (10) per human
+        self._u_cl[:, 4:] = self.human_goals
 
     def _approach_rows(self, rows: SafeSet, v: float) -> tuple[np.ndarray, np.ndarray]:
         """L, S for the approach index: its certified rows, the present-distance rows
@@ -158,21 +159,19 @@ class SafetyController:
             raise MeasurementError(f"u_ref must be 2 finite numbers, got {u_ref}")
         if y_h.shape != (self.n_humans, 4):
             raise MeasurementError(f"y_h must have shape ({self.n_humans}, 4), got {y_h.shape}")
-        K = self.n_humans
-        x_post, x_pred = np.empty((K, 4)), np.empty((K, 4))
-        X_pred, error = np.empty((K, 4, 4)), np.empty((K, 4))
-        accepted = np.empty(K, dtype=bool)
-        u_cl = np.empty(6)  # u_H^cl = [x_R, G_H] (10)
-        u_cl[:4] = x_r
         seen = np.isfinite(y_h.sum(axis=1))
-        for j in range(K):
-            self._unseen[j] = 0 if seen[j] else self._unseen[j] + 1
-            if self._unseen[j] > self._forget_steps:  # unseen too long: forget the human
-                self.beliefs[j] = self._new_belief()
-            u_cl[4:] = self.human_goals[j]
-            b = self.beliefs[j].update(y_h[j], u_cl)
-            x_post[j], x_pred[j], X_pred[j] = b.posterior, b.prediction.mean, b.prediction.cov
-            error[j], accepted[j] = b.error, b.accepted
+        self._unseen = np.where(seen, 0, self._unseen + 1)
+        for j in np.flatnonzero(self._unseen > self._forget_steps):  # unseen too long
+            self.beliefs.reset(j)  # forget the human: its belief restarts from the prior
+        self._u_cl[:, :4] = x_r
+        b = self.beliefs.update(y_h, self._u_cl)
+        x_post, x_pred, X_pred, error, accepted = (
+            b.posterior,
+            b.prediction,
+            b.covariance,
+            b.error,
+            b.accepted,
+        )
         u_box = np.clip(u_ref, self.cfg.u_min, self.cfg.u_max)
         if self.algorithm == "none":
             return ControlStep(
@@ -196,6 +195,7 @@ class SafetyController:
             X_pred,
             error,
             accepted,
+            result.fallback,
         )
 
 

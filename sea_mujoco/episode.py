@@ -61,6 +61,7 @@ class EpisodeLog:
     qp_ok: np.ndarray  # (T,) bool: the QP answer satisfies every row
     violation: np.ndarray  # (T,) max row violation of u
     feasible: np.ndarray  # (T,) bool: the QP was feasible (a projection, not the fallback)
+    qp_fallback: np.ndarray  # (T,) bool: the QP's certificate failed; an exact method answered
     intervention: np.ndarray  # (T,) |u - clip(u_ref)|, the filter's own change
     contact: np.ndarray  # (T, K) bool: robot in contact with human j during step k
     controller_us: np.ndarray  # (T,) wall time of the controller step, microseconds
@@ -171,6 +172,7 @@ class Recorder:
                 qp_ok=step.violation == 0.0,
                 violation=step.violation,
                 feasible=step.status != INFEASIBLE,
+                qp_fallback=step.fallback,
                 intervention=step.intervention,
                 contact=np.zeros(K, dtype=bool),
                 controller_us=controller_us,
@@ -227,6 +229,7 @@ def metrics(log: EpisodeLog, cfg: Config) -> dict[str, Any]:
         "reached_goal": reached,
         "time_to_goal": time_to_goal,
         "mean_intervention": float(log.intervention.mean()),
+        "qp_fallbacks": int(log.qp_fallback.sum()),
         "min_distance": float(closest.min()),
         "collisions": int(np.sum(closest < CONTACT_DISTANCE)),
         "d_min_violations": int(np.sum(closest < cfg.d_min)),

@@ -34,7 +34,8 @@ class SafetyFilter(dm_env.Environment):
     After each step, `diagnostics` holds: `margin` (K,) (m for the approach
     index, m^2/s for the paper's), `phi` (K,) per human, `active` (K,) bool,
     `qp_status`, `feasible` (bool: the QP was a projection; True when no row is
-    active), `violation` (largest row violation of u), `slack` (min_j S_j -
+    active), `qp_fallback` (the QP's certificate failed and an exact method
+    answered), `violation` (largest row violation of u), `slack` (min_j S_j -
     L_j u; negative means violated), `intervention` (|u - clip(u_ref)|),
     `distance` (closest true distance, m), `controller_us`, `u_ref`, `u`, and the
     prediction of each human `x_pred` (K, 4) and `X_pred` (K, 4, 4) (for overlays).
@@ -83,6 +84,7 @@ class SafetyFilter(dm_env.Environment):
             "active": rows.active if rows else np.zeros(k, bool),
             "qp_status": step.status,
             "feasible": step.status != INFEASIBLE,
+            "qp_fallback": step.fallback,
             "violation": step.violation,
             "intervention": step.intervention,
             "slack": float(np.min(rows.S - rows.L @ step.u)) if rows else float("inf"),
