@@ -27,6 +27,12 @@ class Scenario:
     time_limit: float  # s
 
 
+#: Smallest distance (m) of a human's start from the robot's in the random task: the
+#: safety index's guarantee needs a start in the safe set (d >= d_min = 3 m, plus
+#: margin). Without it seed 42 started a human 1.06 m from the robot.
+START_CLEARANCE = 4.0
+
+
 def _jitter(random, scale: float, size: int = 2) -> np.ndarray:
     return random.uniform(-scale, scale, size)
 
@@ -86,6 +92,8 @@ def random_scenario(random, n_humans: int = 3) -> Scenario:
     humans, goals = [], []
     for _ in range(n_humans):
         h_start, h_goal = random.uniform(-6, 6, 2), random.uniform(-6, 6, 2)
+        while np.linalg.norm(h_start - start_xy) < START_CLEARANCE:  # start in the safe set
+            h_start = random.uniform(-6, 6, 2)
         if random.uniform() < 0.5:
             humans.append(WaypointHuman([h_start, h_goal], [random.uniform(8.0, 20.0)]))
         else:
