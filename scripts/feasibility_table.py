@@ -34,6 +34,13 @@ def _one(job):
     return job, run_filtered_episode(domain, task, algo, policy, seed, cfg)
 
 
+def _pooled(rows: list[dict]) -> float:
+    """Feasible active steps / active steps over episodes (1.0 when none is active)."""
+    active = sum(r["active_steps"] for r in rows)
+    feasible = sum(r["feasible_fraction"] * r["active_steps"] for r in rows)
+    return feasible / active if active else 1.0
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seeds", type=int, default=20)
@@ -41,6 +48,13 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--domains", default=",".join(sorted(suite.TASKS_BY_DOMAIN)))
     parser.add_argument("--out", help="also write every episode's row as JSON")
+    parser.add_argument("--table-from", help="print the table of a JSON written by --out; no run")
+    parser.add_argument(
+        "--feasibility-seeds",
+        type=int,
+        default=20,
+        help="also pool feasible_fraction over the first N seeds (the issue's bar)",
+    )
     parser.add_argument("--set", default="", help="config changes, e.g. 'horizon=4,ssa_margin=0.5'")
     args = parser.parse_args()
     domains = args.domains.split(",")
@@ -53,27 +67,38 @@ def main() -> None:
         for (d, t, p), a, s in itertools.product(cells, ("sea", "ssa"), range(args.seeds))
     ]
     t0 = time.perf_counter()
-    with multiprocessing.Pool(args.workers) as pool:
-        results = pool.map(_one, jobs, chunksize=4)
+    if args.table_from:
+        with open(args.table_from) as fh:
+            saved = json.load(fh)
+        keys = ("domain", "task", "policy", "algo", "seed")
+        results = [((*(r[k] for k in keys), args.index, changes), r) for r in saved]
+        args.seeds = 1 + max(r["seed"] for r in saved)
+    else:
+        with multiprocessing.Pool(args.workers) as pool:
+            results = pool.map(_one, jobs, chunksize=4)
     rows = {}
-    for (d, t, p, a, _s, _, _), r in results:
+    first = {}
+    for (d, t, p, a, s, _, _), r in results:
         rows.setdefault((d, t, p, a), []).append(r)
+        if s < args.feasibility_seeds:
+            first.setdefault((d, t, p, a), []).append(r)
     print(f"index={args.index} seeds={args.seeds} ({time.perf_counter() - t0:.0f} s)\n")
     print(
-        "| domain | task | policy | algo | feasible (pooled) | per-episode median (min) "
+        f"| domain | task | policy | algo | feasible, {args.feasibility_seeds} seeds (pooled) "
+        f"| feasible, {args.seeds} seeds | per-episode median (min) "
         "| collision events (at fault) | goals | min distance (m) |"
     )
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for (d, t, p, a), rs in sorted(rows.items()):
         ff = np.array([r["feasible_fraction"] for r in rs])
-        active = sum(r["active_steps"] for r in rs)
-        pooled = sum(r["feasible_fraction"] * r["active_steps"] for r in rs) / max(active, 1)
+        pooled, pooled_first = _pooled(rs), _pooled(first[(d, t, p, a)])
         ev = sum(r["collision_events"] for r in rs)
         af = sum(r["at_fault_collision_events"] for r in rs)
         goals = sum(r["reached_goal"] for r in rs)
         md = min(r["min_distance"] for r in rs)
         print(
-            f"| {d} | {t} | {p} | {a} | {pooled:.3f} | {np.median(ff):.3f} ({ff.min():.3f}) "
+            f"| {d} | {t} | {p} | {a} | {pooled_first:.3f} | {pooled:.3f} "
+            f"| {np.median(ff):.3f} ({ff.min():.3f}) "
             f"| {ev} ({af}) | {goals}/{len(rs)} | {md:.2f} |"
         )
     if args.out:

@@ -174,8 +174,10 @@ def bench_belief(cfg: Config, n: int = 2000, seed: int = 0) -> dict[str, float]:
     return out
 
 
-def bench_controller(cfg: Config, n_humans: int, episodes: int = 3, seed: int = 0) -> float:
-    """Median us of one SEA controller step (belief + prediction + margins + QP).
+def bench_controller(
+    cfg: Config, n_humans: int, episodes: int = 3, seed: int = 0
+) -> tuple[float, float]:
+    """(median, p99) us of one SEA controller step (belief + prediction + margins + QP).
 
     Timed inside the closed loop of the numeric paper scenario, with the paper's
     human plus n_humans - 1 scripted walkers crossing the area.
@@ -190,7 +192,8 @@ def bench_controller(cfg: Config, n_humans: int, episodes: int = 3, seed: int = 
         goals = [h.points[-1] for h in humans]
         log = run_numeric(cfg, "sea", seed=seed + e, humans=humans, human_goals=goals)
         times.append(log.controller_us[20:])
-    return float(np.median(np.concatenate(times)))
+    times = np.concatenate(times)
+    return float(np.median(times)), float(np.percentile(times, 99))
 
 
 def bench_physics(cfg: Config, episodes: int = 3) -> dict[str, float]:
@@ -282,8 +285,10 @@ def run_benchmarks(
     out = bench_qp(cfg, n=n)
     out.update(bench_belief(cfg, n=n))
     episodes = 1 if quick else 5
-    out["controller_step_us_1_human"] = bench_controller(cfg, 1, episodes)
-    out["controller_step_us_10_humans"] = bench_controller(cfg, 10, episodes)
+    for k, key in ((1, "1_human"), (10, "10_humans")):
+        median, p99 = bench_controller(cfg, k, episodes)
+        out[f"controller_step_us_{key}"] = median
+        out[f"controller_step_p99_us_{key}"] = p99
     out["controller_10_vs_1_ratio"] = (
         out["controller_step_us_10_humans"] / out["controller_step_us_1_human"]
     )

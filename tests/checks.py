@@ -16,3 +16,17 @@ def assert_every_element_named(model: mujoco.MjModel) -> None:
     ]:
         for i in range(count):
             assert mujoco.mj_id2name(model, kind, i), f"unnamed {kind.name} {i}"
+
+
+def paper_runs(cfg, seeds, robot: str = "unicycle") -> dict:
+    """{seed: {algo: (log, metrics)}} of the paper's scenario in MuJoCo under SSA and SEA."""
+    from sea_mujoco.episode import metrics, run_episode
+    from sea_mujoco.humans import paper_human
+    from sea_mujoco.world import World
+
+    world = World(robot, 1, cfg)
+    out = {}
+    for seed in seeds:
+        logs = {a: run_episode(world, cfg, a, [paper_human()], seed=seed) for a in ("ssa", "sea")}
+        out[seed] = {a: (log, metrics(log, cfg)) for a, log in logs.items()}
+    return out

@@ -8,9 +8,10 @@ must hold on 10 seeds of sensor noise.
 
 import numpy as np
 import pytest
+from checks import paper_runs
 
 from sea_mujoco.config import Config
-from sea_mujoco.episode import metrics, run_episode
+from sea_mujoco.episode import run_episode
 from sea_mujoco.humans import paper_human
 from sea_mujoco.world import World
 
@@ -20,12 +21,7 @@ SEEDS = range(10)
 @pytest.fixture(scope="module")
 def runs():
     cfg = Config.paper()
-    world = World("unicycle", 1, cfg)
-    out = {}
-    for seed in SEEDS:
-        logs = {a: run_episode(world, cfg, a, [paper_human()], seed=seed) for a in ("ssa", "sea")}
-        out[seed] = {a: (log, metrics(log, cfg)) for a, log in logs.items()}
-    return cfg, out
+    return cfg, paper_runs(cfg, SEEDS)
 
 
 @pytest.mark.parametrize("seed", SEEDS)

@@ -8,6 +8,7 @@ the paper's index SSA's serration was the chatter of infeasible steps.
 
 import numpy as np
 import pytest
+from checks import paper_runs
 
 from sea_mujoco.config import Config
 from sea_mujoco.episode import metrics, run_episode
@@ -20,12 +21,7 @@ SEEDS = range(10)
 @pytest.fixture(scope="module")
 def runs():
     cfg = Config()
-    world = World("unicycle", 1, cfg)
-    out = {}
-    for seed in SEEDS:
-        logs = {a: run_episode(world, cfg, a, [paper_human()], seed=seed) for a in ("ssa", "sea")}
-        out[seed] = {a: (log, metrics(log, cfg)) for a, log in logs.items()}
-    return cfg, out
+    return cfg, paper_runs(cfg, SEEDS)
 
 
 def test_both_keep_d_min_and_the_filter_is_a_projection(runs):
