@@ -129,11 +129,14 @@ def gamma_ellipse(X_pos: np.ndarray) -> tuple[np.ndarray, float]:  # noqa: N803
 
 
 def ssa_equivalent_radius(cfg: Config) -> float:
-    """Radius (m) of the uncertainty that lambda_SSA stands for, as in Fig. 5b.
+    """Radius (m) of the uncertainty that SSA's constant margin stands for, as in Fig. 5b.
 
-    From (29), lambda = 3 |dphi/dp| sigma / T_s with |dphi/dp| ~ 2 d; at d = d_min
+    Approach index: the margin is a distance, `cfg.ssa_margin`. Paper's index:
+    from (29), lambda = 3 |dphi/dp| sigma / T_s with |dphi/dp| ~ 2 d; at d = d_min
     the 3-sigma radius is lambda_SSA T_s / (2 d_min).
     """
+    if cfg.index == "approach":
+        return cfg.ssa_margin
     return cfg.lambda_ssa * cfg.ts / (2.0 * cfg.d_min)
 
 
