@@ -182,7 +182,7 @@ class Panel:
             x += self.font.getlength(name.upper() + "   ")
         titles = (
             "closest distance (m)",
-            "margin lambda (m^2/s, log)",
+            f"margin lambda ({'m' if cfg.index == 'approach' else 'm^2/s'}, log)",
             "QP feasible (active steps)",
         )
         ticks = [
@@ -254,7 +254,8 @@ class Panel:
 
 
 def _margin(log: EpisodeLog) -> np.ndarray:
-    """The largest known margin over humans per step (m^2/s), NaN where none is known."""
+    """The largest known margin over humans per step (m, or m^2/s for the paper's index),
+    NaN where none is known."""
     known = np.isfinite(log.margin)
     best = np.where(known, log.margin, -np.inf).max(axis=1)
     return np.where(known.any(axis=1), best, np.nan)

@@ -42,7 +42,8 @@ _UNREADABLE = (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zlib
 
 @dataclasses.dataclass
 class EpisodeLog:
-    """Arrays per control step k (K humans). Units: m, s, rad, m^2/s."""
+    """Arrays per control step k (K humans). Units: m, s, rad; margins in m (approach
+    index) or m^2/s (the paper's)."""
 
     t: np.ndarray  # (T,) s
     robot: np.ndarray  # (T, 4) robot state [x, y, v, theta] at k
@@ -206,7 +207,7 @@ def metrics(log: EpisodeLog, cfg: Config) -> dict[str, Any]:
     - mean_distance_k_lt_150: mean closest distance over k < 150 (m);
     - first_accel_step: first k with v_dot >= 10% of a_max (-1 if never);
     - steps; mean_margin_first_50 and mean_margin_last_50: the largest
-      margin over humans, averaged over those steps (m^2/s).
+      margin over humans, averaged over those steps (m, or m^2/s for the paper's index).
     """
     closest = log.distance.min(axis=1)
     e, s = log.error, log.sigma
