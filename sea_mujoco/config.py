@@ -83,6 +83,10 @@ class Config:
     # fast walkers (2 humans, 0.8-3 m/s, 60 episodes) 0 dropped it to 4 SSA
     # collisions (1 at fault) from 2 (0 at fault) with 0.5.
     human_accel_max: float = 0.5
+    # Time (s) a human's belief must have learnt before the rows use its
+    # predicted acceleration (0 before): the first predictions are the prior's,
+    # perturbed by the first noisy velocity differences (1-3 m/s^2 seen).
+    accel_after: float = 1.0
     # SSA's constant margin (m), and SEA's bound for other uncertainties (m)
     # added to its 3-sigma margin (27).
     ssa_margin: float = 0.3
@@ -166,7 +170,13 @@ class Config:
                 f"approach_resolve must be true or false, got {self.approach_resolve!r}"
             )
         _nonnegative(
-            self, "lookahead", "approach_eta", "ssa_margin", "sea_margin_o", "human_accel_max"
+            self,
+            "lookahead",
+            "approach_eta",
+            "ssa_margin",
+            "sea_margin_o",
+            "human_accel_max",
+            "accel_after",
         )
         if self.index not in INDICES:
             raise ConfigError(f"index must be one of {INDICES}, got {self.index!r}")

@@ -107,6 +107,7 @@ class SafetyController:
         )
         self._unseen = np.zeros(self.n_humans, dtype=int)
         self._forget_steps = int(round(cfg.forget_after / cfg.ts))
+        self._age = np.zeros(self.n_humans, dtype=int)  # updates learnt since the prior
         self._u_cl = np.zeros((self.n_humans, 6))  # u_H^cl = [x_R, G_H] (10) per human
         self._u_cl[:, 4:] = self.human_goals
 
@@ -163,6 +164,7 @@ class SafetyController:
         self._unseen = np.where(seen, 0, self._unseen + 1)
         for j in np.flatnonzero(self._unseen > self._forget_steps):  # unseen too long
             self.beliefs.reset(j)  # forget the human: its belief restarts from the prior
+            self._age[j] = 0
         self._u_cl[:, :4] = x_r
         b = self.beliefs.update(y_h, self._u_cl)
         x_post, x_pred, X_pred, error, accepted = (
@@ -177,7 +179,9 @@ class SafetyController:
             return ControlStep(
                 u_box, u_ref, UNFILTERED, 0.0, 0.0, None, x_post, x_pred, X_pred, error, accepted
             )
-        rows = safe_set(x_r, robot, x_post, x_pred, X_pred, self.cfg, self.algorithm)
+        self._age += accepted
+        learnt = self._age * self.cfg.ts > self.cfg.accel_after
+        rows = safe_set(x_r, robot, x_post, x_pred, X_pred, self.cfg, self.algorithm, learnt)
         if self.cfg.index == "approach":
             L, S = self._approach_rows(rows, float(x_r[2]))
         else:

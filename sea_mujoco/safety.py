@@ -169,6 +169,7 @@ def safe_set(
     X_pred: np.ndarray,  # noqa: N803
     cfg: Config,
     algorithm: str,
+    learnt: np.ndarray | None = None,
 ) -> SafeSet:
     """The rows L u <= S of every human for the index `cfg.index`.
 
@@ -176,6 +177,9 @@ def safe_set(
         x_r: robot state (4,); robot: gives f(x), g(x) and, for the approach
             index, reference(x, lookahead) (see `dynamics.unicycle_reference`).
         x_post, x_pred, X_pred, algorithm: as in `paper_safe_set`.
+        learnt: (K,) bool, approach index only: False where the belief has not
+            yet learnt for `cfg.accel_after` seconds; there the rows take the
+            human's acceleration as 0 (the prediction is still the prior's).
     """
     if algorithm not in ("ssa", "sea"):
         raise ValueError(f"algorithm must be 'ssa' or 'sea', got {algorithm!r}")
@@ -194,7 +198,7 @@ def safe_set(
         np.tile(f_r, (K, 1)),
         np.tile(g_r, tile),
         x_post,
-        _rates(x_post, x_pred, cfg),
+        _rates(x_post, x_pred, cfg, learnt),
     )
     sea = algorithm == "sea"
     rows = approach_rows(
@@ -218,7 +222,9 @@ def safe_set(
     )
 
 
-def _rates(x_post: np.ndarray, x_pred: np.ndarray, cfg: Config) -> np.ndarray:
+def _rates(
+    x_post: np.ndarray, x_pred: np.ndarray, cfg: Config, learnt: np.ndarray | None = None
+) -> np.ndarray:
     """x_hat_dot of (9), (28), its acceleration part saturated at cfg.human_accel_max.
 
     The belief's predicted velocity change is junk until the RLS has learnt (a
@@ -226,6 +232,8 @@ def _rates(x_post: np.ndarray, x_pred: np.ndarray, cfg: Config) -> np.ndarray:
     to T seconds); beyond the certified envelope it only makes rows infeasible.
     """
     rate = (x_pred - x_post) / cfg.ts
+    if learnt is not None:
+        rate[~learnt, 2:] = 0.0
     acc = rate[:, 2:]
     norm = np.sqrt((acc * acc).sum(axis=1))
     over = norm > cfg.human_accel_max

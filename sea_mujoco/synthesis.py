@@ -20,7 +20,8 @@ head-on approach with both at top speed.
 
 `synthesize` searches a grid of (lookahead, horizon, tau_min)
 in two stages. The certificate keeps the candidates whose feasible fraction is
-within `tolerance` of the best (the candidates differ by under 1%). The
+within `tolerance` of the best (the candidates differ by under 1%) and, of
+those, the ones most feasible on the stress families. The
 certificate alone cannot tell a sound index from one that looks away from a
 close human (a large tau_0 judges the gap 1 s ahead, not now), so the second
 stage runs each kept candidate in closed loop on the physics-free paper
@@ -272,6 +273,15 @@ def synthesize(
         )
     top = max(c["feasible_fraction"] for c in candidates)
     near = [c for c in candidates if c["feasible_fraction"] >= top - tolerance]
+    for c in near:  # the stress families: the worst of their feasible fractions
+        trial = dataclasses.replace(cfg, **c["parameters"])
+        fractions = [
+            _fraction(*certify(trial, f, robot))
+            for f in adversarial_states(trial, envelope).values()
+        ]
+        c["adversarial_feasible_fraction"] = min(fractions)
+    best_adversarial = max(c["adversarial_feasible_fraction"] for c in near)
+    near = [c for c in near if c["adversarial_feasible_fraction"] >= best_adversarial]
     for i, c in enumerate(near):
         c["closed_loop"] = closed_loop_check(dataclasses.replace(cfg, **c["parameters"]))
         if progress is not None:
