@@ -31,7 +31,7 @@ def test_both_keep_d_min_and_the_filter_is_a_projection(runs):
             log, m = out[seed][algo]
             assert log.distance.min() >= cfg.d_min, (seed, algo)
             assert m["collision_events"] == 0 and m["active_steps"] > 30
-            assert m["feasible_fraction"] >= 0.97, (seed, algo)
+            assert m["feasible_fraction"] >= 0.97, (seed, algo)  # measured: 1.0
     pooled = [out[s][a][1] for s in SEEDS for a in ("ssa", "sea")]
     active = sum(m["active_steps"] for m in pooled)
     feasible = sum(m["feasible_fraction"] * m["active_steps"] for m in pooled)
@@ -44,7 +44,7 @@ def test_ssa_reaches_its_goal(runs):
 
 
 def test_sea_margin_shrinks_as_it_learns(runs):
-    """Measured 7.5-10.6x between the first and the last 50 steps (m, not m^2/s)."""
+    """Measured 7.9-12x between the first and the last 50 steps (m, not m^2/s)."""
     _, out = runs
     for seed in SEEDS:
         log, m = out[seed]["sea"]
