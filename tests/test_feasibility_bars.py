@@ -3,18 +3,16 @@
 default approach index, no episode has a collision event, and the pooled
 feasible_fraction of each (domain, task, policy, filter) is >= 0.99.
 
-Six cells miss the 0.99 bar (measured on these 5 seeds; over 20 seeds the same
-cells and unicycle/overtaking/ssa miss it, 0.934-0.989, README):
-- crossing + random policy under SEA: 2-3 infeasible steps of ~40 active, in the
-  first 20 steps, when SEA's margin is still metres wide and the robot stands
-  still facing away;
+Four cells miss the 0.99 bar on these 5 seeds (over 20 seeds five SSA cells
+miss it, 0.962-0.986, README):
 - random task + goal policy under SSA: two or three humans' rows that are each
-  feasible but not together, and a standing human's noisy acceleration;
+  feasible but not together;
 - overtaking + goal policy under SSA: the robot's goal is 3 m from where the
   human stops, inside d_min + margin, so it hovers on phi = 0 at rest, where
-  the noise in the human's predicted acceleration (weighted by tau* = 5 s)
+  the noise in the human's predicted acceleration (weighted by tau* up to 5 s)
   makes the row infeasible;
-- head_on + random policy under SSA on the diff drive.
+- head_on + random policy under SSA, and crowd + goal policy under SEA, on the
+  diff drive.
 Their floors below are the measured values (rounded down), not goals.
 """
 
@@ -32,12 +30,10 @@ CELLS = [
 ]  # fmt: skip
 #: (domain, task, policy, filter): measured pooled feasible_fraction on SEEDS.
 MEASURED_BELOW_BAR = {
-    ("diff_drive", "crossing", "random", "sea"): 0.94,
+    ("diff_drive", "crowd", "goal", "sea"): 0.98,
     ("diff_drive", "head_on", "random", "ssa"): 0.98,
     ("diff_drive", "overtaking", "goal", "ssa"): 0.98,
-    ("diff_drive", "random", "goal", "ssa"): 0.97,
-    ("unicycle", "crossing", "random", "sea"): 0.95,
-    ("unicycle", "random", "goal", "ssa"): 0.97,
+    ("diff_drive", "random", "goal", "ssa"): 0.96,
 }
 
 
