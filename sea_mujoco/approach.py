@@ -21,8 +21,11 @@ the base (a look-ahead point), so the heading rate moves it sideways and the
 two inputs never both lose authority. The approach is judged no earlier than
 tau_0 > 0: at tau* = 0 the robot's acceleration would drop out of phi_dot (the
 relative degree would become 2, as in the paper's index), while with tau_0 it
-keeps the weight tau_0; for tau* <= tau_0 the gap is already opening, so the
-rate term n.w helps.
+keeps the weight tau_0; where the closest approach is less than tau_0 away,
+the distance at tau_0 is already growing (n.w >= 0), so the rate term helps.
+What the window does not see, the present distance of a human being passed
+closely, has rows of its own (`L_now`, `S_now`) that the controller keeps
+where they fit.
 
 The SEA margin is the paper's (27) in distance units: m = 3 sqrt(g X g^T) with
 g = dd_c/dx_H = -[n, tau n], the 3-sigma extent of Gamma_j(k) (22) along the
