@@ -26,19 +26,13 @@ import numpy as np  # noqa: E402
 from sea_mujoco import suite  # noqa: E402
 from sea_mujoco.config import Config  # noqa: E402
 from sea_mujoco.filter import run_filtered_episode  # noqa: E402
+from sea_mujoco.metrics import pooled_feasible_fraction  # noqa: E402
 
 
 def _one(job):
     domain, task, policy, algo, seed, index, changes = job
     cfg = Config(**changes) if index == "approach" else Config.paper(**changes)
     return job, run_filtered_episode(domain, task, algo, policy, seed, cfg)
-
-
-def _pooled(rows: list[dict]) -> float:
-    """Feasible active steps / active steps over episodes (1.0 when none is active)."""
-    active = sum(r["active_steps"] for r in rows)
-    feasible = sum(r["feasible_fraction"] * r["active_steps"] for r in rows)
-    return feasible / active if active else 1.0
 
 
 def main() -> None:
@@ -91,7 +85,10 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|---|---|")
     for (d, t, p, a), rs in sorted(rows.items()):
         ff = np.array([r["feasible_fraction"] for r in rs])
-        pooled, pooled_first = _pooled(rs), _pooled(first[(d, t, p, a)])
+        pooled, pooled_first = (
+            pooled_feasible_fraction(rs),
+            pooled_feasible_fraction(first[(d, t, p, a)]),
+        )
         ev = sum(r["collision_events"] for r in rs)
         af = sum(r["at_fault_collision_events"] for r in rs)
         goals = sum(r["reached_goal"] for r in rs)

@@ -267,8 +267,8 @@ def suite_total(rows: list[dict]) -> dict:
     feasible_fraction is pooled over the episodes' active steps; reached_goal
     counts the episodes that reached it; time_to_goal is their mean (None if none).
     """
-    active = sum(r["active_steps"] for r in rows)
-    feasible = sum(r["feasible_fraction"] * r["active_steps"] for r in rows)
+    from sea_mujoco.metrics import pooled_feasible_fraction
+
     reached = [r["time_to_goal"] for r in rows if r["reached_goal"]]
     return {
         "episodes": len(rows),
@@ -276,8 +276,8 @@ def suite_total(rows: list[dict]) -> dict:
         "collisions": sum(r["collisions"] for r in rows),
         "collision_events": sum(r["collision_events"] for r in rows),
         "at_fault_collision_events": sum(r["at_fault_collision_events"] for r in rows),
-        "active_steps": active,
-        "feasible_fraction": feasible / active if active else 1.0,
+        "active_steps": sum(r["active_steps"] for r in rows),
+        "feasible_fraction": pooled_feasible_fraction(rows),
         "min_distance": min(r["min_distance"] for r in rows),
         "reached_goal": len(reached),
         "time_to_goal": sum(reached) / len(reached) if reached else None,

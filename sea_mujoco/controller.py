@@ -125,16 +125,15 @@ class SafetyController:
         speed = np.array([(cfg.v_max - v) / ts, (cfg.v_max + v) / ts])
         off = np.full(self.n_humans, INACTIVE_S)
         L = np.vstack([rows.L, rows.L_now, [[1.0, 0.0], [-1.0, 0.0]]])
-        window = [rows.S_resolve, rows.S] if cfg.approach_resolve else [rows.S]
-        present = [rows.S_now, off] if rows.active_now.any() else [off]
-        if not (rows.active.any() or rows.active_now.any()):
-            return L, np.concatenate([rows.S, off, speed])
-        tiers = [(sw, sp) for sp in present for sw in window]
-        for sw, sp in tiers[:-1]:
-            S = np.concatenate([sw, sp, speed])
-            if is_feasible_2d(L, S, cfg.u_min, cfg.u_max):
-                return L, S
-        return L, np.concatenate([rows.S, off, speed])
+        certified = np.concatenate([rows.S, off, speed])
+        if rows.active.any() or rows.active_now.any():
+            window = [rows.S_resolve, rows.S] if cfg.approach_resolve else [rows.S]
+            present = [rows.S_now, off] if rows.active_now.any() else [off]
+            for sw, sp in [(sw, sp) for sp in present for sw in window][:-1]:
+                S = np.concatenate([sw, sp, speed])
+                if is_feasible_2d(L, S, cfg.u_min, cfg.u_max):
+                    return L, S
+        return L, certified
 
     def step(
         self, x_r: np.ndarray, robot: ControlAffine, y_h: np.ndarray, u_ref: np.ndarray

@@ -178,7 +178,8 @@ def run_filtered_episode(
     physics = env.physics
     touching = np.zeros((1, env.task.n_humans), dtype=bool)
     if collided:  # the episode ends at the first contact: one event, judged at its step
-        touching[0] = physics.human_distances() <= physics.human_distances().min() + 1e-9
+        distances = physics.human_distances()
+        touching[0] = distances <= distances.min() + 1e-9
     humans = physics.human_xy()[None]
     events, at_fault = collision_events(touching, x_r[None], humans)
     active_steps, feasible_fraction = feasibility(np.array(active), np.array(feasible))

@@ -23,6 +23,7 @@ JSON written by the package holds null, never NaN (`json_safe`).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Mapping
 from typing import Any
 
 import numpy as np
@@ -67,6 +68,14 @@ def feasibility(active: np.ndarray, feasible: np.ndarray) -> tuple[int, float]:
         active = active.any(axis=1)
     n = int(active.sum())
     return n, float(np.asarray(feasible, dtype=bool)[active].mean()) if n else 1.0
+
+
+def pooled_feasible_fraction(episodes: Iterable[Mapping[str, Any]]) -> float:
+    """Feasible active steps / active steps over episodes' metrics (1.0 when none is active)."""
+    episodes = list(episodes)
+    active = sum(e["active_steps"] for e in episodes)
+    feasible = sum(e["feasible_fraction"] * e["active_steps"] for e in episodes)
+    return feasible / active if active else 1.0
 
 
 def goal_reached(robot_xy: np.ndarray, goal: np.ndarray, ts: float) -> tuple[bool, float | None]:

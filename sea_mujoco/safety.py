@@ -188,15 +188,9 @@ def safe_set(
         return paper_safe_set(x_r, f_r, g_r, x_post, x_pred, X_pred, cfg, algorithm)
     known, x_post, x_pred, X_pred = _stand_in_unknown(x_r, x_post, x_pred, X_pred)
     K = x_post.shape[0]
-    p_ref, v_ref, J_p, J_v = robot.reference(x_r[None], cfg.lookahead)
-    tile = (K, 1, 1)
-    args = (
-        np.repeat(p_ref, K, axis=0),
-        np.repeat(v_ref, K, axis=0),
-        np.tile(J_p, tile),
-        np.tile(J_v, tile),
-        np.tile(f_r, (K, 1)),
-        np.tile(g_r, tile),
+    robot_side = (*robot.reference(x_r[None], cfg.lookahead), f_r[None], g_r[None])
+    args = (  # one robot for all K rows: broadcast views, no copies
+        *(np.broadcast_to(a, (K, *a.shape[1:])) for a in robot_side),
         x_post,
         _rates(x_post, x_pred, cfg, learnt),
     )

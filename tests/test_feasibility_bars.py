@@ -22,6 +22,7 @@ import pytest
 
 from sea_mujoco import suite
 from sea_mujoco.filter import run_filtered_episode
+from sea_mujoco.metrics import pooled_feasible_fraction
 
 SEEDS = range(5)
 CELLS = [
@@ -45,9 +46,6 @@ def test_feasible_and_collision_free(domain, task, policy):
     }
     assert sum(r["collision_events"] for r in rows.values()) == 0
     for algo in ("sea", "ssa"):
-        mine = [rows[algo, s] for s in SEEDS]
-        active = sum(r["active_steps"] for r in mine)
-        feasible = sum(r["feasible_fraction"] * r["active_steps"] for r in mine)
-        pooled = feasible / active if active else 1.0
+        pooled = pooled_feasible_fraction(rows[algo, s] for s in SEEDS)
         bar = MEASURED_BELOW_BAR.get((domain, task, policy, algo), 0.99)
         assert pooled >= bar, (algo, pooled)

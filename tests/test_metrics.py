@@ -9,6 +9,7 @@ from sea_mujoco.metrics import (
     feasibility,
     goal_reached,
     json_safe,
+    pooled_feasible_fraction,
     toward_speed,
 )
 
@@ -42,6 +43,12 @@ def test_feasible_fraction_counts_active_steps_only():
     feasible = np.array([False, True, False, True, False])
     assert feasibility(active, feasible) == (3, 2 / 3)
     assert feasibility(np.zeros((4, 2), bool), np.zeros(4, bool)) == (0, 1.0)
+    episodes = [
+        {"active_steps": 3, "feasible_fraction": 2 / 3},
+        {"active_steps": 1, "feasible_fraction": 1.0},
+    ]
+    assert pooled_feasible_fraction(episodes) == 0.75
+    assert pooled_feasible_fraction([{"active_steps": 0, "feasible_fraction": 1.0}]) == 1.0
 
 
 def test_goal_and_valid_json():

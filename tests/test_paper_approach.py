@@ -13,6 +13,7 @@ from checks import paper_runs
 from sea_mujoco.config import Config
 from sea_mujoco.episode import metrics, run_episode
 from sea_mujoco.humans import paper_human
+from sea_mujoco.metrics import pooled_feasible_fraction
 from sea_mujoco.world import World
 
 SEEDS = range(10)
@@ -32,10 +33,7 @@ def test_both_keep_d_min_and_the_filter_is_a_projection(runs):
             assert log.distance.min() >= cfg.d_min, (seed, algo)
             assert m["collision_events"] == 0 and m["active_steps"] > 30
             assert m["feasible_fraction"] >= 0.97, (seed, algo)  # measured: 1.0
-    pooled = [out[s][a][1] for s in SEEDS for a in ("ssa", "sea")]
-    active = sum(m["active_steps"] for m in pooled)
-    feasible = sum(m["feasible_fraction"] * m["active_steps"] for m in pooled)
-    assert feasible / active >= 0.99
+    assert pooled_feasible_fraction(out[s][a][1] for s in SEEDS for a in ("ssa", "sea")) >= 0.99
 
 
 def test_ssa_reaches_its_goal(runs):
