@@ -18,9 +18,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np  # noqa: E402
 
 from sea_mujoco.config import Config  # noqa: E402
-from sea_mujoco.episode import metrics, run_episode  # noqa: E402
-from sea_mujoco.humans import WaypointHuman  # noqa: E402
-from sea_mujoco.world import World  # noqa: E402
+from sea_mujoco.experiments.episode import metrics, run_episode  # noqa: E402
+from sea_mujoco.world.humans import WaypointHuman  # noqa: E402
+from sea_mujoco.world.scene import World  # noqa: E402
 
 
 def walker(rng: np.random.Generator) -> WaypointHuman:

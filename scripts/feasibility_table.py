@@ -25,8 +25,8 @@ import numpy as np  # noqa: E402
 
 from sea_mujoco import suite  # noqa: E402
 from sea_mujoco.config import Config  # noqa: E402
-from sea_mujoco.filter import run_filtered_episode  # noqa: E402
-from sea_mujoco.metrics import pooled_feasible_fraction  # noqa: E402
+from sea_mujoco.experiments.filter import run_filtered_episode  # noqa: E402
+from sea_mujoco.experiments.metrics import pooled_feasible_fraction  # noqa: E402
 
 
 def _one(job):

@@ -32,8 +32,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import proxsuite  # noqa: E402
 from qp_families import FAMILIES, groups, judge  # noqa: E402
 
-from sea_mujoco import _qp_kernels  # noqa: E402
-from sea_mujoco.qp import PRIMAL_TOL, SOLVED, SafeSetQP, _configure  # noqa: E402
+from sea_mujoco.control import _qp_kernels  # noqa: E402
+from sea_mujoco.control.qp import PRIMAL_TOL, SOLVED, SafeSetQP, _configure  # noqa: E402
 
 
 class RawProxsuite:

@@ -8,11 +8,11 @@ from collections.abc import Callable
 import numpy as np
 from qpsolvers import solve_qp
 
-from sea_mujoco.belief import BeliefBank, HumanBelief
 from sea_mujoco.config import Config
-from sea_mujoco.episode import run_numeric
-from sea_mujoco.humans import WaypointHuman, paper_human
-from sea_mujoco.qp import SOLVED, QPResult, SafeSetQP
+from sea_mujoco.control.belief import BeliefBank, HumanBelief
+from sea_mujoco.control.qp import SOLVED, QPResult, SafeSetQP
+from sea_mujoco.experiments.episode import run_numeric
+from sea_mujoco.world.humans import WaypointHuman, paper_human
 
 
 def median_us(fn: Callable[[int], object], n: int, warmup: int = 20) -> float:
@@ -145,7 +145,7 @@ def bench_belief(cfg: Config, n: int = 2000, seed: int = 0) -> dict[str, float]:
 
     Inputs are random-walk human states (5% unmeasured) and u_cl = [x_R, G_H].
     """
-    from sea_mujoco.controller import human_prior
+    from sea_mujoco.control.controller import human_prior
 
     args = (
         human_prior(cfg.ts), cfg.W, cfg.forgetting, cfg.gain0, cfg.theta_mse0, cfg.dtheta,
@@ -204,8 +204,8 @@ def bench_physics(cfg: Config, episodes: int = 3) -> dict[str, float]:
     """
     import mujoco
 
-    from sea_mujoco.episode import run_episode
-    from sea_mujoco.world import World
+    from sea_mujoco.experiments.episode import run_episode
+    from sea_mujoco.world.scene import World
 
     world = World("unicycle", 1, cfg)
     model, data = world.model, world.data
@@ -237,7 +237,7 @@ def bench_video(cfg: Config, frames: int = 50, repeats: int = 3) -> dict[str, fl
 
     import mujoco
 
-    from sea_mujoco.render import make_renderer, record_run, video_frames, write_video
+    from sea_mujoco.viz.render import make_renderer, record_run, video_frames, write_video
 
     run = record_run("unicycle", "crossing", "sea", 0, cfg, frames * cfg.ts)
     world, log, states, scen = run

@@ -78,17 +78,17 @@ def _config(args: argparse.Namespace) -> Config:
 
 def _write_json(path: str | Path, value) -> None:
     """Write valid JSON (null, never NaN), atomically."""
-    from sea_mujoco.metrics import json_safe
+    from sea_mujoco.experiments.metrics import json_safe
 
     write_text(path, json.dumps(json_safe(value), indent=2) + "\n")
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from sea_mujoco import plots
-    from sea_mujoco.episode import metrics, run_episode, run_numeric
-    from sea_mujoco.fig3 import simulate_fig3
-    from sea_mujoco.humans import paper_human
-    from sea_mujoco.world import World
+    from sea_mujoco.experiments.episode import metrics, run_episode, run_numeric
+    from sea_mujoco.experiments.fig3 import simulate_fig3
+    from sea_mujoco.viz import plots
+    from sea_mujoco.world.humans import paper_human
+    from sea_mujoco.world.scene import World
 
     cfg = _config(args)
     out = Path(args.out)
@@ -119,7 +119,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def _scenario_run(args: argparse.Namespace, algorithm: str):
     """One MuJoCo run of args.scenario for args.robot; returns (log, cfg)."""
-    from sea_mujoco.episode import run_scenario
+    from sea_mujoco.experiments.episode import run_scenario
 
     cfg = _config(args)
     _, log, _ = run_scenario(args.robot, args.scenario, algorithm, args.seed, cfg)
@@ -127,8 +127,8 @@ def _scenario_run(args: argparse.Namespace, algorithm: str):
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from sea_mujoco import plots
-    from sea_mujoco.episode import metrics
+    from sea_mujoco.experiments.episode import metrics
+    from sea_mujoco.viz import plots
 
     log, cfg = _scenario_run(args, args.algo)
     out = Path(args.out)
@@ -142,7 +142,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from sea_mujoco.episode import metrics
+    from sea_mujoco.experiments.episode import metrics
 
     results = {}
     for algo in ("ssa", "sea", "none"):
@@ -166,7 +166,7 @@ def _cell(value) -> str:
 
 
 def cmd_video(args: argparse.Namespace) -> int:
-    from sea_mujoco.render import make_video
+    from sea_mujoco.viz.render import make_video
 
     path = make_video(
         args.out,
@@ -189,8 +189,8 @@ def cmd_video(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    from sea_mujoco import plots
-    from sea_mujoco.episode import EpisodeLog, saved_config
+    from sea_mujoco.experiments.episode import EpisodeLog, saved_config
+    from sea_mujoco.viz import plots
 
     log = EpisodeLog.load(args.log)
     # The run's own config (d_min, ...) unless --config or --index overrides it.
@@ -225,7 +225,7 @@ def cmd_suite(args: argparse.Namespace) -> int:
             tag = " (benchmarking)" if (domain, task) in suite.BENCHMARKING else ""
             print(f"{domain:12s} {task}{tag}")
         return 0
-    from sea_mujoco.filter import run_filtered_episode
+    from sea_mujoco.experiments.filter import run_filtered_episode
 
     if (args.domain, args.task) not in suite.ALL_TASKS:
         suite.load(args.domain, args.task)  # raises the ValueError that lists valid names
@@ -267,7 +267,7 @@ def suite_total(rows: list[dict]) -> dict:
     feasible_fraction is pooled over the episodes' active steps; reached_goal
     counts the episodes that reached it; time_to_goal is their mean (None if none).
     """
-    from sea_mujoco.metrics import pooled_feasible_fraction
+    from sea_mujoco.experiments.metrics import pooled_feasible_fraction
 
     reached = [r["time_to_goal"] for r in rows if r["reached_goal"]]
     return {
@@ -287,8 +287,8 @@ def suite_total(rows: list[dict]) -> dict:
 
 
 def cmd_synthesize(args: argparse.Namespace) -> int:
-    from sea_mujoco.robots import robot_class
-    from sea_mujoco.synthesis import Envelope, feasibility_map, synthesize
+    from sea_mujoco.control.synthesis import Envelope, feasibility_map, synthesize
+    from sea_mujoco.robots.base import robot_class
 
     if args.samples < 1000:
         raise SeaMujocoError(f"--samples must be >= 1000, got {args.samples}")

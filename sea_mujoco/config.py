@@ -14,7 +14,11 @@ from typing import Any
 import numpy as np
 
 from sea_mujoco.errors import ConfigError
-from sea_mujoco.humans import CONTACT_DISTANCE
+
+#: Robot radius + human radius (m): their bodies touch at this distance.
+CONTACT_DISTANCE = 0.6
+#: Radius (m) of a human's body: its collision cylinder (models/human/human.xml).
+HUMAN_RADIUS = 0.3
 
 ALGORITHMS = ("sea", "ssa", "none")
 #: Safety indices: the closest-approach index (feasible by design) and the paper's.
@@ -49,7 +53,7 @@ class Config:
     k_theta: float = 2.0
 
     # --- which safety index ------------------------------------------------------
-    # "approach": the closest-approach index (sea_mujoco.approach), whose safe
+    # "approach": the closest-approach index (sea_mujoco.control.approach), whose safe
     # set is non-empty on the certified envelope; "paper": phi = D* - d^2 -
     # k_phi d_dot (Sec. VI-B), empty on nearly every active step (issue 8).
     index: str = "approach"
@@ -246,7 +250,7 @@ def _physically_meaningful(cfg: Config) -> None:
     if cfg.d_min <= CONTACT_DISTANCE:
         raise ConfigError(
             f"d_min must be > {CONTACT_DISTANCE} m, the distance at which robot and human "
-            f"touch (humans.CONTACT_DISTANCE), got {cfg.d_min!r}: a safe distance inside "
+            f"touch (config.CONTACT_DISTANCE), got {cfg.d_min!r}: a safe distance inside "
             "the bodies allows collisions"
         )
     if cfg.ts >= cfg.forget_after:

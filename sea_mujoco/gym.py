@@ -44,7 +44,7 @@ import numpy as np
 
 from sea_mujoco import suite
 from sea_mujoco.config import Config
-from sea_mujoco.filter import SafetyFilter
+from sea_mujoco.experiments.filter import SafetyFilter
 
 #: Diagnostics that are wall times, left out of `info`.
 NONDETERMINISTIC = ("controller_us",)
@@ -144,7 +144,7 @@ class SafeHriEnv(gymnasium.Env):
         """The current frame with the belief overlays (rgb_array), or None without a render_mode."""
         if self.render_mode is None:
             return None
-        from sea_mujoco.render import Overlays, make_renderer, render
+        from sea_mujoco.viz.render import Overlays, make_renderer, render
 
         physics = self._env.physics
         width, height = self._size

@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from sea_mujoco import gl
 from sea_mujoco.config import Config
 from sea_mujoco.errors import SeaMujocoError
+from sea_mujoco.viz import gl
 
 #: Subcommands whose --out is a folder (the others write one file). `sweep`
 #: (DESIGN.md: `sweep EXPERIMENT.toml --out DIR`) is listed for when it lands.
@@ -160,7 +160,7 @@ def check(args: argparse.Namespace) -> None:
 
 def _check_timing(args: argparse.Namespace, cfg: Config) -> None:
     """--scenario is known; --duration (if any) and T_s fit in its time limit."""
-    from sea_mujoco.scenarios import SCENARIOS
+    from sea_mujoco.world.scenarios import SCENARIOS
 
     if args.scenario not in SCENARIOS:
         raise UsageError(
@@ -175,8 +175,8 @@ def _check_timing(args: argparse.Namespace, cfg: Config) -> None:
 
 def _check_video(args: argparse.Namespace) -> None:
     """Frame size, frame rate and a camera the robot's world has."""
-    from sea_mujoco.render import camera_names
-    from sea_mujoco.world import build_model
+    from sea_mujoco.viz.render import camera_names
+    from sea_mujoco.world.scene import build_model
 
     args.width = even_size(args.width, "--width")
     args.height = even_size(args.height, "--height")

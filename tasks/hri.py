@@ -1,6 +1,6 @@
 """What every domain shares: the Physics, the Task and the factory of each scenario.
 
-Domain = robot, task = scenario (`sea_mujoco.scenarios`). A domain module calls
+Domain = robot, task = scenario (`sea_mujoco.world.scenarios`). A domain module calls
 `make_suite(robot_name)` once; that registers one factory per scenario, so the
 domains differ in one word.
 """
@@ -18,12 +18,11 @@ from dm_control.suite import base
 from dm_control.utils import containers
 from dm_env import specs
 
-from sea_mujoco.config import Config
-from sea_mujoco.humans import CONTACT_DISTANCE
-from sea_mujoco.metrics import GOAL_TOLERANCE  # the episode ends there as a success
-from sea_mujoco.robots import robot_class
-from sea_mujoco.scenarios import N_HUMANS, SCENARIOS
-from sea_mujoco.world import ContactMonitor, MocapHumans, RangeBearingSensors, build_model
+from sea_mujoco.config import CONTACT_DISTANCE, Config
+from sea_mujoco.experiments.metrics import GOAL_TOLERANCE  # the episode ends there as a success
+from sea_mujoco.robots.base import robot_class
+from sea_mujoco.world.scenarios import N_HUMANS, SCENARIOS
+from sea_mujoco.world.scene import ContactMonitor, MocapHumans, RangeBearingSensors, build_model
 
 
 class Physics(mujoco.Physics):

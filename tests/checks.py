@@ -20,9 +20,9 @@ def assert_every_element_named(model: mujoco.MjModel) -> None:
 
 def paper_runs(cfg, seeds, robot: str = "unicycle") -> dict:
     """{seed: {algo: (log, metrics)}} of the paper's scenario in MuJoCo under SSA and SEA."""
-    from sea_mujoco.episode import metrics, run_episode
-    from sea_mujoco.humans import paper_human
-    from sea_mujoco.world import World
+    from sea_mujoco.experiments.episode import metrics, run_episode
+    from sea_mujoco.world.humans import paper_human
+    from sea_mujoco.world.scene import World
 
     world = World(robot, 1, cfg)
     out = {}

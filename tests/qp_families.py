@@ -1,7 +1,7 @@
 """Adversarial safe-set QPs and an exact long-double reference, written apart from the solver.
 
 The reference works in the raw coordinates of the problem, in np.longdouble,
-with no scaling: it shares nothing with `sea_mujoco._qp_kernels` but the idea
+with no scaling: it shares nothing with `sea_mujoco.control._qp_kernels` but the idea
 that a 2-D QP or LP over a polygon is decided by enumerating its vertices and
 active sets. Used by tests/test_qp.py (a seeded sample) and by
 scripts/qp_adversarial.py (the full set).

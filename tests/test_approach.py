@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from sea_mujoco.approach import approach_rows, closest_approach, sea_margin_distance
 from sea_mujoco.config import Config
-from sea_mujoco.dynamics import B_UNICYCLE, unicycle_f, unicycle_reference
-from sea_mujoco.safety import safe_set
+from sea_mujoco.control.approach import approach_rows, closest_approach, sea_margin_distance
+from sea_mujoco.control.safety import safe_set
+from sea_mujoco.robots.dynamics import B_UNICYCLE, unicycle_f, unicycle_reference
 
 L_AHEAD, T, TAU0, D_MIN = 0.2, 4.0, 0.5, 3.0
 

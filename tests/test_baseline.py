@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from sea_mujoco.baseline import baseline_control, wrap_angle
-from sea_mujoco.dynamics import unicycle_f, unicycle_g, unicycle_step
+from sea_mujoco.control.baseline import baseline_control, wrap_angle
+from sea_mujoco.robots.dynamics import unicycle_f, unicycle_g, unicycle_step
 
 
 @pytest.mark.parametrize("seed", range(3))

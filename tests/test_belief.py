@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from sea_mujoco.belief import HumanBelief
+from sea_mujoco.control.belief import HumanBelief
 from sea_mujoco.errors import ConfigError, MeasurementError
-from sea_mujoco.fig3 import simulate_fig3
+from sea_mujoco.experiments.fig3 import simulate_fig3
 
 
 def _belief(n=2, m=1, **kw):
@@ -136,7 +136,7 @@ def test_bad_measurement_is_rejected_and_uncertainty_grows(bad):
 
 
 def test_uncertainty_of_a_constant_velocity_human_grows_every_missed_step():
-    from sea_mujoco.controller import human_prior
+    from sea_mujoco.control.controller import human_prior
 
     b = HumanBelief(human_prior(0.1), 0.01 * np.eye(4), 0.98, 0.1, 0.1, 1e-4)
     goal = np.zeros(6)
@@ -186,7 +186,7 @@ def test_fig3_with_constant_dtheta_has_no_such_contrast():
 
 def _recorded_run(seed, K, steps, **kw):  # noqa: N803
     """Inputs of a seeded run: K walkers' states (some steps unmeasured) and u_cl per step."""
-    from sea_mujoco.controller import human_prior
+    from sea_mujoco.control.controller import human_prior
 
     rng = np.random.default_rng(seed)
     pos, vel = rng.uniform(-5, 5, (K, 2)), rng.normal(0, 0.5, (K, 2))
@@ -214,7 +214,7 @@ def _recorded_run(seed, K, steps, **kw):  # noqa: N803
 @pytest.mark.parametrize("tracking", [0.0, 0.9])
 def test_belief_bank_equals_human_belief_on_a_recorded_run(tracking):
     """BeliefBank.update == K HumanBelief.update calls to 1e-9, missing rows and resets included."""
-    from sea_mujoco.belief import BeliefBank
+    from sea_mujoco.control.belief import BeliefBank
 
     K = 4  # noqa: N806
     ys, us, cfg = _recorded_run(12, K, 300, dtheta_tracking=tracking)
@@ -241,7 +241,7 @@ def test_belief_bank_equals_human_belief_on_a_recorded_run(tracking):
 
 
 def test_belief_bank_rejects_bad_shapes_and_inputs():
-    from sea_mujoco.belief import BeliefBank
+    from sea_mujoco.control.belief import BeliefBank
 
     _, _, cfg = _recorded_run(0, 1, 1)
     bank = BeliefBank(2, **cfg)

@@ -12,9 +12,9 @@ import pytest
 
 from sea_mujoco import Config, __version__
 from sea_mujoco.cli import main
-from sea_mujoco.episode import run_numeric
 from sea_mujoco.errors import RenderError
-from sea_mujoco.render import write_video
+from sea_mujoco.experiments.episode import run_numeric
+from sea_mujoco.viz.render import write_video
 
 
 def _fails(argv, capsys, *needles, code=2):

@@ -2,16 +2,16 @@ import numpy as np
 import pytest
 
 from sea_mujoco.config import Config
-from sea_mujoco.controller import UNFILTERED, SafetyController
-from sea_mujoco.episode import EpisodeLog, metrics, run_numeric
+from sea_mujoco.control.controller import UNFILTERED, SafetyController
 from sea_mujoco.errors import ConfigError, MeasurementError
-from sea_mujoco.humans import WaypointHuman
+from sea_mujoco.experiments.episode import EpisodeLog, metrics, run_numeric
+from sea_mujoco.world.humans import WaypointHuman
 
 
 class Unicycle:
-    from sea_mujoco.dynamics import unicycle_f as f
-    from sea_mujoco.dynamics import unicycle_g as g
-    from sea_mujoco.dynamics import unicycle_reference as reference
+    from sea_mujoco.robots.dynamics import unicycle_f as f
+    from sea_mujoco.robots.dynamics import unicycle_g as g
+    from sea_mujoco.robots.dynamics import unicycle_reference as reference
 
     f = staticmethod(f)
     g = staticmethod(g)
@@ -110,8 +110,8 @@ def test_approach_index_turns_away_from_a_close_human_and_passes_clear():
     does not depend on the speed (first order), so the filter turns away (the human
     is 0.1 m to the left: theta_dot < 0), meets its row, and a 4 s rollout from
     there passes the still human without contact."""
-    from sea_mujoco.dynamics import unicycle_step
-    from sea_mujoco.humans import CONTACT_DISTANCE
+    from sea_mujoco.config import CONTACT_DISTANCE
+    from sea_mujoco.robots.dynamics import unicycle_step
 
     human = np.array([[3.3, 0.1, 0.0, 0.0]])
     for algo in ("ssa", "sea"):

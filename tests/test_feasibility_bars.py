@@ -21,8 +21,8 @@ import itertools
 import pytest
 
 from sea_mujoco import suite
-from sea_mujoco.filter import run_filtered_episode
-from sea_mujoco.metrics import pooled_feasible_fraction
+from sea_mujoco.experiments.filter import run_filtered_episode
+from sea_mujoco.experiments.metrics import pooled_feasible_fraction
 
 SEEDS = range(5)
 CELLS = [

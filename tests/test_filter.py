@@ -4,7 +4,7 @@ import pytest
 from sea_mujoco import suite
 from sea_mujoco.config import Config
 from sea_mujoco.errors import ConfigError
-from sea_mujoco.filter import SafetyFilter, run_filtered_episode
+from sea_mujoco.experiments.filter import SafetyFilter, run_filtered_episode
 
 SEEDS = range(20)
 

@@ -4,8 +4,8 @@ import sys
 
 import pytest
 
-from sea_mujoco import gl
 from sea_mujoco.errors import RenderError
+from sea_mujoco.viz import gl
 
 
 def test_unset_without_a_display_picks_egl_and_logs_it(caplog):

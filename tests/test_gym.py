@@ -9,7 +9,7 @@ gymnasium = pytest.importorskip("gymnasium")  # the [gym] extra; in the test ext
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 from sea_mujoco import gym as sea_gym  # noqa: E402
-from sea_mujoco.filter import goal_policy  # noqa: E402
+from sea_mujoco.experiments.filter import goal_policy  # noqa: E402
 
 
 def test_passes_the_gymnasium_checker():

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from sea_mujoco.errors import ConfigError, TrackError
-from sea_mujoco.humans import ReactiveHuman, TrackHuman, WaypointHuman, min_jerk, paper_human
+from sea_mujoco.world.humans import ReactiveHuman, TrackHuman, WaypointHuman, min_jerk, paper_human
 
 
 def test_min_jerk_profile():
@@ -81,8 +81,8 @@ def test_waypoint_validation():
 def test_human_radius_is_the_collision_cylinder_of_the_model():
     import mujoco
 
-    from sea_mujoco.humans import HUMAN_RADIUS
-    from sea_mujoco.world import HUMAN_XML
+    from sea_mujoco.config import HUMAN_RADIUS
+    from sea_mujoco.world.scene import HUMAN_XML
 
     model = mujoco.MjModel.from_xml_path(str(HUMAN_XML))
     assert model.geom("body_collision").size[0] == HUMAN_RADIUS

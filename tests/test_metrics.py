@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 
-from sea_mujoco.metrics import (
+from sea_mujoco.experiments.metrics import (
     collision_events,
     feasibility,
     goal_reached,

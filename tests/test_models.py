@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from checks import assert_every_element_named
 
-from sea_mujoco.robots import MODELS_DIR
+from sea_mujoco.robots.base import MODELS_DIR
 
 SCENES = sorted(MODELS_DIR.glob("*/scene*.xml"))
 

@@ -11,9 +11,9 @@ import pytest
 from checks import paper_runs
 
 from sea_mujoco.config import Config
-from sea_mujoco.episode import run_episode
-from sea_mujoco.humans import paper_human
-from sea_mujoco.world import World
+from sea_mujoco.experiments.episode import run_episode
+from sea_mujoco.world.humans import paper_human
+from sea_mujoco.world.scene import World
 
 SEEDS = range(10)
 

@@ -11,10 +11,10 @@ import pytest
 from checks import paper_runs
 
 from sea_mujoco.config import Config
-from sea_mujoco.episode import metrics, run_episode
-from sea_mujoco.humans import paper_human
-from sea_mujoco.metrics import pooled_feasible_fraction
-from sea_mujoco.world import World
+from sea_mujoco.experiments.episode import metrics, run_episode
+from sea_mujoco.experiments.metrics import pooled_feasible_fraction
+from sea_mujoco.world.humans import paper_human
+from sea_mujoco.world.scene import World
 
 SEEDS = range(10)
 

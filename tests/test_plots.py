@@ -3,11 +3,11 @@ import dataclasses
 import matplotlib.pyplot as plt
 import numpy as np
 
-from sea_mujoco import plots
 from sea_mujoco.cli import main
 from sea_mujoco.config import Config
-from sea_mujoco.episode import run_numeric, saved_config
-from sea_mujoco.fig3 import simulate_fig3
+from sea_mujoco.experiments.episode import run_numeric, saved_config
+from sea_mujoco.experiments.fig3 import simulate_fig3
+from sea_mujoco.viz import plots
 
 
 def test_rolling_median_smooths_spikes_and_keeps_a_level():

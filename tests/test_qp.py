@@ -5,7 +5,7 @@ import pytest
 from qp_families import Problem, reference
 from qpsolvers import solve_qp
 
-from sea_mujoco.qp import INFEASIBLE, SOLVED, SafeSetQP
+from sea_mujoco.control.qp import INFEASIBLE, SOLVED, SafeSetQP
 
 
 def _random_spd(rng):
@@ -127,7 +127,7 @@ def test_bad_input_is_a_clear_error():
 
 def test_feasibility_check_agrees_with_a_phase_one_lp():
     """is_feasible_2d against min t s.t. L u - t <= S, box (solved by daqp as a QP in (u, t))."""
-    from sea_mujoco.qp import is_feasible_2d
+    from sea_mujoco.control.qp import is_feasible_2d
 
     rng = np.random.default_rng(5)
     agree = 0

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from sea_mujoco.config import Config
+from sea_mujoco.control.safety import gamma_ellipse, ssa_equivalent_radius
 from sea_mujoco.errors import RenderError
-from sea_mujoco.render import add_overlays, make_renderer, make_video, record_run, render_frames
-from sea_mujoco.safety import gamma_ellipse, ssa_equivalent_radius
+from sea_mujoco.viz.render import add_overlays, make_renderer, make_video, record_run, render_frames
 
 
 def _read(path):
@@ -135,8 +135,8 @@ def test_a_back_end_that_cannot_start_names_the_variable(tmp_path):
 
 def test_suite_physics_renders_with_the_filter_overlays():
     from sea_mujoco import suite
-    from sea_mujoco.filter import SafetyFilter, goal_policy
-    from sea_mujoco.render import Overlays, render
+    from sea_mujoco.experiments.filter import SafetyFilter, goal_policy
+    from sea_mujoco.viz.render import Overlays, render
 
     env = SafetyFilter(suite.load("unicycle", "crossing", task_kwargs={"random": 0}), "sea")
     ts = env.reset()
@@ -163,7 +163,7 @@ def test_panel_adds_its_width(tmp_path):
 
 
 def test_labels_touch_only_the_header_and_the_legend():
-    from sea_mujoco.annotate import FrameLabels
+    from sea_mujoco.viz.annotate import FrameLabels
 
     cfg = Config()
     world, log, states, scen = record_run("unicycle", "crossing", "sea", 0, cfg, duration=1.0)
@@ -182,7 +182,7 @@ def test_labels_touch_only_the_header_and_the_legend():
 
 
 def test_auto_camera_keeps_every_point_in_view():
-    from sea_mujoco.render import framing_camera
+    from sea_mujoco.viz.render import framing_camera
 
     points = np.array([[-5.0, -5.0], [0.0, 5.0], [-5.0, 8.1]])
     cam = framing_camera(points, 4 / 3, 45.0)

@@ -3,10 +3,10 @@ import numpy as np
 import pytest
 
 from sea_mujoco.config import Config
-from sea_mujoco.dynamics import unicycle_step
 from sea_mujoco.errors import ConfigError, ModelError
-from sea_mujoco.robots import ROBOTS, Robot, Unicycle, register_robot, robot_class
-from sea_mujoco.world import World, build_model
+from sea_mujoco.robots.base import ROBOTS, Robot, Unicycle, register_robot, robot_class
+from sea_mujoco.robots.dynamics import unicycle_step
+from sea_mujoco.world.scene import World, build_model
 
 
 def _random_controls(seed, n):

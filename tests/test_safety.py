@@ -2,8 +2,7 @@ import numpy as np
 import pytest
 
 from sea_mujoco.config import Config
-from sea_mujoco.dynamics import unicycle_f, unicycle_g, unicycle_step
-from sea_mujoco.safety import (
+from sea_mujoco.control.safety import (
     INACTIVE_S,
     paper_safe_set,
     relative_distance,
@@ -12,7 +11,8 @@ from sea_mujoco.safety import (
     sea_margin,
     worst_case_state,
 )
-from sea_mujoco.sensing import range_bearing
+from sea_mujoco.robots.dynamics import unicycle_f, unicycle_g, unicycle_step
+from sea_mujoco.world.sensing import range_bearing
 
 
 def _random_states(rng, k=5):

@@ -7,9 +7,8 @@ import numpy as np
 import pytest
 
 from sea_mujoco.config import Config
-from sea_mujoco.qp import is_feasible_2d
-from sea_mujoco.robots import MODELS_DIR, Unicycle
-from sea_mujoco.synthesis import (
+from sea_mujoco.control.qp import is_feasible_2d
+from sea_mujoco.control.synthesis import (
     Envelope,
     adversarial_states,
     certify,
@@ -17,6 +16,7 @@ from sea_mujoco.synthesis import (
     sample_states,
     synthesize,
 )
+from sea_mujoco.robots.base import MODELS_DIR, Unicycle
 
 
 @pytest.mark.parametrize("robot", ["unicycle", "diff_drive"])
@@ -39,7 +39,7 @@ def test_corner_test_agrees_with_an_exact_2d_feasibility_check():
     cfg = Config()
     states = sample_states(cfg, Envelope(), 3000, seed=1)
     active, feasible = certify(cfg, states, Unicycle)
-    from sea_mujoco.approach import approach_rows
+    from sea_mujoco.control.approach import approach_rows
 
     p, v, J_p, J_v = Unicycle.reference(states.x_r, cfg.lookahead)
     g = np.broadcast_to(Unicycle.g(states.x_r), (3000, 4, 2))

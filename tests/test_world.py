@@ -2,11 +2,11 @@ import numpy as np
 import pytest
 
 from sea_mujoco.config import Config
-from sea_mujoco.episode import metrics, run_episode
 from sea_mujoco.errors import ConfigError
-from sea_mujoco.humans import paper_human
-from sea_mujoco.sensing import HumanStateRebuilder, range_bearing
-from sea_mujoco.world import World
+from sea_mujoco.experiments.episode import metrics, run_episode
+from sea_mujoco.world.humans import paper_human
+from sea_mujoco.world.scene import World
+from sea_mujoco.world.sensing import HumanStateRebuilder, range_bearing
 
 
 def test_sensor_noise_comes_from_the_mjcf_and_is_seeded():

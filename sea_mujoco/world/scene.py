@@ -19,8 +19,8 @@ import numpy as np
 
 from sea_mujoco.config import Config
 from sea_mujoco.errors import ConfigError, ModelError
-from sea_mujoco.robots import MODELS_DIR, Robot, robot_class
-from sea_mujoco.sensing import noisy_range_bearing
+from sea_mujoco.robots.base import MODELS_DIR, Robot, robot_class
+from sea_mujoco.world.sensing import noisy_range_bearing
 
 ARENA_XML = MODELS_DIR / "arena.xml"
 HUMAN_XML = MODELS_DIR / "human" / "human.xml"

@@ -5,7 +5,7 @@ image, premultiplied, that each frame blends into its corner with numpy) and
 the panel's axes and its curves over the whole run (each frame copies the part
 left of its k). A frame draws only its header line and the panel's running
 feasibility share as text. Colours match the in-scene overlays of
-`sea_mujoco.render`.
+`sea_mujoco.viz.render`.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from sea_mujoco.config import Config
-from sea_mujoco.episode import EpisodeLog
+from sea_mujoco.experiments.episode import EpisodeLog
 
 #: Colours (RGB 0-255) shared with the scene overlays.
 COLOURS = {

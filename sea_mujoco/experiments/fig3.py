@@ -11,7 +11,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from sea_mujoco.belief import HumanBelief
+from sea_mujoco.control.belief import HumanBelief
 
 
 class Fig3Result(NamedTuple):

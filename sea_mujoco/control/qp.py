@@ -47,7 +47,7 @@ from typing import NamedTuple
 import numpy as np
 import proxsuite
 
-from sea_mujoco import _qp_kernels as _k
+from sea_mujoco.control import _qp_kernels as _k
 from sea_mujoco.errors import ConfigError
 
 _px = proxsuite.proxqp

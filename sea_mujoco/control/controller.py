@@ -11,11 +11,11 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from sea_mujoco.belief import BeliefBank
 from sea_mujoco.config import ALGORITHMS, Config
+from sea_mujoco.control.belief import BeliefBank
+from sea_mujoco.control.qp import SOLVED, QPResult, SafeSetQP, is_feasible_2d
+from sea_mujoco.control.safety import INACTIVE_S, SafeSet, safe_set
 from sea_mujoco.errors import ConfigError, MeasurementError
-from sea_mujoco.qp import SOLVED, QPResult, SafeSetQP, is_feasible_2d
-from sea_mujoco.safety import INACTIVE_S, SafeSet, safe_set
 
 #: QP status reported when no filter runs (algorithm "none").
 UNFILTERED = "unfiltered"

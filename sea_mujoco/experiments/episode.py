@@ -18,15 +18,15 @@ from typing import Any
 
 import numpy as np
 
-from sea_mujoco.baseline import baseline_control
-from sea_mujoco.config import Config
-from sea_mujoco.controller import ControlStep, SafetyController
-from sea_mujoco.dynamics import unicycle_f, unicycle_g, unicycle_reference, unicycle_step
+from sea_mujoco.config import CONTACT_DISTANCE, Config
+from sea_mujoco.control.baseline import baseline_control
+from sea_mujoco.control.controller import ControlStep, SafetyController
+from sea_mujoco.control.qp import INFEASIBLE
+from sea_mujoco.experiments.metrics import collision_events, feasibility, goal_reached
 from sea_mujoco.files import atomic_path
-from sea_mujoco.humans import CONTACT_DISTANCE, HumanMotion, paper_human
-from sea_mujoco.metrics import collision_events, feasibility, goal_reached
-from sea_mujoco.qp import INFEASIBLE
-from sea_mujoco.sensing import HumanStateRebuilder, noisy_range_bearing, rebuild_states
+from sea_mujoco.robots.dynamics import unicycle_f, unicycle_g, unicycle_reference, unicycle_step
+from sea_mujoco.world.humans import HumanMotion, paper_human
+from sea_mujoco.world.sensing import HumanStateRebuilder, noisy_range_bearing, rebuild_states
 
 #: Start, goal and human goal of the paper's scenario (Sec. VI-C; "(0.5)" is (0, 5)).
 PAPER_START = (-5.0, -5.0, 0.0, np.pi / 2)
@@ -194,7 +194,7 @@ class Recorder:
 def metrics(log: EpisodeLog, cfg: Config) -> dict[str, Any]:
     """The paper's comparison figures for one run (keys of DESIGN.md's metrics.json).
 
-    - the safety and feasibility keys of `sea_mujoco.metrics`: active_steps,
+    - the safety and feasibility keys of `sea_mujoco.experiments.metrics`: active_steps,
       feasible_fraction, collision_events, at_fault_collision_events,
       reached_goal, time_to_goal (s or None);
 
@@ -392,7 +392,7 @@ def run_scenario(
     duration: float | None = None,
     on_step=None,
 ):
-    """A scenario of `sea_mujoco.scenarios`, drawn from `seed`, run in the MuJoCo world.
+    """A scenario of `sea_mujoco.world.scenarios`, drawn from `seed`, run in the MuJoCo world.
 
     Returns:
         (world, log, scenario). The run lasts the scenario's time limit, or
@@ -401,8 +401,8 @@ def run_scenario(
         ConfigError: an unknown scenario, listing the valid ones.
     """
     from sea_mujoco.errors import ConfigError
-    from sea_mujoco.scenarios import SCENARIOS
-    from sea_mujoco.world import World
+    from sea_mujoco.world.scenarios import SCENARIOS
+    from sea_mujoco.world.scene import World
 
     if scenario not in SCENARIOS:
         raise ConfigError(f"unknown scenario {scenario!r}; valid ones are {sorted(SCENARIOS)}")

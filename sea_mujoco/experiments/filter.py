@@ -14,13 +14,13 @@ from typing import Any
 import dm_env
 import numpy as np
 
-from sea_mujoco.baseline import baseline_control
 from sea_mujoco.config import ALGORITHMS, Config
-from sea_mujoco.controller import UNFILTERED, SafetyController
+from sea_mujoco.control.baseline import baseline_control
+from sea_mujoco.control.controller import UNFILTERED, SafetyController
+from sea_mujoco.control.qp import INFEASIBLE
 from sea_mujoco.errors import ConfigError
-from sea_mujoco.metrics import GOAL_TOLERANCE, collision_events, feasibility, json_safe
-from sea_mujoco.qp import INFEASIBLE
-from sea_mujoco.sensing import HumanStateRebuilder, rebuild_states
+from sea_mujoco.experiments.metrics import GOAL_TOLERANCE, collision_events, feasibility, json_safe
+from sea_mujoco.world.sensing import HumanStateRebuilder, rebuild_states
 
 
 class SafetyFilter(dm_env.Environment):
@@ -148,7 +148,7 @@ def run_filtered_episode(
     """One episode of `sea_mujoco.suite` with the filter; returns its summary.
 
     Keys: return, collisions (1 if the episode ended in a collision; it ends
-    there), the keys of `sea_mujoco.metrics` (active_steps, feasible_fraction,
+    there), the keys of `sea_mujoco.experiments.metrics` (active_steps, feasible_fraction,
     collision_events, at_fault_collision_events, reached_goal, time_to_goal in s
     or None, min_distance in m), mean_intervention, mean_qp_us, max_qp_us, steps.
     """

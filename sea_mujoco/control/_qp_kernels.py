@@ -1,6 +1,6 @@
 """Exact 2-D kernels of the safe-set QP, compiled by numba (cache=True).
 
-All of them work on the scaled problem of `sea_mujoco.qp`: u = c + h * z with z
+All of them work on the scaled problem of `sea_mujoco.control.qp`: u = c + h * z with z
 in the box [-1, 1]^2, and each live safety row normalised to unit length,
 a_j z <= b_j. The box faces are the constraints +-z_i <= 1. A constraint is
 "satisfied" when a z - q <= tol * (1 + |q|).
@@ -11,7 +11,7 @@ a_j z <= b_j. The box faces are the constraints +-z_i <= 1. A constraint is
   enumeration of the epigraph (3 active constraints among rows and faces).
 - `enumerate_qp`: the exact QP by enumeration of every active set of at most
   two constraints; the feasible candidate of least cost is the optimum.
-- `polish`: the certificate of a proxsuite answer (see `sea_mujoco.qp`).
+- `polish`: the certificate of a proxsuite answer (see `sea_mujoco.control.qp`).
 """
 
 from __future__ import annotations

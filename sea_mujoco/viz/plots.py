@@ -11,12 +11,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from sea_mujoco.config import Config  # noqa: E402
-from sea_mujoco.episode import EpisodeLog  # noqa: E402
-from sea_mujoco.fig3 import Fig3Result  # noqa: E402
+from sea_mujoco.config import (
+    HUMAN_RADIUS,  # noqa: E402
+    Config,  # noqa: E402
+)
+from sea_mujoco.control.safety import gamma_ellipse, ssa_equivalent_radius  # noqa: E402
+from sea_mujoco.experiments.episode import EpisodeLog  # noqa: E402
+from sea_mujoco.experiments.fig3 import Fig3Result  # noqa: E402
 from sea_mujoco.files import atomic_path  # noqa: E402
-from sea_mujoco.humans import HUMAN_RADIUS  # noqa: E402
-from sea_mujoco.safety import gamma_ellipse, ssa_equivalent_radius  # noqa: E402
 
 _COLOURS = {"sea": "tab:blue", "ssa": "tab:orange", "none": "tab:gray"}
 

@@ -13,7 +13,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from sea_mujoco.humans import HumanMotion, ReactiveHuman, WaypointHuman
+from sea_mujoco.world.humans import HumanMotion, ReactiveHuman, WaypointHuman
 
 
 @dataclasses.dataclass

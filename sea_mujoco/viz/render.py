@@ -15,7 +15,7 @@ robot, every human and the goal: `auto` (top-down, the default) and
 `showcase` (perspective, where the bodies are recognisable).
 
 Text (algorithm, t, k, legend) and the live `--panel` are drawn on the image
-by `sea_mujoco.annotate`. MP4 (H.264) goes through the ffmpeg that
+by `sea_mujoco.viz.annotate`. MP4 (H.264) goes through the ffmpeg that
 imageio-ffmpeg ships; frames are piped to it, so encoding runs in its own
 process beside the rendering.
 """
@@ -33,12 +33,11 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from sea_mujoco.config import Config
-from sea_mujoco.episode import EpisodeLog
+from sea_mujoco.config import HUMAN_RADIUS, Config
+from sea_mujoco.control.safety import gamma_ellipse, ssa_equivalent_radius
 from sea_mujoco.errors import RenderError
+from sea_mujoco.experiments.episode import EpisodeLog
 from sea_mujoco.files import atomic_path
-from sea_mujoco.humans import HUMAN_RADIUS
-from sea_mujoco.safety import gamma_ellipse, ssa_equivalent_radius
 
 ROBOT_RGBA = np.array([0.2, 0.4, 0.9, 0.9], dtype=np.float32)
 HUMAN_RGBA = np.array([0.9, 0.3, 0.2, 0.9], dtype=np.float32)
@@ -353,7 +352,7 @@ def render_frames(
         frame_points: (N, 2) world points the computed cameras keep in view
             (default: the run's, `run_points`).
     """
-    from sea_mujoco.annotate import FrameLabels
+    from sea_mujoco.viz.annotate import FrameLabels
 
     model = world.model
     points = run_points(log, goal) if frame_points is None else frame_points
@@ -463,8 +462,8 @@ def record_run(
     """
     from tqdm import tqdm
 
-    from sea_mujoco.episode import run_scenario
-    from sea_mujoco.scenarios import SCENARIOS
+    from sea_mujoco.experiments.episode import run_scenario
+    from sea_mujoco.world.scenarios import SCENARIOS
 
     recorder = StateRecorder()
     on_step = recorder
@@ -506,7 +505,7 @@ def video_frames(
     Returns:
         (frame function k -> RGB image, number of frames, (width, height) of a frame).
     """
-    from sea_mujoco.annotate import Panel
+    from sea_mujoco.viz.annotate import Panel
 
     points = np.vstack([run_points(log, scen.goal) for _, log, _, scen in runs])
     parts = []

@@ -14,6 +14,7 @@ from typing import Protocol
 
 import numpy as np
 
+from sea_mujoco.config import CONTACT_DISTANCE
 from sea_mujoco.errors import ConfigError, TrackError
 
 
@@ -89,12 +90,6 @@ class WaypointHuman:
 def paper_human() -> WaypointHuman:
     """The human of Sec. VI-C: from (0, -3) to (-5, 5), with an overshoot of 0.6 m."""
     return WaypointHuman([(0.0, -3.0), (-5.0, 5.0)], [14.0], start_time=0.5, overshoot=0.6)
-
-
-#: Robot radius + human radius (m): their bodies touch at this distance.
-CONTACT_DISTANCE = 0.6
-#: Radius (m) of a human's body: its collision cylinder (models/human/human.xml).
-HUMAN_RADIUS = 0.3
 
 
 class ReactiveHuman:

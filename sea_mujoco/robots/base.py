@@ -21,12 +21,13 @@ from typing import ClassVar
 import mujoco
 import numpy as np
 
-from sea_mujoco.dynamics import unicycle_f, unicycle_g, unicycle_reference
 from sea_mujoco.errors import ConfigError, ModelError
+from sea_mujoco.robots.dynamics import unicycle_f, unicycle_g, unicycle_reference
 
-MODELS_DIR = Path(__file__).resolve().parent / "models"
+_PACKAGE = Path(__file__).resolve().parent.parent
+MODELS_DIR = _PACKAGE / "models"
 if not MODELS_DIR.is_dir():  # running from a source checkout without installing
-    MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+    MODELS_DIR = _PACKAGE.parent / "models"
 
 ROBOT_SENSORS = ("base_pos", "base_heading", "base_vel")
 

@@ -2,10 +2,10 @@
 
 `safe_set` builds the rows L u <= S of either index, chosen by `Config.index`:
 
-- "approach" (the default): the closest-approach index of `sea_mujoco.approach`,
+- "approach" (the default): the closest-approach index of `sea_mujoco.control.approach`,
   in metres, with distance margins, at the robot's reference point. It is
   feasible under the robot's bounds on the certified envelope
-  (`sea_mujoco.synthesis`).
+  (`sea_mujoco.control.synthesis`).
 - "paper": the paper's phi = D* - d^2 - k_phi d_dot with margins in m^2/s,
   kept to reproduce the paper; its safe set is empty on most active steps.
 
@@ -24,8 +24,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from sea_mujoco.approach import approach_rows
 from sea_mujoco.config import Config
+from sea_mujoco.control.approach import approach_rows
 
 #: Right-hand side of a row that is not active (phi < 0): the row is 0 u <= 1.
 INACTIVE_S = 1.0

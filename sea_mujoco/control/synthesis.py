@@ -40,9 +40,8 @@ from typing import Any
 
 import numpy as np
 
-from sea_mujoco.approach import approach_rows
-from sea_mujoco.config import Config
-from sea_mujoco.humans import CONTACT_DISTANCE
+from sea_mujoco.config import CONTACT_DISTANCE, Config
+from sea_mujoco.control.approach import approach_rows
 
 
 @dataclasses.dataclass(frozen=True)
@@ -219,7 +218,7 @@ def closed_loop_check(cfg: Config, seeds: tuple[int, ...] = (0, 1)) -> dict[str,
         {"min_distance": m over all runs, "holds_d_min": bool, "mean_time_to_goal": s
         (a run that misses the goal counts as its full 30 s)}.
     """
-    from sea_mujoco.episode import metrics, run_numeric
+    from sea_mujoco.experiments.episode import metrics, run_numeric
 
     dist, times = [], []
     for algorithm, seed in itertools.product(("ssa", "sea"), seeds):

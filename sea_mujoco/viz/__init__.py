@@ -1,0 +1,7 @@
+"""Visualisation: offscreen rendering, overlays, frame labels and plots.
+
+Lives here: the GL back-end choice (`gl`), the video pipeline (`render`), text on
+frames (`annotate`) and the paper's figures (`plots`).
+
+Reads logs and physics, writes neither. May import everything but the CLI.
+"""
