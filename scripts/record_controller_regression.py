@@ -1,0 +1,76 @@
+"""Record a controller's inputs and outputs over closed-loop episodes, for the regression test.
+
+    python scripts/record_controller_regression.py --out tests/data/controller_regression.npz
+
+Each case is a numeric episode (the paper's scenario, plus walkers for K > 1). Its
+inputs (x_r, y_h, u_ref per step) replayed open loop into a fresh SafetyController
+must give the recorded u, status and rows again (tests/test_controller_regression.py).
+Re-record only when a change of behaviour is meant, and say so in the commit.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from sea_mujoco.config import Config
+from sea_mujoco.control.controller import SafetyController
+from sea_mujoco.experiments.episode import run_numeric
+from sea_mujoco.world.humans import WaypointHuman, paper_human
+
+#: (name, index, algorithm, n_humans, steps)
+CASES = [
+    ("sea_1", "approach", "sea", 1, 200),
+    ("ssa_1", "approach", "ssa", 1, 200),
+    ("sea_10", "approach", "sea", 10, 150),
+    ("ssa_10", "approach", "ssa", 10, 150),
+    ("paper_sea_1", "paper", "sea", 1, 150),
+]
+
+
+def record(index: str, algorithm: str, n_humans: int, steps: int, seed: int = 0) -> dict:
+    """Run one episode with a recording wrapper around SafetyController.step."""
+    cfg = Config() if index == "approach" else Config.paper()
+    rng = np.random.default_rng(seed)
+    humans = [paper_human()] + [
+        WaypointHuman([rng.uniform(-8, 8, 2), rng.uniform(-8, 8, 2)], [rng.uniform(10, 25)])
+        for _ in range(n_humans - 1)
+    ]
+    goals = [h.points[-1] for h in humans]
+    rows: dict[str, list] = {k: [] for k in ("x_r", "y_h", "u_ref", "u", "status", "S", "phi")}
+    original = SafetyController.step
+
+    def step(self, x_r, robot, y_h, u_ref):
+        out = original(self, x_r, robot, y_h, u_ref)
+        for key, value in (("x_r", x_r), ("y_h", y_h), ("u_ref", u_ref), ("u", out.u)):
+            rows[key].append(np.array(value, dtype=float))
+        rows["status"].append(out.status)
+        rows["S"].append(out.safe_set.S.copy())
+        rows["phi"].append(out.safe_set.phi.copy())
+        return out
+
+    SafetyController.step = step
+    try:
+        run_numeric(cfg, algorithm, seed=seed, steps=steps, humans=humans, human_goals=goals)
+    finally:
+        SafetyController.step = original
+    out = {k: np.array(v) for k, v in rows.items()}
+    out["goals"] = np.array(goals, dtype=float)
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="tests/data/controller_regression.npz")
+    args = parser.parse_args()
+    arrays = {}
+    for name, index, algorithm, k, steps in CASES:
+        for key, value in record(index, algorithm, k, steps).items():
+            arrays[f"{name}/{key}"] = value
+        print(name, "active steps:", int((arrays[f"{name}/phi"] >= 0).any(axis=1).sum()))
+    np.savez_compressed(args.out, **arrays)
+
+
+if __name__ == "__main__":
+    main()
