@@ -105,3 +105,22 @@ def test_safe_set_under_the_approach_index():
     assert rows.L[1].tolist() == [0.0, 0.0] and rows.S[1] > 0
     sea = safe_set(x_r, Robot, x_h, x_h, np.tile(0.01 * np.eye(4), (3, 1, 1)), cfg, "sea")
     assert sea.margin[0] > cfg.sea_margin_o and np.all(sea.S_resolve[:1] < sea.S[:1])
+
+
+def test_reference_of_one_state_equals_its_row_among_many():
+    """The controller's one-state path of unicycle_reference (floats) against the
+    vectorised one, and J_p against finite differences of p_ref."""
+    x = np.random.default_rng(3).uniform([-5, -5, -2, -4], [5, 5, 2, 4], (6, 4))
+    many = unicycle_reference(x, L_AHEAD)
+    for i in range(len(x)):
+        one = unicycle_reference(x[i : i + 1], L_AHEAD)
+        for a, b in zip(one, many, strict=True):
+            np.testing.assert_allclose(a[0], b[i], rtol=0, atol=1e-15)
+        eps = 1e-7
+        fd = np.column_stack(
+            [
+                (unicycle_reference(x[i] + eps * e, L_AHEAD)[0][0] - one[0][0]) / eps
+                for e in np.eye(4)
+            ]
+        )
+        np.testing.assert_allclose(one[2][0], fd, atol=1e-6)

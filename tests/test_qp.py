@@ -259,8 +259,7 @@ def test_an_uncertified_proxsuite_answer_falls_back_and_is_counted():
     enumeration answers instead, each time counted, and the answers stay right."""
     rng = np.random.default_rng(31)
     Q, lb, ub = np.diag([1.0, 4.0]), -np.ones(2), np.ones(2)
-    qp = SafeSetQP(Q, lb, ub, 3)
-    qp._qp.settings.max_iter = 1
+    qp = SafeSetQP(Q, lb, ub, 3, max_iter=1)
     n_fallback = 0
     for _ in range(200):
         L = rng.normal(size=(3, 2))
@@ -293,6 +292,6 @@ def test_iterations_count_every_stage():
     qp = SafeSetQP(np.eye(2), -np.ones(2), np.ones(2), 1)
     res = qp.solve(np.array([0.9, 0.9]), np.array([[1.0, 1.0]]), np.array([0.5]))
     assert res.status == SOLVED and not res.fallback
-    assert res.iterations == qp._qp.results.info.iter + 2 > 2
+    assert res.iterations == qp.last_workspace.results.info.iter + 2 > 2
     res = qp.solve(np.zeros(2), np.array([[1.0, 0.0]]), np.array([-5.0]))
     assert res.status == INFEASIBLE and res.iterations == 3

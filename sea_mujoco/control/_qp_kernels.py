@@ -373,6 +373,24 @@ def front(u_ref, L, S, c, h, H, a, b, nrm, live, g, z):  # noqa: N803
 
 
 @numba.njit(cache=True)
+def first_feasible(L, S, c, h, tol):  # noqa: N803
+    """Index of the first row of S (C, k) whose set {L u <= S_i} meets the box, to tol; else C.
+
+    Each candidate is scaled (`prepare`) and judged by its least largest
+    violation (`minmax_lp`), as in `front`.
+    """
+    k = L.shape[0]
+    a, b, nrm = np.empty((k, 2)), np.empty(k), np.empty(k)
+    live, w, z = np.empty(k, dtype=np.bool_), np.ones(k), np.empty(2)
+    for i in range(S.shape[0]):
+        if prepare(L, S[i], c, h, a, b, nrm, live) > 0.0:
+            continue
+        if minmax_lp(a, b, w, live, -np.inf, z) <= tol:
+            return i
+    return S.shape[0]
+
+
+@numba.njit(cache=True)
 def finish(z, c, h, lb, ub, L, S, u, slack):  # noqa: N803
     """u = c + h z clipped to the box, slack = S - L u; returns max(0, -min slack)."""
     for i in range(2):

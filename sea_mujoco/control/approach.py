@@ -40,6 +40,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import numba
 import numpy as np
 
 #: |w|^2 below this (m^2/s^2) counts as no relative motion: tau* = tau_0.
@@ -49,6 +50,9 @@ _STILL = 1e-12
 #: (clipped like tau*), so that two agents standing still, whose tau* flips
 #: between tau_0 and T with the sign of a noisy w, get a steady margin.
 W_SOFT = 0.3
+#: The 3 of (27): the margin covers the 3-sigma region Gamma_j(k) (22).
+KAPPA = 3.0
+_NO_MSEE = np.zeros((1, 4, 4))  # stands in for X_pred under SSA (never read)
 
 
 class Approach(NamedTuple):
@@ -59,6 +63,30 @@ class Approach(NamedTuple):
     tau: np.ndarray  # (N,) time of closest approach, s, in [tau_min, T]
     grad_r: np.ndarray  # (N, 2) dd_c/dr
     grad_w: np.ndarray  # (N, 2) dd_c/dw
+
+
+@numba.njit(cache=True)
+def _closest(r0, r1, w0, w1, horizon, tau_min):
+    """(d_c, n0, n1, tau) of one pair; see `closest_approach`."""
+    ww = w0 * w0 + w1 * w1
+    raw = -(r0 * w0 + r1 * w1) / ww if ww > _STILL else 0.0
+    tau = min(max(raw, tau_min), horizon)
+    c0, c1 = r0 + w0 * tau, r1 + w1 * tau
+    d_c = np.sqrt(c0 * c0 + c1 * c1)
+    if d_c >= 1e-12:
+        return d_c, c0 / d_c, c1 / d_c, tau
+    norm = np.sqrt(w1 * w1 + w0 * w0)  # through the human: the side is arbitrary, take w's left
+    if norm > 0.0:
+        return d_c, -w1 / norm, w0 / norm, tau
+    return d_c, 1.0, 0.0, tau
+
+
+@numba.njit(cache=True)
+def _closest_all(r, w, horizon, tau_min, d_c, n, tau):
+    for i in range(r.shape[0]):
+        d_c[i], n[i, 0], n[i, 1], tau[i] = _closest(
+            r[i, 0], r[i, 1], w[i, 0], w[i, 1], horizon, tau_min
+        )
 
 
 def closest_approach(r: np.ndarray, w: np.ndarray, horizon: float, tau_min: float) -> Approach:
@@ -73,21 +101,34 @@ def closest_approach(r: np.ndarray, w: np.ndarray, horizon: float, tau_min: floa
         dd_c/dr = n, dd_c/dw = tau* n). Where the approach passes through the
         human (d_c = 0), n is taken perpendicular to w (to the left).
     """
-    ww = np.einsum("ij,ij->i", w, w)
-    moving = ww > _STILL
-    raw = np.where(moving, -np.einsum("ij,ij->i", r, w) / np.where(moving, ww, 1.0), 0.0)
-    tau = np.clip(raw, tau_min, horizon)
-    c = r + w * tau[:, None]
-    d_c = np.sqrt(np.einsum("ij,ij->i", c, c))
-    hit = d_c < 1e-12
-    if hit.any():  # through the human: the side is arbitrary, take w's left
-        left = np.column_stack([-w[:, 1], w[:, 0]])
-        norm = np.sqrt(np.einsum("ij,ij->i", left, left))
-        fallback = np.where((norm > 0)[:, None], left / np.where(norm > 0, norm, 1.0)[:, None], 0.0)
-        fallback[norm == 0] = (1.0, 0.0)
-        c = np.where(hit[:, None], fallback, c)
-    n = c / np.where(hit, 1.0, d_c)[:, None]
+    r, w = np.ascontiguousarray(r, dtype=float), np.ascontiguousarray(w, dtype=float)
+    N = r.shape[0]  # noqa: N806
+    d_c, n, tau = np.empty(N), np.empty((N, 2)), np.empty(N)
+    _closest_all(r, w, float(horizon), float(tau_min), d_c, n, tau)
     return Approach(d_c, n, tau, n, tau[:, None] * n)
+
+
+@numba.njit(cache=True)
+def _extent(g0, g1, g2, g3, X):  # noqa: N803
+    """KAPPA sqrt(g X g^T) for one pair (27 in distance units)."""
+    g = (g0, g1, g2, g3)
+    quad = 0.0
+    for a in range(4):
+        row = 0.0
+        for b in range(4):
+            row += X[a, b] * g[b]
+        quad += g[a] * row
+    return KAPPA * np.sqrt(max(quad, 0.0))
+
+
+def sea_margin_distance(grad_h: np.ndarray, X_pred: np.ndarray) -> np.ndarray:  # noqa: N803
+    """KAPPA sqrt(g X(k+1|k) g^T) per pair (27 in distance units), m.
+
+    Args:
+        grad_h: (N, 4) dphi/dx_H (= -dd_c/dx_H; the sign does not matter).
+        X_pred: (N, 4, 4) a-priori MSEE X_j(k+1|k).
+    """
+    return np.array([_extent(*g, X) for g, X in zip(grad_h, X_pred, strict=True)])
 
 
 class ApproachRows(NamedTuple):
@@ -108,6 +149,52 @@ class ApproachRows(NamedTuple):
     S_now: np.ndarray  # (N,) m/s
 
 
+@numba.njit(cache=True)
+def _rows(  # noqa: C901
+    p_ref, v_ref, J_p, J_v, f, g, x_h, x_h_dot, margin, X_pred, sea,  # noqa: N803
+    d_min, lookahead, horizon, tau_min, eta,
+    phi, m_out, L, S, S_res, grad_r, grad_h, d_c, n, tau, phi_now, L_now, S_now,  # noqa: N803
+):  # fmt: skip
+    """Every row of `approach_rows`; the robot arrays have N rows or 1 (shared by all)."""
+    nx, nu = g.shape[1], g.shape[2]
+    for i in range(x_h.shape[0]):
+        k = i if p_ref.shape[0] > 1 else 0
+        r0, r1 = p_ref[k, 0] - x_h[i, 0], p_ref[k, 1] - x_h[i, 1]
+        w0, w1 = v_ref[k, 0] - x_h[i, 2], v_ref[k, 1] - x_h[i, 3]
+        d_c[i], n0, n1, t = _closest(r0, r1, w0, w1, horizon, tau_min)
+        n[i, 0], n[i, 1], tau[i] = n0, n1, t
+        grad_h[i, 0], grad_h[i, 1], grad_h[i, 2], grad_h[i, 3] = n0, n1, t * n0, t * n1
+        m, m_now = margin[i], margin[i]
+        d_now = np.sqrt(r0 * r0 + r1 * r1)
+        e0, e1 = r0 / max(d_now, 1e-12), r1 / max(d_now, 1e-12)
+        if sea:  # (27) in metres: the 3-sigma extent of Gamma_j along the gradient
+            tm = min(max(-(r0 * w0 + r1 * w1) / (w0 * w0 + w1 * w1 + W_SOFT**2), tau_min), horizon)
+            m += _extent(n0, n1, tm * n0, tm * n1, X_pred[i])
+            m_now += _extent(e0, e1, 0.0, 0.0, X_pred[i])
+        m_out[i] = m
+        phi[i] = d_min + lookahead + m - d_c[i]
+        phi_now[i] = d_min + lookahead + m_now - d_now
+        s = -eta - (grad_h[i, 0] * x_h_dot[i, 0] + grad_h[i, 1] * x_h_dot[i, 1])
+        s -= grad_h[i, 2] * x_h_dot[i, 2] + grad_h[i, 3] * x_h_dot[i, 3]
+        s_now = -eta - (e0 * x_h_dot[i, 0] + e1 * x_h_dot[i, 1])
+        for a in range(nu):
+            L[i, a] = 0.0
+            L_now[i, a] = 0.0
+        for j in range(nx):  # dphi/dx_R = -n J_p - tau n J_v (envelope theorem)
+            gj = -(n0 * J_p[k, 0, j] + n1 * J_p[k, 1, j]) - t * (
+                n0 * J_v[k, 0, j] + n1 * J_v[k, 1, j]
+            )
+            gn = -(e0 * J_p[k, 0, j] + e1 * J_p[k, 1, j])
+            grad_r[i, j] = gj
+            s -= gj * f[k, j]
+            s_now -= gn * f[k, j]
+            for a in range(nu):
+                L[i, a] += gj * g[k, j, a]
+                L_now[i, a] += gn * g[k, j, a]
+        S[i], S_now[i] = s, s_now
+        S_res[i] = s - max(phi[i], 0.0) / t
+
+
 def approach_rows(
     p_ref: np.ndarray,
     v_ref: np.ndarray,
@@ -125,7 +212,7 @@ def approach_rows(
     eta: float,
     X_pred: np.ndarray | None = None,  # noqa: N803
 ) -> ApproachRows:
-    """phi, L and S of the closest-approach index for N pairs.
+    """phi, L and S of the closest-approach index for N pairs (compiled: `_rows`).
 
     Args:
         p_ref: (N, 2) the robot's reference point, m (world frame).
@@ -133,6 +220,7 @@ def approach_rows(
         J_p: (N, 2, n) d p_ref / d x_R.
         J_v: (N, 2, n) d v_ref / d x_R.
         f: (N, n) drift of x_R; g: (N, n, m) input matrix (2).
+            Each robot array may have 1 row instead of N: one robot for all pairs.
         x_h: (N, 4) human states [H_x, H_y, H_x_dot, H_y_dot] (x_hat(k|k)).
         x_h_dot: (N, 4) their rates (the paper's x_hat_dot: position rate and acceleration).
         margin: (N,) or scalar margin m, metres: SSA's constant, or SEA's
@@ -150,51 +238,19 @@ def approach_rows(
         judging the gap tau_0 ahead, phi alone lets a robot turn toward a human
         it is passing closely.
     """
-    r = p_ref - x_h[:, :2]
-    w = v_ref - x_h[:, 2:]
-    a = closest_approach(r, w, horizon, tau_min)
-    grad_h = np.hstack([a.grad_r, a.grad_w])  # dphi/dx_H: r and w fall as p_H, v_H grow
-    margin_o = margin
-    margin = np.broadcast_to(np.asarray(margin, dtype=float), a.d_c.shape)
-    if X_pred is not None:
-        ww = np.einsum("ij,ij->i", w, w) + W_SOFT**2
-        tau_m = np.clip(-np.einsum("ij,ij->i", r, w) / ww, tau_min, horizon)
-        margin = margin + sea_margin_distance(np.hstack([a.n, tau_m[:, None] * a.n]), X_pred)
-    phi = d_min + lookahead + margin - a.d_c
-    grad_r = -np.einsum("ki,kij->kj", a.grad_r, J_p) - np.einsum("ki,kij->kj", a.grad_w, J_v)
-    L = np.einsum("kj,kjm->km", grad_r, g)
-    S = -eta - np.einsum("kj,kj->k", grad_r, f) - np.einsum("kj,kj->k", grad_h, x_h_dot)
-    S_resolve = S - np.maximum(phi, 0.0) / a.tau
-    d_now = np.sqrt(np.einsum("ij,ij->i", r, r))
-    n_now = r / np.maximum(d_now, 1e-12)[:, None]
-    m_now = np.broadcast_to(np.asarray(margin_o, dtype=float), d_now.shape)
-    if X_pred is not None:
-        m_now = m_now + sea_margin_distance(np.hstack([n_now, 0.0 * n_now]), X_pred)
-    grad_r_now = -np.einsum("ki,kij->kj", n_now, J_p)
-    S_now = (
-        -eta - np.einsum("kj,kj->k", grad_r_now, f) - np.einsum("kj,kj->k", n_now, x_h_dot[:, :2])
-    )
-    return ApproachRows(
-        phi,
-        margin,
-        L,
-        S,
-        S_resolve,
-        grad_r,
-        grad_h,
-        a,
-        d_min + lookahead + m_now - d_now,
-        np.einsum("kj,kjm->km", grad_r_now, g),
-        S_now,
-    )
-
-
-def sea_margin_distance(grad_h: np.ndarray, X_pred: np.ndarray, kappa: float = 3.0) -> np.ndarray:  # noqa: N803
-    """kappa sqrt(g X(k+1|k) g^T) per pair (27 in distance units), m.
-
-    Args:
-        grad_h: (N, 4) dphi/dx_H (= -dd_c/dx_H; the sign does not matter).
-        X_pred: (N, 4, 4) a-priori MSEE X_j(k+1|k).
-    """
-    quad = np.einsum("ki,kij,kj->k", grad_h, X_pred, grad_h)
-    return kappa * np.sqrt(np.maximum(quad, 0.0))
+    robot = [np.ascontiguousarray(a, dtype=float) for a in (p_ref, v_ref, J_p, J_v, f, g)]
+    x_h, x_h_dot = (np.ascontiguousarray(a, dtype=float) for a in (x_h, x_h_dot))
+    N, (nx, nu) = x_h.shape[0], robot[5].shape[1:]  # noqa: N806
+    margin = np.ascontiguousarray(np.broadcast_to(np.asarray(margin, dtype=float), (N,)))
+    sea = X_pred is not None
+    X = np.ascontiguousarray(X_pred, dtype=float) if sea else _NO_MSEE  # noqa: N806
+    phi, m_out, S, S_res, d_c, tau, phi_now, S_now = (np.empty(N) for _ in range(8))  # noqa: N806
+    L, L_now, grad_r = np.empty((N, nu)), np.empty((N, nu)), np.empty((N, nx))  # noqa: N806
+    grad_h, n = np.empty((N, 4)), np.empty((N, 2))
+    _rows(
+        *robot, x_h, x_h_dot, margin, X, sea,
+        float(d_min), float(lookahead), float(horizon), float(tau_min), float(eta),
+        phi, m_out, L, S, S_res, grad_r, grad_h, d_c, n, tau, phi_now, L_now, S_now,
+    )  # fmt: skip
+    approach = Approach(d_c, n, tau, n, grad_h[:, 2:])
+    return ApproachRows(phi, m_out, L, S, S_res, grad_r, grad_h, approach, phi_now, L_now, S_now)

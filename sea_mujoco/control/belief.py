@@ -214,6 +214,7 @@ class BankStep(NamedTuple):
     covariance: np.ndarray  # X_j(k+1|k), (K, n, n)
     error: np.ndarray  # a-priori errors y_j(k) - x_hat_j(k|k-1), (K, n), NaN where none
     accepted: np.ndarray  # (K,) bool: the measurement of j was used
+    age: np.ndarray  # (K,) int: measurements learnt from since j's prior (a copy)
 
 
 class BeliefBank:
@@ -237,6 +238,8 @@ class BeliefBank:
             (K, n, n), error (K, n), accepted (K,)), in new arrays.
         `reset(j)`: agent j restarts from the prior (C0, gain0, theta_mse0),
             as a new `HumanBelief` would.
+        An agent unseen for more than `forget_after` updates in a row is reset
+        (forgotten) before each further update, until it is seen again.
         `C`: the K estimates [A_hat, B_hat], (K, n, n+m) (read-only use).
 
     Raises:
@@ -254,9 +257,13 @@ class BeliefBank:
         dtheta: float,
         gain_max_trace: float = np.inf,
         dtheta_tracking: float = 0.0,
+        forget_after: int | None = None,
     ) -> None:
         if int(n_agents) != n_agents or n_agents < 1:
             raise ConfigError(f"n_agents must be an integer >= 1, got {n_agents!r}")
+        if forget_after is not None and (int(forget_after) != forget_after or forget_after < 0):
+            raise ConfigError(f"forget_after must be an integer >= 0 or None, got {forget_after!r}")
+        self._forget = -1 if forget_after is None else int(forget_after)
         # one HumanBelief validates the parameters and gives the prior state
         proto = HumanBelief(
             C0, W, forgetting, gain0, theta_mse0, dtheta, gain_max_trace, dtheta_tracking
@@ -277,6 +284,9 @@ class BeliefBank:
         self._flags = np.zeros((K, 2), dtype=np.bool_)  # phi(k-1) measured, prediction exists
         self._mean = np.empty((K, n))
         self._cov = np.empty((K, n, n))
+        self._unseen = np.zeros(K, dtype=np.int64)  # updates in a row without a measurement
+        self._age = np.zeros(K, dtype=np.int64)
+        self._prior = (proto.C.copy(), proto.F.copy(), proto.theta_mse().copy())
         for j in range(K):
             self.reset(j)
 
@@ -292,6 +302,7 @@ class BeliefBank:
         self._flags[j] = False
         self._mean[j] = np.nan
         self._cov[j] = np.nan
+        self._age[j] = 0
 
     def update(self, y: np.ndarray, u: np.ndarray) -> BankStep:
         """Take the K measurements y(k) and inputs u(k); learn and predict k+1 for each agent."""
@@ -308,13 +319,22 @@ class BeliefBank:
         _bank_update(
             self.C, self._F, self._X, self._E, self._dth, self._rate, self._phi, self._flags,
             self._mean, self._cov, self._W, self._params, y, u, post, err, acc,
+            self._unseen, self._age, self._forget, *self._prior,
         )  # fmt: skip
-        return BankStep(post, self._mean.copy(), self._cov.copy(), err, acc)
+        return BankStep(post, self._mean.copy(), self._cov.copy(), err, acc, self._age.copy())
 
 
 @numba.njit(cache=True)
-def _bank_update(C, F, X, E, dth, rate, phi, flags, mean, cov, W, params, y, u, post, err, acc):  # noqa: N803, C901
-    """One `HumanBelief.update` per agent j, on stacked state; see `HumanBelief` for the math."""
+def _bank_update(  # noqa: C901
+    C, F, X, E, dth, rate, phi, flags, mean, cov, W, params, y, u, post, err, acc,  # noqa: N803
+    unseen, age, forget, C0, F0, X0,  # noqa: N803
+):  # fmt: skip
+    """One `HumanBelief.update` per agent j, on stacked state; see `HumanBelief` for the math.
+
+    Before it, an agent unseen for more than `forget` updates (>= 0) restarts
+    from the prior (C0, F0, X0), as `BeliefBank.reset` does; `age` counts the
+    measurements each agent learnt from since its prior.
+    """
     K, n, p = C.shape
     k = n * p
     lam, gmax, dfloor, beta = params[0], params[1], params[2], params[3]
@@ -329,6 +349,14 @@ def _bank_update(C, F, X, E, dth, rate, phi, flags, mean, cov, W, params, y, u, 
         accepted = True
         for i in range(n):
             accepted = accepted and np.isfinite(y[j, i])
+        unseen[j] = 0 if accepted else unseen[j] + 1
+        if 0 <= forget < unseen[j]:  # unseen too long: forget j
+            C[j], F[j], X[j] = C0, F0, X0
+            E[j], dth[j], rate[j] = 0.0, dfloor, 0.0
+            flags[j] = False
+            mean[j], cov[j] = np.nan, np.nan
+            age[j] = 0
+        age[j] += accepted
         acc[j] = accepted
         err[j, :] = np.nan
         measured, has_pred = flags[j, 0], flags[j, 1]

@@ -6,14 +6,15 @@ control-affine f, g) and the humans only through measurements.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
-from typing import NamedTuple, Protocol
+from typing import NamedTuple, NoReturn, Protocol
 
 import numpy as np
 
 from sea_mujoco.config import ALGORITHMS, Config
 from sea_mujoco.control.belief import BeliefBank
-from sea_mujoco.control.qp import SOLVED, QPResult, SafeSetQP, is_feasible_2d
+from sea_mujoco.control.qp import SOLVED, QPResult, SafeSetQP, first_feasible_2d
 from sea_mujoco.control.safety import INACTIVE_S, SafeSet, safe_set
 from sea_mujoco.errors import ConfigError, MeasurementError
 
@@ -89,6 +90,9 @@ class SafetyController:
         # The approach index adds the present-distance rows and the speed limit.
         n_rows = 2 * self.n_humans + 2 if cfg.index == "approach" else self.n_humans
         self.qp = SafeSetQP(cfg.Q, cfg.u_min, cfg.u_max, n_rows)
+        self._L = np.zeros((n_rows, 2))  # the approach index's rows; the speed rows fixed
+        self._L[-2:, 0] = (1.0, -1.0) if cfg.index == "approach" else 0.0
+        self._tiers = np.full((4, n_rows), INACTIVE_S)
         self.reset()
 
     def reset(self) -> None:
@@ -104,10 +108,8 @@ class SafetyController:
             cfg.dtheta,
             cfg.gain_max_trace,
             cfg.dtheta_tracking,
+            forget_after=int(round(cfg.forget_after / cfg.ts)),  # unseen this long: forgotten
         )
-        self._unseen = np.zeros(self.n_humans, dtype=int)
-        self._forget_steps = int(round(cfg.forget_after / cfg.ts))
-        self._age = np.zeros(self.n_humans, dtype=int)  # updates learnt since the prior
         self._u_cl = np.zeros((self.n_humans, 6))  # u_H^cl = [x_R, G_H] (10) per human
         self._u_cl[:, 4:] = self.human_goals
 
@@ -121,19 +123,19 @@ class SafetyController:
         which the QP gets whatever happens, feasible or not). Rows left out are
         0 u <= INACTIVE_S.
         """
-        ts, cfg = self.cfg.ts, self.cfg
-        speed = np.array([(cfg.v_max - v) / ts, (cfg.v_max + v) / ts])
-        off = np.full(self.n_humans, INACTIVE_S)
-        L = np.vstack([rows.L, rows.L_now, [[1.0, 0.0], [-1.0, 0.0]]])
-        certified = np.concatenate([rows.S, off, speed])
-        if rows.active.any() or rows.active_now.any():
-            window = [rows.S_resolve, rows.S] if cfg.approach_resolve else [rows.S]
-            present = [rows.S_now, off] if rows.active_now.any() else [off]
-            for sw, sp in [(sw, sp) for sp in present for sw in window][:-1]:
-                S = np.concatenate([sw, sp, speed])
-                if is_feasible_2d(L, S, cfg.u_min, cfg.u_max):
-                    return L, S
-        return L, certified
+        K, cfg = self.n_humans, self.cfg  # noqa: N806
+        L = self._L  # noqa: N806
+        L[:K], L[K : 2 * K] = rows.L, rows.L_now
+        tiers = self._tiers  # (4, 2K + 2): the candidates, the certified one last
+        tiers[:, 2 * K] = (cfg.v_max - v) / cfg.ts
+        tiers[:, 2 * K + 1] = (cfg.v_max + v) / cfg.ts
+        tiers[[0, 2], :K] = rows.S_resolve if cfg.approach_resolve else rows.S
+        tiers[[1, 3], :K] = rows.S
+        tiers[:2, K : 2 * K] = rows.S_now
+        if not (rows.active.any() or rows.active_now.any()):
+            return L, tiers[3]
+        first = first_feasible_2d(L, tiers[:3], cfg.u_min, cfg.u_max)
+        return L, tiers[first].copy()
 
     def step(
         self, x_r: np.ndarray, robot: ControlAffine, y_h: np.ndarray, u_ref: np.ndarray
@@ -153,53 +155,54 @@ class SafetyController:
         x_r = np.asarray(x_r, dtype=float)
         u_ref = np.asarray(u_ref, dtype=float)
         y_h = np.asarray(y_h, dtype=float)
-        if x_r.shape != (4,) or not np.isfinite(x_r.sum()):
-            raise MeasurementError(f"robot state must be 4 finite numbers, got {x_r}")
-        if u_ref.shape != (2,) or not np.isfinite(u_ref.sum()):
-            raise MeasurementError(f"u_ref must be 2 finite numbers, got {u_ref}")
-        if y_h.shape != (self.n_humans, 4):
-            raise MeasurementError(f"y_h must have shape ({self.n_humans}, 4), got {y_h.shape}")
-        seen = np.isfinite(y_h.sum(axis=1))
-        self._unseen = np.where(seen, 0, self._unseen + 1)
-        for j in np.flatnonzero(self._unseen > self._forget_steps):  # unseen too long
-            self.beliefs.reset(j)  # forget the human: its belief restarts from the prior
-            self._age[j] = 0
+        K, cfg = self.n_humans, self.cfg  # noqa: N806
+        if (
+            x_r.shape != (4,)
+            or u_ref.shape != (2,)
+            or y_h.shape != (K, 4)
+            or not math.isfinite(x_r.sum() + u_ref.sum())
+        ):
+            _reject(x_r, u_ref, y_h, K)
         self._u_cl[:, :4] = x_r
         b = self.beliefs.update(y_h, self._u_cl)
-        x_post, x_pred, X_pred, error, accepted = (
-            b.posterior,
-            b.prediction,
-            b.covariance,
-            b.error,
-            b.accepted,
-        )
-        u_box = np.clip(u_ref, self.cfg.u_min, self.cfg.u_max)
+        u_box = np.minimum(np.maximum(u_ref, cfg.u_min), cfg.u_max)
         if self.algorithm == "none":
             return ControlStep(
-                u_box, u_ref, UNFILTERED, 0.0, 0.0, None, x_post, x_pred, X_pred, error, accepted
+                u_box, u_ref, UNFILTERED, 0.0, 0.0, None, *b[:2], b.covariance, b.error, b.accepted
             )
-        self._age += accepted
-        learnt = self._age * self.cfg.ts > self.cfg.accel_after
-        rows = safe_set(x_r, robot, x_post, x_pred, X_pred, self.cfg, self.algorithm, learnt)
-        if self.cfg.index == "approach":
-            L, S = self._approach_rows(rows, float(x_r[2]))
+        learnt = b.age * cfg.ts > cfg.accel_after
+        rows = safe_set(
+            x_r, robot, b.posterior, b.prediction, b.covariance, cfg, self.algorithm, learnt
+        )
+        if cfg.index == "approach":
+            L, S = self._approach_rows(rows, float(x_r[2]))  # noqa: N806
         else:
-            L, S = rows.L, rows.S
+            L, S = rows.L, rows.S  # noqa: N806
         result: QPResult = self.qp.solve(u_ref, L, S)
+        du = result.u - u_box
         return ControlStep(
             result.u,
             u_ref,
             result.status,
             result.violation,
-            float(np.linalg.norm(result.u - u_box)),
+            math.sqrt(du @ du),
             rows,
-            x_post,
-            x_pred,
-            X_pred,
-            error,
-            accepted,
+            b.posterior,
+            b.prediction,
+            b.covariance,
+            b.error,
+            b.accepted,
             result.fallback,
         )
+
+
+def _reject(x_r: np.ndarray, u_ref: np.ndarray, y_h: np.ndarray, n_humans: int) -> NoReturn:
+    """Raise the MeasurementError that names what is wrong with the step's inputs."""
+    if x_r.shape != (4,) or not np.isfinite(x_r.sum()):
+        raise MeasurementError(f"robot state must be 4 finite numbers, got {x_r}")
+    if u_ref.shape != (2,) or not np.isfinite(u_ref.sum()):
+        raise MeasurementError(f"u_ref must be 2 finite numbers, got {u_ref}")
+    raise MeasurementError(f"y_h must have shape ({n_humans}, 4), got {y_h.shape}")
 
 
 __all__ = ["SOLVED", "UNFILTERED", "ControlStep", "SafetyController", "human_prior"]

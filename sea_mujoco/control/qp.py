@@ -109,22 +109,34 @@ def is_feasible_2d(
     normalised to unit length in the box scaled to [-1, 1]^2, is computed by
     vertex enumeration; the set counts as non-empty when tau* <= tol.
     """
-    L, S = np.asarray(L, dtype=float), np.asarray(S, dtype=float)  # noqa: N806
+    return first_feasible_2d(L, np.asarray(S, dtype=float)[None], lb, ub, tol) == 0
+
+
+def first_feasible_2d(
+    L: np.ndarray,  # noqa: N803
+    candidates: np.ndarray,
+    lb: np.ndarray,
+    ub: np.ndarray,
+    tol: float = 1e-9,
+) -> int:
+    """The first i for which {u : L u <= candidates[i], lb <= u <= ub} is non-empty (2-D).
+
+    Args:
+        L: (k, 2) rows; candidates: (C, k) right-hand sides, tried in order.
+    Returns:
+        An index in [0, C): the first feasible candidate (see `is_feasible_2d`),
+        or C when none is.
+    """
+    L = np.ascontiguousarray(L, dtype=float)  # noqa: N806
+    candidates = np.ascontiguousarray(candidates, dtype=float)
     lb, ub = np.asarray(lb, dtype=float), np.asarray(ub, dtype=float)
     _check_box(lb, ub)
-    k = L.shape[0]
-    c, h = 0.5 * (lb + ub), 0.5 * (ub - lb)
-    a, b, nrm, live = np.empty((k, 2)), np.empty(k), np.empty(k), np.empty(k, dtype=np.bool_)
-    const = _k.prepare(L, S, c, h, a, b, nrm, live)
-    if const > 0.0:
-        return False
-    tau = _k.minmax_lp(a, b, np.ones(k), live, -np.inf, np.empty(2))
-    return bool(tau <= tol)
+    return int(_k.first_feasible(L, candidates, 0.5 * (lb + ub), 0.5 * (ub - lb), tol))
 
 
-def _configure(qp: _px.dense.QP) -> None:
+def _configure(qp: _px.dense.QP, max_iter: int = MAX_ITER) -> None:
     s = qp.settings
-    s.max_iter = MAX_ITER
+    s.max_iter = max_iter
     s.max_iter_in = 1
     s.eps_abs = 1e-6  # enough to read the active set; the certificate does the rest
     s.eps_rel = 0.0
@@ -142,6 +154,8 @@ class SafeSetQP:
         Q: the positive-definite weight of (16), shape (n, n).
         u_min, u_max: saturation bounds of u, shape (n,), finite.
         n_rows: number of rows L u <= S per solve (safety rows, speed limits, ...).
+        max_iter: proxsuite's outer-iteration budget (tests starve it to exercise
+            the fallback).
 
     Attributes:
         solves: number of `solve` calls.
@@ -155,6 +169,7 @@ class SafeSetQP:
         u_min: np.ndarray,
         u_max: np.ndarray,
         n_rows: int,
+        max_iter: int = MAX_ITER,
     ) -> None:
         if int(n_rows) != n_rows or n_rows < 1:
             raise ConfigError(f"n_rows must be an integer >= 1, got {n_rows!r}")
@@ -186,9 +201,12 @@ class SafeSetQP:
         self._z_lp = np.empty(n)  # the vertex of the last min-max LP
         self._zero = np.zeros(k)
         self._g = np.empty(n)
-        self._qp = _px.dense.QP(n, 0, k, True)
-        _configure(self._qp)
-        self._initialised = False
+        self._max_iter = int(max_iter)
+        # One proxsuite workspace per number of live rows (made on first use): the
+        # rows the whole box satisfies are left out, which halves proxsuite's time
+        # on the usual step with one or two binding rows (BENCHMARKS.md).
+        self._workspaces: dict[int, _px.dense.QP] = {}
+        self.last_workspace: _px.dense.QP | None = None
 
     def solve(
         self,
@@ -229,7 +247,7 @@ class SafeSetQP:
         self.solves += 1
         if tau > FEASIBILITY_TOL:
             return self._least_violation(g, L, S, const, 1)
-        x, zdual, px_iters = self._proxsuite(g, a, b)
+        x, zdual, px_iters = self._proxsuite(g, a, b, live)
         iters = 1 + px_iters + 1  # feasibility LP, proxsuite, polish
         ok = _k.polish(
             self._H, g, a, b, live, x, zdual[:k], zdual[k:], PRIMAL_TOL, self._dual_tol, z
@@ -257,19 +275,32 @@ class SafeSetQP:
             worst = float(max(0.0, -slack.min()))
         return QPResult(u, status, 0.0 if status == SOLVED else worst, slack, iters, fallback)
 
-    def _proxsuite(self, g, a, b) -> tuple[np.ndarray, np.ndarray, int]:  # noqa: N803
-        """One budgeted proxsuite solve of the scaled problem; returns (x, duals, iterations)."""
-        if self._initialised:
-            self._qp.update(None, g, None, None, a, None, b, None, None)
-        else:
+    def _proxsuite(self, g, a, b, live) -> tuple[np.ndarray, np.ndarray, int]:  # noqa: N803
+        """One budgeted proxsuite solve of the scaled problem on its live rows.
+
+        Returns (x, duals, iterations): duals of the n_rows rows (0 for rows
+        left out), then of the box.
+        """
+        nl = int(live.sum())
+        qp = self._workspaces.get(nl)
+        a_l, b_l = a[live], b[live]
+        if qp is None:
             n = self.n
-            self._qp.init(
-                self._H, g, None, None, a, np.full(self.n_rows, -_INF), b, -np.ones(n), np.ones(n)
-            )
-            self._initialised = True
-        self._qp.solve()
-        res = self._qp.results
-        return res.x, res.z, int(res.info.iter)
+            qp = self._workspaces[nl] = _px.dense.QP(n, 0, nl, True)
+            _configure(qp, self._max_iter)
+            rows = (a_l, np.full(nl, -_INF), b_l) if nl else (None, None, None)
+            qp.init(self._H, g, None, None, *rows, -np.ones(n), np.ones(n))
+        elif nl:
+            qp.update(None, g, None, None, a_l, None, b_l, None, None)
+        else:
+            qp.update(g=g)
+        qp.solve()
+        self.last_workspace = qp
+        res = qp.results
+        duals = np.zeros(self.n_rows + self.n)
+        duals[: self.n_rows][live] = res.z[:nl]
+        duals[self.n_rows :] = res.z[nl:]
+        return res.x, duals, int(res.info.iter)
 
     def _least_violation(self, g, L, S, const, iters) -> QPResult:  # noqa: N803
         """t* = min_u max_j (L_j u - S_j) over the box; u_ref projected onto {L u <= S + t*}."""
@@ -302,7 +333,7 @@ class SafeSetQP:
         tau, _ = _minmax_lp_nd(a[live], b[live], np.ones(int(live.sum())), -np.inf)
         if tau > FEASIBILITY_TOL:
             return self._least_violation_nd(g, L, S, a, b, nrm, live, const, 1)
-        x, zdual, px_iters = self._proxsuite(g, a, b)
+        x, zdual, px_iters = self._proxsuite(g, a, b, live)
         iters = 1 + px_iters + 1
         z = _polish_nd(self._H, g, a[live], b[live], x, zdual[:k][live], zdual[k:], self._dual_tol)
         if z is not None:
@@ -385,5 +416,6 @@ __all__ = [
     "SOLVED",
     "QPResult",
     "SafeSetQP",
+    "first_feasible_2d",
     "is_feasible_2d",
 ]

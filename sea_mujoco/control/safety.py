@@ -22,10 +22,11 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+import numba
 import numpy as np
 
 from sea_mujoco.config import Config
-from sea_mujoco.control.approach import approach_rows
+from sea_mujoco.control.approach import _rows
 
 #: Right-hand side of a row that is not active (phi < 0): the row is 0 u <= 1.
 INACTIVE_S = 1.0
@@ -186,54 +187,99 @@ def safe_set(
     f_r, g_r = robot.f(x_r), robot.g(x_r)
     if cfg.index == "paper":
         return paper_safe_set(x_r, f_r, g_r, x_post, x_pred, X_pred, cfg, algorithm)
-    known, x_post, x_pred, X_pred = _stand_in_unknown(x_r, x_post, x_pred, X_pred)
-    K = x_post.shape[0]
-    robot_side = (*robot.reference(x_r[None], cfg.lookahead), f_r[None], g_r[None])
-    args = (  # one robot for all K rows: broadcast views, no copies
-        *(np.broadcast_to(a, (K, *a.shape[1:])) for a in robot_side),
-        x_post,
-        _rates(x_post, x_pred, cfg, learnt),
-    )
+    K = x_post.shape[0]  # noqa: N806
+    robot_side = [  # one robot for all K rows: each array with a leading axis of 1
+        np.ascontiguousarray(a, dtype=float)
+        for a in (*robot.reference(x_r[None], cfg.lookahead), f_r[None], g_r[None])
+    ]
     sea = algorithm == "sea"
-    rows = approach_rows(
-        *args,
-        cfg.sea_margin_o if sea else cfg.ssa_margin,
-        cfg.d_min,
-        cfg.lookahead,
-        cfg.horizon,
-        cfg.tau_min,
-        cfg.approach_eta,
-        X_pred if sea else None,  # (27) in metres, on the gradient of the index
-    )
-    d_star = cfg.d_min + cfg.lookahead + rows.margin
-    out = _finish(rows.L, rows.S, rows.phi, rows.margin, d_star, known)
-    now = (rows.phi_now >= 0.0) & known
-    return out._replace(
-        S_resolve=np.where(out.active, rows.S_resolve, INACTIVE_S),
-        L_now=np.where(now[:, None], rows.L_now, 0.0),
-        S_now=np.where(now, rows.S_now, INACTIVE_S),
-        active_now=now,
-    )
+    learnt = np.ones(K, dtype=np.bool_) if learnt is None else np.asarray(learnt, dtype=np.bool_)
+    nu = robot_side[5].shape[2]
+    out = [np.empty(K) for _ in range(7)] + [np.empty((K, nu)), np.empty((K, nu))]
+    known, active, active_now = (np.empty(K, dtype=np.bool_) for _ in range(3))
+    _approach_set(
+        *robot_side,
+        np.ascontiguousarray(x_post, dtype=float),
+        np.ascontiguousarray(x_pred, dtype=float),
+        np.ascontiguousarray(X_pred, dtype=float),
+        learnt,
+        sea,
+        np.array([
+            cfg.ts, cfg.human_accel_max, cfg.sea_margin_o if sea else cfg.ssa_margin,
+            cfg.d_min, cfg.lookahead, cfg.horizon, cfg.tau_min, cfg.approach_eta, INACTIVE_S,
+        ]),
+        *out, known, active, active_now,
+    )  # fmt: skip
+    phi, margin, d_star, S, S_resolve, S_now, _, L, L_now = out  # noqa: N806
+    return SafeSet(L, S, phi, margin, d_star, active, S_resolve, L_now, S_now, active_now)
 
 
-def _rates(
-    x_post: np.ndarray, x_pred: np.ndarray, cfg: Config, learnt: np.ndarray | None = None
-) -> np.ndarray:
-    """x_hat_dot of (9), (28), its acceleration part saturated at cfg.human_accel_max.
+@numba.njit(cache=True)
+def _approach_set(  # noqa: C901
+    p_ref, v_ref, J_p, J_v, f, g, x_post, x_pred, X_pred, learnt, sea, prm,  # noqa: N803
+    phi, margin, d_star, S, S_res, S_now, phi_now, L, L_now,  # noqa: N803
+    known, active, active_now,
+):  # fmt: skip
+    """The approach index's `SafeSet` in one pass (compiled): unknown humans, rates, rows, masks.
 
-    The belief's predicted velocity change is junk until the RLS has learnt (a
-    few m/s^2 in the first steps), and the approach index weighs it by tau* (up
-    to T seconds); beyond the certified envelope it only makes rows infeasible.
+    prm = [T_s, human_accel_max, margin, d_min, l, T, tau_0, eta, INACTIVE_S].
+    An unknown human (a NaN row) is replaced by a far-away stand-in and masked.
+    The rates are x_hat_dot of (9), (28), their acceleration part zeroed where
+    the belief has not learnt yet and saturated at human_accel_max: the belief's
+    predicted velocity change is junk until the RLS has learnt (a few m/s^2 in
+    the first steps), and the index weighs it by tau* (up to T seconds); beyond
+    the certified envelope it only makes rows infeasible.
     """
-    rate = (x_pred - x_post) / cfg.ts
-    if learnt is not None:
-        rate[~learnt, 2:] = 0.0
-    acc = rate[:, 2:]
-    norm = np.sqrt((acc * acc).sum(axis=1))
-    over = norm > cfg.human_accel_max
-    if over.any():
-        rate[over, 2:] *= (cfg.human_accel_max / norm[over])[:, None]  # 0: ignored
-    return rate
+    K = x_post.shape[0]  # noqa: N806
+    ts, a_max, m0, d_min, look, T, tau0, eta, off = (  # noqa: N806
+        prm[0],
+        prm[1],
+        prm[2],
+        prm[3],
+        prm[4],
+        prm[5],
+        prm[6],
+        prm[7],
+        prm[8],
+    )
+    x_h, rate, X = np.empty((K, 4)), np.empty((K, 4)), np.zeros((K, 4, 4))  # noqa: N806
+    for j in range(K):
+        known[j] = True
+        for i in range(4):
+            known[j] &= np.isfinite(x_post[j, i]) and np.isfinite(x_pred[j, i])
+        if not known[j]:  # a far-away stand-in, masked below
+            x_h[j, 0], x_h[j, 1], x_h[j, 2], x_h[j, 3] = p_ref[0, 0] + 1e6, p_ref[0, 1], 0.0, 0.0
+            rate[j] = 0.0
+            continue
+        x_h[j] = x_post[j]
+        X[j] = X_pred[j]
+        for i in range(4):  # x_hat_dot of (9), (28)
+            rate[j, i] = (x_pred[j, i] - x_post[j, i]) / ts
+        if not learnt[j]:
+            rate[j, 2], rate[j, 3] = 0.0, 0.0
+        acc = np.sqrt(rate[j, 2] ** 2 + rate[j, 3] ** 2)
+        if acc > a_max:
+            rate[j, 2] *= a_max / acc
+            rate[j, 3] *= a_max / acc
+    margins = np.full(K, m0)
+    grad_r, grad_h = np.empty((K, J_p.shape[2])), np.empty((K, 4))
+    d_c, n, tau = np.empty(K), np.empty((K, 2)), np.empty(K)
+    _rows(
+        p_ref, v_ref, J_p, J_v, f, g, x_h, rate, margins, X, sea, d_min, look, T, tau0, eta,
+        phi, margin, L, S, S_res, grad_r, grad_h, d_c, n, tau, phi_now, L_now, S_now,
+    )  # fmt: skip
+    for j in range(K):
+        d_star[j] = d_min + look + margin[j]
+        active[j] = known[j] and phi[j] >= 0.0
+        active_now[j] = known[j] and phi_now[j] >= 0.0
+        if not active[j]:
+            L[j] = 0.0
+            S[j], S_res[j] = off, off
+        if not active_now[j]:
+            L_now[j] = 0.0
+            S_now[j] = off
+        if not known[j]:
+            phi[j], margin[j], d_star[j] = -np.inf, np.nan, np.nan
 
 
 def _stand_in_unknown(x_r, x_post, x_pred, X_pred):  # noqa: N803

@@ -6,6 +6,8 @@ World frame, SI units.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 #: B of (42): u = [v_dot, theta_dot] enters the speed and the heading.
@@ -60,6 +62,12 @@ def unicycle_reference(
         J_v = dv_ref/dx (N, 2, 4).
     """
     x = np.atleast_2d(x)
+    if x.shape[0] == 1:  # one state: the controller's step, in floats
+        c, s, v = math.cos(x[0, 3]), math.sin(x[0, 3]), float(x[0, 2])
+        p_ref = np.array([[x[0, 0] + lookahead * c, x[0, 1] + lookahead * s]])
+        J_p = np.array([[[1.0, 0.0, 0.0, -lookahead * s], [0.0, 1.0, 0.0, lookahead * c]]])
+        J_v = np.array([[[0.0, 0.0, c, -v * s], [0.0, 0.0, s, v * c]]])
+        return p_ref, np.array([[v * c, v * s]]), J_p, J_v
     c, s, v = np.cos(x[:, 3]), np.sin(x[:, 3]), x[:, 2]
     N = x.shape[0]
     p_ref = x[:, :2] + lookahead * np.column_stack([c, s])
