@@ -176,14 +176,16 @@ def bench_belief(cfg: Config, n: int = 2000, seed: int = 0) -> dict[str, float]:
 
 def bench_controller(
     cfg: Config, n_humans: int, episodes: int = 3, seed: int = 0
-) -> tuple[float, float]:
-    """(median, p99) us of one SEA controller step (belief + prediction + margins + QP).
+) -> dict[str, float]:
+    """One SEA controller step (belief + prediction + margins + tiers + QP), in us.
 
     Timed inside the closed loop of the numeric paper scenario, with the paper's
-    human plus n_humans - 1 scripted walkers crossing the area.
+    human plus n_humans - 1 scripted walkers crossing the area. Returns the
+    median and p99 over all steps but each episode's first 20, and the median
+    over the steps where some row was active (the QP had a safety row to meet).
     """
     rng = np.random.default_rng(seed)
-    times = []
+    times, active = [], []
     for e in range(episodes):
         humans = [paper_human()] + [
             WaypointHuman([rng.uniform(-8, 8, 2), rng.uniform(-8, 8, 2)], [rng.uniform(10, 25)])
@@ -192,8 +194,13 @@ def bench_controller(
         goals = [h.points[-1] for h in humans]
         log = run_numeric(cfg, "sea", seed=seed + e, humans=humans, human_goals=goals)
         times.append(log.controller_us[20:])
-    times = np.concatenate(times)
-    return float(np.median(times)), float(np.percentile(times, 99))
+        active.append(log.active[20:].any(axis=1))
+    times, active = np.concatenate(times), np.concatenate(active)
+    return {
+        "median": float(np.median(times)),
+        "p99": float(np.percentile(times, 99)),
+        "active_median": float(np.median(times[active])) if active.any() else float("nan"),
+    }
 
 
 def bench_physics(cfg: Config, episodes: int = 3) -> dict[str, float]:
@@ -286,9 +293,14 @@ def run_benchmarks(
     out.update(bench_belief(cfg, n=n))
     episodes = 1 if quick else 5
     for k, key in ((1, "1_human"), (10, "10_humans")):
-        median, p99 = bench_controller(cfg, k, episodes)
-        out[f"controller_step_us_{key}"] = median
-        out[f"controller_step_p99_us_{key}"] = p99
+        step = bench_controller(cfg, k, episodes)
+        out[f"controller_step_us_{key}"] = step["median"]
+        out[f"controller_step_p99_us_{key}"] = step["p99"]
+        out[f"controller_step_active_us_{key}"] = step["active_median"]
+        # baseline in the same run: the paper's index (K rows, no tiers) on the same loop
+        paper = bench_controller(Config.paper(), k, episodes)
+        out[f"controller_step_paper_index_us_{key}"] = paper["median"]
+        out[f"controller_vs_paper_index_ratio_{key}"] = step["median"] / paper["median"]
     out["controller_10_vs_1_ratio"] = (
         out["controller_step_us_10_humans"] / out["controller_step_us_1_human"]
     )

@@ -14,7 +14,7 @@ import numpy as np
 
 from sea_mujoco.config import ALGORITHMS, Config
 from sea_mujoco.control.belief import BeliefBank
-from sea_mujoco.control.qp import SOLVED, QPResult, SafeSetQP, first_feasible_2d
+from sea_mujoco.control.qp import SOLVED, QPResult, SafeSetQP
 from sea_mujoco.control.safety import INACTIVE_S, SafeSet, safe_set
 from sea_mujoco.errors import ConfigError, MeasurementError
 
@@ -124,18 +124,16 @@ class SafetyController:
         0 u <= INACTIVE_S.
         """
         K, cfg = self.n_humans, self.cfg  # noqa: N806
-        L = self._L  # noqa: N806
+        L, tiers = self._L, self._tiers  # noqa: N806 - tiers: (4, 2K + 2), the certified last
         L[:K], L[K : 2 * K] = rows.L, rows.L_now
-        tiers = self._tiers  # (4, 2K + 2): the candidates, the certified one last
+        tiers[0::2, :K] = rows.S_resolve if cfg.approach_resolve else rows.S
+        tiers[1::2, :K] = rows.S
+        tiers[:2, K : 2 * K] = rows.S_now
         tiers[:, 2 * K] = (cfg.v_max - v) / cfg.ts
         tiers[:, 2 * K + 1] = (cfg.v_max + v) / cfg.ts
-        tiers[[0, 2], :K] = rows.S_resolve if cfg.approach_resolve else rows.S
-        tiers[[1, 3], :K] = rows.S
-        tiers[:2, K : 2 * K] = rows.S_now
         if not (rows.active.any() or rows.active_now.any()):
             return L, tiers[3]
-        first = first_feasible_2d(L, tiers[:3], cfg.u_min, cfg.u_max)
-        return L, tiers[first].copy()
+        return L, tiers[self.qp.first_feasible(L, tiers[:3])]
 
     def step(
         self, x_r: np.ndarray, robot: ControlAffine, y_h: np.ndarray, u_ref: np.ndarray

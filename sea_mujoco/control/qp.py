@@ -109,29 +109,10 @@ def is_feasible_2d(
     normalised to unit length in the box scaled to [-1, 1]^2, is computed by
     vertex enumeration; the set counts as non-empty when tau* <= tol.
     """
-    return first_feasible_2d(L, np.asarray(S, dtype=float)[None], lb, ub, tol) == 0
-
-
-def first_feasible_2d(
-    L: np.ndarray,  # noqa: N803
-    candidates: np.ndarray,
-    lb: np.ndarray,
-    ub: np.ndarray,
-    tol: float = 1e-9,
-) -> int:
-    """The first i for which {u : L u <= candidates[i], lb <= u <= ub} is non-empty (2-D).
-
-    Args:
-        L: (k, 2) rows; candidates: (C, k) right-hand sides, tried in order.
-    Returns:
-        An index in [0, C): the first feasible candidate (see `is_feasible_2d`),
-        or C when none is.
-    """
-    L = np.ascontiguousarray(L, dtype=float)  # noqa: N806
-    candidates = np.ascontiguousarray(candidates, dtype=float)
+    L, S = np.asarray(L, dtype=float), np.asarray(S, dtype=float)  # noqa: N806
     lb, ub = np.asarray(lb, dtype=float), np.asarray(ub, dtype=float)
     _check_box(lb, ub)
-    return int(_k.first_feasible(L, candidates, 0.5 * (lb + ub), 0.5 * (ub - lb), tol))
+    return _k.first_feasible(L, S[None], 0.5 * (lb + ub), 0.5 * (ub - lb), tol) == 0
 
 
 def _configure(qp: _px.dense.QP, max_iter: int = MAX_ITER) -> None:
@@ -141,6 +122,7 @@ def _configure(qp: _px.dense.QP, max_iter: int = MAX_ITER) -> None:
     s.eps_abs = 1e-6  # enough to read the active set; the certificate does the rest
     s.eps_rel = 0.0
     s.check_duality_gap = False  # the certificate decides, not proxsuite's status
+    s.default_mu_in = 1e-3  # fewer iterations on the unit-scaled problem (BENCHMARKS.md)
     s.eps_primal_inf = 1e-15
     s.eps_dual_inf = 1e-15
     s.initial_guess = _px.InitialGuess.NO_INITIAL_GUESS
@@ -226,7 +208,8 @@ class SafeSetQP:
         Raises:
             ValueError: on wrong shapes or non-finite data (naming the argument).
         """
-        u_ref, L, S = (np.asarray(x, dtype=float) for x in (u_ref, L, S))  # noqa: N806
+        u_ref = np.asarray(u_ref, dtype=float)
+        L, S = np.asarray(L, dtype=float), np.asarray(S, dtype=float)  # noqa: N806
         k, n = self.n_rows, self.n
         if u_ref.shape != (n,) or L.shape != (k, n) or S.shape != (k,):
             raise ValueError(
@@ -247,11 +230,11 @@ class SafeSetQP:
         self.solves += 1
         if tau > FEASIBILITY_TOL:
             return self._least_violation(g, L, S, const, 1)
-        x, zdual, px_iters = self._proxsuite(g, a, b, live)
+        a_l, b_l = a[live], b[live]
+        x, y, zb, px_iters = self._proxsuite(g, a_l, b_l)
         iters = 1 + px_iters + 1  # feasibility LP, proxsuite, polish
-        ok = _k.polish(
-            self._H, g, a, b, live, x, zdual[:k], zdual[k:], PRIMAL_TOL, self._dual_tol, z
-        )
+        every = np.ones(len(b_l), dtype=np.bool_)
+        ok = _k.polish(self._H, g, a_l, b_l, every, x, y, zb, PRIMAL_TOL, self._dual_tol, z)
         if ok:
             return self._result(z, L, S, SOLVED, iters, False)
         self.fallbacks += 1
@@ -265,6 +248,19 @@ class SafeSetQP:
             z[:] = z_lp
         return self._result(z, L, S, SOLVED, iters + 1, True)
 
+    def first_feasible(self, L: np.ndarray, candidates: np.ndarray, tol: float = 1e-9) -> int:  # noqa: N803
+        """The first i for which {u in the box : L u <= candidates[i]} is non-empty (2-D).
+
+        Args:
+            L: (k, 2) rows; candidates: (C, k) right-hand sides, tried in order.
+        Returns:
+            An index in [0, C): the first feasible candidate, judged as by
+            `is_feasible_2d` (to tol); C when none is.
+        """
+        if self.n != 2:
+            raise ValueError(f"first_feasible is for 2 inputs, this QP has {self.n}")
+        return int(_k.first_feasible(L, candidates, self._c, self._h, tol))
+
     def _result(self, z: np.ndarray, L, S, status, iters, fallback) -> QPResult:  # noqa: N803
         if self.n == 2:
             u, slack = np.empty(2), np.empty(self.n_rows)
@@ -275,32 +271,27 @@ class SafeSetQP:
             worst = float(max(0.0, -slack.min()))
         return QPResult(u, status, 0.0 if status == SOLVED else worst, slack, iters, fallback)
 
-    def _proxsuite(self, g, a, b, live) -> tuple[np.ndarray, np.ndarray, int]:  # noqa: N803
-        """One budgeted proxsuite solve of the scaled problem on its live rows.
+    def _proxsuite(self, g, a, b) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:  # noqa: N803
+        """One budgeted proxsuite solve of the scaled problem on its live rows a z <= b.
 
-        Returns (x, duals, iterations): duals of the n_rows rows (0 for rows
-        left out), then of the box.
+        Returns (x, duals of the rows, duals of the box, iterations).
         """
-        nl = int(live.sum())
+        nl = len(b)
         qp = self._workspaces.get(nl)
-        a_l, b_l = a[live], b[live]
         if qp is None:
             n = self.n
             qp = self._workspaces[nl] = _px.dense.QP(n, 0, nl, True)
             _configure(qp, self._max_iter)
-            rows = (a_l, np.full(nl, -_INF), b_l) if nl else (None, None, None)
+            rows = (a, np.full(nl, -_INF), b) if nl else (None, None, None)
             qp.init(self._H, g, None, None, *rows, -np.ones(n), np.ones(n))
         elif nl:
-            qp.update(None, g, None, None, a_l, None, b_l, None, None)
+            qp.update(None, g, None, None, a, None, b, None, None)
         else:
             qp.update(g=g)
         qp.solve()
         self.last_workspace = qp
         res = qp.results
-        duals = np.zeros(self.n_rows + self.n)
-        duals[: self.n_rows][live] = res.z[:nl]
-        duals[self.n_rows :] = res.z[nl:]
-        return res.x, duals, int(res.info.iter)
+        return res.x, res.z[:nl], res.z[nl:], int(res.info.iter)
 
     def _least_violation(self, g, L, S, const, iters) -> QPResult:  # noqa: N803
         """t* = min_u max_j (L_j u - S_j) over the box; u_ref projected onto {L u <= S + t*}."""
@@ -316,7 +307,7 @@ class SafeSetQP:
     # -- n > 2: the same stages with an LP (HiGHS), a generic KKT check and daqp ----------
 
     def _solve_nd(self, u_ref, L, S) -> QPResult:  # noqa: N803
-        n, k = self.n, self.n_rows
+        n = self.n
         A = L * self._h  # noqa: N806 - rows in z
         r = S - L @ self._c
         l1 = np.abs(A).sum(axis=1)
@@ -333,9 +324,9 @@ class SafeSetQP:
         tau, _ = _minmax_lp_nd(a[live], b[live], np.ones(int(live.sum())), -np.inf)
         if tau > FEASIBILITY_TOL:
             return self._least_violation_nd(g, L, S, a, b, nrm, live, const, 1)
-        x, zdual, px_iters = self._proxsuite(g, a, b, live)
+        x, y, zb, px_iters = self._proxsuite(g, a[live], b[live])
         iters = 1 + px_iters + 1
-        z = _polish_nd(self._H, g, a[live], b[live], x, zdual[:k][live], zdual[k:], self._dual_tol)
+        z = _polish_nd(self._H, g, a[live], b[live], x, y, zb, self._dual_tol)
         if z is not None:
             return self._result(z, L, S, SOLVED, iters, False)
         self.fallbacks += 1
@@ -416,6 +407,5 @@ __all__ = [
     "SOLVED",
     "QPResult",
     "SafeSetQP",
-    "first_feasible_2d",
     "is_feasible_2d",
 ]

@@ -18,7 +18,8 @@ def unicycle_f(x: np.ndarray) -> np.ndarray:
     """Drift f*_Rx(x_R) of (42): shape (4,) for one state, (N, 4) for N states."""
     x = np.asarray(x, dtype=float)
     if x.ndim == 1:  # one state: the cheap path of the controller step
-        return np.array([x[2] * np.cos(x[3]), x[2] * np.sin(x[3]), 0.0, 0.0])
+        v, th = float(x[2]), float(x[3])
+        return np.array([v * math.cos(th), v * math.sin(th), 0.0, 0.0])
     v, th = x[..., 2], x[..., 3]
     zero = np.zeros_like(v)
     return np.stack([v * np.cos(th), v * np.sin(th), zero, zero], axis=-1)
