@@ -162,3 +162,19 @@ def test_relative_distance_rate_matches_motion():
     x_h = np.array([[5.0, 0.0, -1.0, 0.0]])
     d, d_dot = relative_distance(x_r, x_h)
     assert d[0] == pytest.approx(5.0) and d_dot[0] == pytest.approx(-2.0)
+
+
+def test_human_rates_difference_mask_and_saturate():
+    """x_hat_dot of (9): (x_pred - x_post) / T_s; the acceleration part zero until
+    learnt and cut to human_accel_max along its own direction."""
+    from sea_mujoco.control.safety import _rates
+
+    cfg = Config()
+    x_post = np.array([[0.0, 0.0, 1.0, 0.0], [1.0, 1.0, 0.0, 0.0]])
+    x_pred = x_post + np.array([[0.1, 0.0, 0.3, 0.4], [0.0, 0.05, 0.0, 0.02]])
+    rate = _rates(x_post, x_pred, cfg)
+    np.testing.assert_allclose(rate[:, :2], [[1.0, 0.0], [0.0, 0.5]])
+    a = cfg.human_accel_max  # 5 m/s^2 along (0.6, 0.8), cut to a; 0.2 m/s^2 kept
+    np.testing.assert_allclose(rate[:, 2:], [[0.6 * a, 0.8 * a], [0.0, 0.2]])
+    masked = _rates(x_post, x_pred, cfg, np.array([True, False]))
+    np.testing.assert_allclose(masked[1], [0.0, 0.5, 0.0, 0.0])

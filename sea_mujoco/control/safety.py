@@ -224,11 +224,7 @@ def _approach_set(  # noqa: C901
 
     prm = [T_s, human_accel_max, margin, d_min, l, T, tau_0, eta, INACTIVE_S].
     An unknown human (a NaN row) is replaced by a far-away stand-in and masked.
-    The rates are x_hat_dot of (9), (28), their acceleration part zeroed where
-    the belief has not learnt yet and saturated at human_accel_max: the belief's
-    predicted velocity change is junk until the RLS has learnt (a few m/s^2 in
-    the first steps), and the index weighs it by tau* (up to T seconds); beyond
-    the certified envelope it only makes rows infeasible.
+    The rates are `_rates`'.
     """
     K = x_post.shape[0]  # noqa: N806
     ts, a_max, m0, d_min, look, T, tau0, eta, off = (  # noqa: N806
@@ -253,14 +249,7 @@ def _approach_set(  # noqa: C901
             continue
         x_h[j] = x_post[j]
         X[j] = X_pred[j]
-        for i in range(4):  # x_hat_dot of (9), (28)
-            rate[j, i] = (x_pred[j, i] - x_post[j, i]) / ts
-        if not learnt[j]:
-            rate[j, 2], rate[j, 3] = 0.0, 0.0
-        acc = np.sqrt(rate[j, 2] ** 2 + rate[j, 3] ** 2)
-        if acc > a_max:
-            rate[j, 2] *= a_max / acc
-            rate[j, 3] *= a_max / acc
+        _human_rate(x_post[j], x_pred[j], learnt[j], ts, a_max, rate[j])
     margins = np.full(K, m0)
     grad_r, grad_h = np.empty((K, J_p.shape[2])), np.empty((K, 4))
     d_c, n, tau = np.empty(K), np.empty((K, 2)), np.empty(K)
@@ -280,6 +269,50 @@ def _approach_set(  # noqa: C901
             S_now[j] = off
         if not known[j]:
             phi[j], margin[j], d_star[j] = -np.inf, np.nan, np.nan
+
+
+@numba.njit(cache=True)
+def _human_rate(x_post, x_pred, learnt, ts, a_max, out):
+    """x_hat_dot of (9), (28) for one human into out (4,); see `_rates`."""
+    for i in range(4):
+        out[i] = (x_pred[i] - x_post[i]) / ts
+    if not learnt:
+        out[2], out[3] = 0.0, 0.0
+    acc = np.sqrt(out[2] ** 2 + out[3] ** 2)
+    if acc > a_max:
+        out[2] *= a_max / acc
+        out[3] *= a_max / acc
+
+
+@numba.njit(cache=True)
+def _human_rates(x_post, x_pred, learnt, ts, a_max, out):
+    for j in range(x_post.shape[0]):
+        _human_rate(x_post[j], x_pred[j], learnt[j], ts, a_max, out[j])
+
+
+def _rates(
+    x_post: np.ndarray, x_pred: np.ndarray, cfg: Config, learnt: np.ndarray | None = None
+) -> np.ndarray:
+    """x_hat_dot of (9), (28), (K, 4): position rate and acceleration of each human.
+
+    The acceleration part is zeroed where `learnt` is False and saturated at
+    cfg.human_accel_max: the belief's predicted velocity change is junk until the
+    RLS has learnt (a few m/s^2 in the first steps), and the approach index weighs
+    it by tau* (up to T seconds); beyond the certified envelope it only makes rows
+    infeasible.
+    """
+    K = x_post.shape[0]  # noqa: N806
+    learnt = np.ones(K, dtype=np.bool_) if learnt is None else np.asarray(learnt, dtype=np.bool_)
+    out = np.empty((K, 4))
+    _human_rates(
+        np.ascontiguousarray(x_post, dtype=float),
+        np.ascontiguousarray(x_pred, dtype=float),
+        learnt,
+        float(cfg.ts),
+        float(cfg.human_accel_max),
+        out,
+    )
+    return out
 
 
 def _stand_in_unknown(x_r, x_post, x_pred, X_pred):  # noqa: N803
