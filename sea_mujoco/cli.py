@@ -267,7 +267,7 @@ def suite_total(rows: list[dict]) -> dict:
     feasible_fraction is pooled over the episodes' active steps; reached_goal
     counts the episodes that reached it; time_to_goal is their mean (None if none).
     """
-    from sea_mujoco.experiments.metrics import pooled_feasible_fraction
+    from sea_mujoco.experiments.metrics import aggregate, pooled_feasible_fraction
 
     reached = [r["time_to_goal"] for r in rows if r["reached_goal"]]
     return {
@@ -283,6 +283,7 @@ def suite_total(rows: list[dict]) -> dict:
         "time_to_goal": sum(reached) / len(reached) if reached else None,
         "mean_qp_us": sum(r["mean_qp_us"] for r in rows) / len(rows),
         "max_qp_us": max(r["max_qp_us"] for r in rows),
+        "intervals": aggregate(rows),  # rates with Wilson 95% intervals, means with CIs
     }
 
 

@@ -22,7 +22,7 @@ from sea_mujoco.config import CONTACT_DISTANCE, Config
 from sea_mujoco.control.baseline import baseline_control
 from sea_mujoco.control.controller import ControlStep, SafetyController
 from sea_mujoco.control.qp import INFEASIBLE
-from sea_mujoco.experiments.metrics import collision_events, feasibility, goal_reached
+from sea_mujoco.experiments import metrics as m
 from sea_mujoco.files import atomic_path
 from sea_mujoco.robots.dynamics import unicycle_f, unicycle_g, unicycle_reference, unicycle_step
 from sea_mujoco.world.humans import HumanMotion, paper_human
@@ -194,49 +194,40 @@ class Recorder:
 def metrics(log: EpisodeLog, cfg: Config) -> dict[str, Any]:
     """The paper's comparison figures for one run (keys of DESIGN.md's metrics.json).
 
-    - the safety and feasibility keys of `sea_mujoco.experiments.metrics`: active_steps,
-      feasible_fraction, collision_events, at_fault_collision_events,
-      reached_goal, time_to_goal (s or None);
-
-    - min_distance (m), collisions (steps with d < CONTACT_DISTANCE),
-      d_min_violations (steps with d < d_min);
-    - sigma3_coverage: fraction of a-priori errors within +-3 sigma (all humans,
-      all 4 components, where both exist);
-    - velocity_total_variation: sum_k |v(k+1) - v(k)| (m/s);
-    - accel_sign_changes: sign changes of v_dot, ignoring |v_dot| < 1% of a_max;
+    - the per-episode keys of `sea_mujoco.experiments.metrics` (defined in its
+      GLOSSARY): active_steps, feasible_fraction, collision_events,
+      at_fault_collision_events, success, `trajectory_metrics` (reached_goal,
+      time_to_goal, path_length, freezing, intervention, phi_positive_*),
+      min_distance, the `msee_calibration` (sigma1/2/3_coverage, nees_*),
+      velocity_total_variation, accel_sign_changes;
+    - collisions (steps with d < CONTACT_DISTANCE), d_min_violations (steps with d < d_min);
     - mean_distance_k_lt_150: mean closest distance over k < 150 (m);
     - first_accel_step: first k with v_dot >= 10% of a_max (-1 if never);
     - steps; mean_margin_first_50 and mean_margin_last_50: the largest
       margin over humans, averaged over those steps (m, or m^2/s for the paper's index).
     """
     closest = log.distance.min(axis=1)
-    e, s = log.error, log.sigma
-    ok = np.isfinite(e) & np.isfinite(s)
-    coverage = float(np.mean(np.abs(e[ok]) <= 3.0 * s[ok])) if ok.any() else float("nan")
-    v = log.robot[:, 2]
     a = log.u[:, 0]
-    signs = np.sign(a[np.abs(a) >= 0.01 * cfg.a_max])
     accel = np.nonzero(a >= 0.1 * cfg.a_max)[0]
     known = np.isfinite(log.margin)
     margin = np.where(known.any(axis=1), np.where(known, log.margin, -np.inf).max(axis=1), np.nan)
-    active_steps, feasible_fraction = feasibility(log.active, log.feasible)
-    events, at_fault = collision_events(log.contact, log.robot, log.humans)
-    reached, time_to_goal = goal_reached(log.robot, np.asarray(log.meta["goal"]), cfg.ts)
+    active_steps, feasible_fraction = m.feasibility(log.active, log.feasible)
+    events, at_fault = m.collision_events(log.contact, log.robot, log.humans)
+    motion = m.trajectory_metrics(log.robot, log.meta["goal"], cfg.ts, log.intervention, log.phi)
     return {
         "active_steps": active_steps,
         "feasible_fraction": feasible_fraction,
         "collision_events": events,
         "at_fault_collision_events": at_fault,
-        "reached_goal": reached,
-        "time_to_goal": time_to_goal,
-        "mean_intervention": float(log.intervention.mean()),
+        "success": m.success(motion["reached_goal"], events),
+        **motion,
         "qp_fallbacks": int(log.qp_fallback.sum()),
-        "min_distance": float(closest.min()),
+        "min_distance": m.min_distance(log.distance),
         "collisions": int(np.sum(closest < CONTACT_DISTANCE)),
         "d_min_violations": int(np.sum(closest < cfg.d_min)),
-        "sigma3_coverage": coverage,
-        "velocity_total_variation": float(np.abs(np.diff(v)).sum()),
-        "accel_sign_changes": int(np.sum(signs[1:] != signs[:-1])),
+        **m.msee_calibration(log.error, m.prior_covariances(log.X_pred)),
+        "velocity_total_variation": m.velocity_total_variation(log.robot[:, 2]),
+        "accel_sign_changes": m.accel_sign_changes(a, cfg.a_max),
         "mean_distance_k_lt_150": float(closest[:150].mean()),
         "first_accel_step": int(accel[0]) if accel.size else -1,
         "steps": log.steps,

@@ -19,6 +19,7 @@ from sea_mujoco.control.baseline import baseline_control
 from sea_mujoco.control.controller import UNFILTERED, SafetyController
 from sea_mujoco.control.qp import INFEASIBLE
 from sea_mujoco.errors import ConfigError
+from sea_mujoco.experiments import metrics as m
 from sea_mujoco.experiments.metrics import GOAL_TOLERANCE, collision_events, feasibility, json_safe
 from sea_mujoco.world.sensing import HumanStateRebuilder, rebuild_states
 
@@ -94,6 +95,7 @@ class SafetyFilter(dm_env.Environment):
             "u": step.u,
             "x_pred": step.x_pred,
             "X_pred": step.X_pred,
+            "error": step.error,
         }
         return ts
 
@@ -161,6 +163,7 @@ def run_filtered_episode(
     rng = np.random.default_rng(seed)
     ts = env.reset()
     total, closest, qp, active, feasible, fix = 0.0, np.inf, [], [], [], []
+    trace = []  # per step: robot state, phi, a-priori error, X(k+1|k), u
     obs = ts.observation
     while not ts.last():
         x_r = obs["robot_state"]
@@ -173,6 +176,7 @@ def run_filtered_episode(
         active.append(bool(d["active"].any()))
         feasible.append(d["feasible"])
         fix.append(d["intervention"])
+        trace.append((x_r, d["phi"], d["error"], d["X_pred"], d["u"]))
         obs = ts.observation
     collided = bool(obs["collision"][0])
     physics = env.physics
@@ -184,6 +188,8 @@ def run_filtered_episode(
     events, at_fault = collision_events(touching, x_r[None], humans)
     active_steps, feasible_fraction = feasibility(np.array(active), np.array(feasible))
     reached = not collided and env.task.goal_distance < GOAL_TOLERANCE
+    path, phis, errors, covs, us = (np.array(c) for c in zip(*trace, strict=True))
+    motion = m.trajectory_metrics(path, None, cfg.ts, np.array(fix), phis)  # ends at the goal
     return json_safe(
         {
             "return": total,
@@ -195,7 +201,11 @@ def run_filtered_episode(
             "reached_goal": bool(reached),
             "time_to_goal": len(qp) * cfg.ts if reached else None,
             "min_distance": float(closest),
-            "mean_intervention": float(np.mean(fix)) if fix else 0.0,
+            "success": m.success(reached, events),
+            **{k: motion[k] for k in motion if k not in ("reached_goal", "time_to_goal")},
+            **m.msee_calibration(errors, m.prior_covariances(covs)),
+            "velocity_total_variation": m.velocity_total_variation(path[:, 2]),
+            "accel_sign_changes": m.accel_sign_changes(us[:, 0], cfg.a_max),
             "mean_qp_us": float(np.mean(qp)) if qp else 0.0,
             "max_qp_us": float(np.max(qp)) if qp else 0.0,
             "steps": len(qp),

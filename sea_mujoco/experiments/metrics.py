@@ -1,21 +1,12 @@
-"""Per-episode safety and feasibility metrics, shared by every loop.
+"""Per-episode metrics of safety, efficiency, smoothness and calibration, and their aggregates.
 
-The definitions (units: m, s, m/s):
+Every function here is pure: it reads arrays of one episode (one row per control
+step k, K humans) and returns numbers. `GLOSSARY` is the one table of every
+metric (name, unit, definition, equation); the README's "Metrics glossary" is
+generated from it (`glossary_markdown`) and tests/test_metrics.py keeps the two equal.
 
-- `active_steps`: control steps on which at least one safety row was active
-  (phi >= 0 for a known human).
-- `feasible_fraction`: of those, the fraction whose QP was feasible, i.e. the
-  answer satisfied every row (the filter was a projection, not the
-  least-violation fallback); 1.0 when no step was active.
-- `collision_events`: contacts counted as events: a maximal run of consecutive
-  steps in contact with any human is one event.
-- `at_fault_collision_events`: events at whose first step the robot moved
-  toward the human it touched faster than `AT_FAULT_SPEED`: its velocity
-  projected on the unit vector from the robot to that human. A robot standing
-  still, backing off or moving sideways when hit is not at fault.
-- `reached_goal`: the robot came within `GOAL_TOLERANCE` of its goal;
-  `time_to_goal`: the first time it did (s), None when it did not.
-- `min_distance`: the smallest true robot-human distance (m).
+Units: m, s, m/s. u = [v_dot, theta_dot] mixes m/s^2 and rad/s, so the
+intervention |u - u_ref| is the Euclidean norm of those two numbers.
 
 JSON written by the package holds null, never NaN (`json_safe`).
 """
@@ -23,15 +14,145 @@ JSON written by the package holds null, never NaN (`json_safe`).
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping
-from typing import Any
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
+from scipy import stats
 
 #: Distance (m) to the goal at which the robot has reached it.
 GOAL_TOLERANCE = 0.3
 #: Robot speed toward the human (m/s) above which a collision is the robot's fault.
 AT_FAULT_SPEED = 0.1
+#: Speed (m/s) below which the robot counts as stopped: 2.5% of its 2 m/s cruise,
+#: well above the velocimeter's noise at rest. Near the goal the baseline (43-44)
+#: slows as |R - G| / k_v, which is 0.05 m/s only at the goal tolerance.
+FREEZE_SPEED = 0.05
+#: Time (s) the robot must stay stopped, short of its goal, to count as frozen:
+#: longer than a yield in which it brakes and drives on at once (from rest it
+#: passes FREEZE_SPEED within 0.05 s at a_max = 1 m/s^2).
+FREEZE_TIME = 2.0
+#: Fractions of a Gaussian within 1, 2 and 3 standard deviations.
+GAUSSIAN_COVERAGE = (0.682689, 0.954500, 0.997300)
+#: Confidence of the NEES band and the exceedance quantile.
+NEES_CONFIDENCE = 0.95
+
+
+class Metric(NamedTuple):
+    """One row of the glossary."""
+
+    name: str
+    unit: str
+    definition: str
+    equation: str = ""
+
+
+#: Every metric the package writes per episode (`episode.metrics`,
+#: `filter.run_filtered_episode`) and over episodes (`aggregate`).
+GLOSSARY: tuple[Metric, ...] = (
+    Metric("success", "bool", "reached the goal with no collision event",
+           "reached_goal and collision_events = 0"),
+    Metric("reached_goal", "bool",
+           f"the robot came within GOAL_TOLERANCE = {GOAL_TOLERANCE} m of its goal",
+           "min_k \\|p_R(k) - G\\| < 0.3"),
+    Metric("time_to_goal", "s", "first time the goal was reached; null when it was not",
+           "T_s min{k : \\|p_R(k) - G\\| < 0.3}"),
+    Metric("collision_events", "count",
+           "contacts counted as events: a maximal run of consecutive steps in contact "
+           "with any human is one event"),
+    Metric("at_fault_collision_events", "count",
+           "events at whose first step the robot moved toward the human it touched "
+           f"faster than AT_FAULT_SPEED = {AT_FAULT_SPEED} m/s",
+           "v_R e_theta . (p_H - p_R) / \\|p_H - p_R\\| > 0.1"),
+    Metric("collisions", "steps",
+           "run/reproduce: control steps with the closest true distance below "
+           "CONTACT_DISTANCE = 0.6 m; suite run: 1 if the episode ended in a collision"),
+    Metric("min_distance", "m", "smallest true robot-human distance", "min_{k,j} d_j(k)"),
+    Metric("d_min_violations", "steps", "control steps with the closest true distance below d_min"),
+    Metric("path_length", "m", "distance travelled by the robot's base",
+           "sum_k \\|p_R(k+1) - p_R(k)\\|"),
+    Metric("froze", "bool",
+           f"the robot stood still (\\|v\\| < FREEZE_SPEED = {FREEZE_SPEED} m/s) for at "
+           f"least FREEZE_TIME = {FREEZE_TIME} s in a row before reaching its goal"),
+    Metric("freezing_events", "count",
+           "runs of such stillness before the goal, each at least FREEZE_TIME long"),
+    Metric("frozen_time", "s", "total time of those runs"),
+    Metric("frozen_fraction", "1",
+           "frozen_time over the time before the goal (the whole episode if not reached)"),
+    Metric("mean_intervention", "mixed",
+           "mean over steps of the filter's own change of the reference, saturation "
+           "excluded (u = [v_dot in m/s^2, theta_dot in rad/s])",
+           "mean_k \\|u(k) - clip(u_ref(k))\\|"),
+    Metric("max_intervention", "mixed", "the largest such change",
+           "max_k \\|u(k) - clip(u_ref(k))\\|"),
+    Metric("active_steps", "steps",
+           "control steps with at least one active safety row (phi >= 0, known human)"),
+    Metric("feasible_fraction", "1",
+           "of the active steps, the fraction whose QP was feasible (the answer met every "
+           "row); 1.0 when none was active, and for the comparators without a QP (pf, sm)",
+           "#{active and feasible} / #{active}"),
+    Metric("phi_positive_time", "s",
+           "time during which some human's safety index (the controller's own) was positive",
+           "T_s #{k : max_j phi_j(k) > 0}"),
+    Metric("phi_positive_fraction", "1", "phi_positive_time over the episode's duration"),
+    Metric("sigma1_coverage", "1",
+           "fraction of the a-priori prediction errors within 1 sigma of the MSEE, per "
+           "component, all humans (a calibrated Gaussian: 0.683)",
+           "#{\\|e_i(k)\\| <= sqrt(X_ii(k\\|k-1))} / #{e_i(k)}"),
+    Metric("sigma2_coverage", "1", "the same within 2 sigma (calibrated: 0.954)"),
+    Metric("sigma3_coverage", "1", "the same within 3 sigma (calibrated: 0.997)"),
+    Metric("nees_mean", "1",
+           "mean normalised estimation error squared of the a-priori errors "
+           "e(k) = y(k) - x_hat(k\\|k-1), n = 4 (calibrated: 4)",
+           "(1/N) sum e^T X(k\\|k-1)^-1 e"),
+    Metric("nees_lower, nees_upper", "1",
+           "two-sided 95% chi-square band of nees_mean for N independent samples: below "
+           "it the MSEE is over-conservative, above it over-confident",
+           "chi2_{0.025}(nN) / N, chi2_{0.975}(nN) / N"),
+    Metric("nees_samples", "count",
+           "N: the errors with a finite prior covariance (seen at k, predicted at k-1)"),
+    Metric("nees_exceed_95", "1",
+           "fraction of the samples whose NEES exceeds the chi-square(4) 95% quantile "
+           "(calibrated: 0.05)", "#{NEES > chi2_{0.95}(n)} / N"),
+    Metric("velocity_total_variation", "m/s", "total variation of the robot's speed",
+           "sum_k \\|v(k+1) - v(k)\\|"),
+    Metric("accel_sign_changes", "count",
+           "sign changes of the commanded acceleration, ignoring \\|v_dot\\| < 1% of a_max"),
+    Metric("first_accel_step", "step",
+           "first k with v_dot >= 10% of a_max (-1 if never): when the robot set off"),
+    Metric("mean_distance_k_lt_150", "m", "mean closest true distance over k < 150"),
+    Metric("mean_margin_first_50, mean_margin_last_50", "m (m^2/s, paper index)",
+           "the largest margin over humans (SSA's constant, SEA's learnt (27-29)), "
+           "averaged over the first and the last 50 steps"),
+    Metric("steps", "steps", "control steps in the episode"),
+    Metric("qp_fallbacks", "steps",
+           "steps where the QP's certificate failed and an exact method answered"),
+    Metric("qp_infeasible_steps", "steps", "steps whose u violated a row (violation > 0)"),
+    Metric("return", "1", "suite run: the task's summed reward"),
+    Metric("mean_qp_us, max_qp_us", "us",
+           "suite run: mean and largest wall time of the controller step"),
+    Metric("<rate>_rate, _lo, _hi", "1",
+           "aggregate: the fraction of episodes with success, a collision event, an "
+           "at-fault event or froze (success_rate, collision_rate, at_fault_rate, "
+           "freezing_rate), with its Wilson 95% interval",
+           "(p + z^2/2n +- z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n)"),
+    Metric("<metric>_mean, _ci", "as the metric",
+           "aggregate: the mean of a numeric metric over episodes and its normal 95% "
+           "interval; time_to_goal over the episodes that reached the goal",
+           "mean +- 1.96 s / sqrt(n)"),
+)  # fmt: skip
+
+
+def glossary_markdown() -> str:
+    """The glossary as a Markdown table (the README's "Metrics glossary" body)."""
+    lines = ["| metric | unit | definition | equation |", "|---|---|---|---|"]
+    for m in GLOSSARY:
+        eq = f"`{m.equation}`" if m.equation else ""
+        lines.append(f"| `{m.name}` | {m.unit} | {m.definition} | {eq} |")
+    return "\n".join(lines) + "\n"
+
+
+# --- safety --------------------------------------------------------------------------
 
 
 def toward_speed(x_r: np.ndarray, human_xy: np.ndarray) -> float:
@@ -61,8 +182,15 @@ def collision_events(contact: np.ndarray, robot: np.ndarray, humans: np.ndarray)
     return int(onsets.size), at_fault
 
 
+def min_distance(distance: np.ndarray) -> float:
+    """The smallest true robot-human distance (m) of (T, K) distances; inf if there are none."""
+    d = np.asarray(distance, dtype=float)
+    d = d[np.isfinite(d)]
+    return float(d.min()) if d.size else math.inf
+
+
 def feasibility(active: np.ndarray, feasible: np.ndarray) -> tuple[int, float]:
-    """(active_steps, feasible_fraction) from per-step flags (see the module docstring)."""
+    """(active_steps, feasible_fraction) from per-step flags (see `GLOSSARY`)."""
     active = np.asarray(active, dtype=bool)
     if active.ndim > 1:
         active = active.any(axis=1)
@@ -78,11 +206,273 @@ def pooled_feasible_fraction(episodes: Iterable[Mapping[str, Any]]) -> float:
     return feasible / active if active else 1.0
 
 
+def phi_positive(phi: np.ndarray, ts: float) -> tuple[float, float]:
+    """(phi_positive_time in s, phi_positive_fraction) from (T, K) safety indices.
+
+    A step counts when max_j phi_j > 0; unknown humans (NaN or -inf) never count.
+    """
+    phi = np.asarray(phi, dtype=float)
+    if phi.ndim == 1:
+        phi = phi[:, None]
+    if phi.shape[0] == 0:
+        return 0.0, 0.0
+    positive = np.any(np.nan_to_num(phi, nan=-np.inf) > 0.0, axis=1)
+    return float(positive.sum() * ts), float(positive.mean())
+
+
+# --- efficiency ------------------------------------------------------------------------
+
+
 def goal_reached(robot_xy: np.ndarray, goal: np.ndarray, ts: float) -> tuple[bool, float | None]:
     """(reached_goal, time_to_goal in s or None) from the robot positions at each step."""
     dist = np.linalg.norm(np.asarray(robot_xy)[:, :2] - np.asarray(goal)[:2], axis=1)
     hits = np.nonzero(dist < GOAL_TOLERANCE)[0]
     return (True, float(hits[0] * ts)) if hits.size else (False, None)
+
+
+def success(reached_goal: bool, collision_events: int) -> bool:
+    """Reached the goal with no collision event (the CrowdNav definition)."""
+    return bool(reached_goal) and int(collision_events) == 0
+
+
+def path_length(robot_xy: np.ndarray) -> float:
+    """Distance (m) travelled: the sum of |p(k+1) - p(k)| over the (T, >=2) positions."""
+    xy = np.asarray(robot_xy, dtype=float)[:, :2]
+    return float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum()) if len(xy) > 1 else 0.0
+
+
+def freezing(
+    speed: np.ndarray,
+    ts: float,
+    goal_step: int | None = None,
+    speed_threshold: float = FREEZE_SPEED,
+    min_time: float = FREEZE_TIME,
+) -> dict[str, Any]:
+    """Freezing: the robot stopped short of its goal (see `GLOSSARY`).
+
+    Args:
+        speed: (T,) robot speed v (m/s) per control step.
+        ts: control period T_s (s).
+        goal_step: the first step at the goal (None if never): later steps do not count.
+        speed_threshold: |v| below it is stopped (m/s); min_time: shortest frozen run (s).
+    Returns:
+        froze (bool), freezing_events (int), frozen_time (s), frozen_fraction.
+    """
+    v = np.abs(np.asarray(speed, dtype=float))
+    horizon = v.size if goal_step is None else min(int(goal_step), v.size)
+    still = v[:horizon] < speed_threshold
+    edges = np.diff(np.r_[0, still.astype(np.int8), 0])
+    starts, ends = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]
+    lengths = ends - starts
+    runs = lengths[lengths * ts >= min_time - 1e-9]
+    frozen_time = float(runs.sum() * ts)
+    return {
+        "froze": bool(runs.size),
+        "freezing_events": int(runs.size),
+        "frozen_time": frozen_time,
+        "frozen_fraction": frozen_time / (horizon * ts) if horizon else 0.0,
+    }
+
+
+def intervention(values: np.ndarray) -> tuple[float, float]:
+    """(mean_intervention, max_intervention) of per-step |u - clip(u_ref)| (0, 0 if empty)."""
+    x = np.asarray(values, dtype=float)
+    return (float(x.mean()), float(x.max())) if x.size else (0.0, 0.0)
+
+
+# --- smoothness ------------------------------------------------------------------------
+
+
+def velocity_total_variation(speed: np.ndarray) -> float:
+    """sum_k |v(k+1) - v(k)| (m/s) of the (T,) robot speeds."""
+    return float(np.abs(np.diff(np.asarray(speed, dtype=float))).sum())
+
+
+def accel_sign_changes(accel: np.ndarray, a_max: float) -> int:
+    """Sign changes of the (T,) commanded accelerations, ignoring |v_dot| < 1% of a_max."""
+    a = np.asarray(accel, dtype=float)
+    signs = np.sign(a[np.abs(a) >= 0.01 * a_max])
+    return int(np.sum(signs[1:] != signs[:-1]))
+
+
+# --- calibration of the MSEE -------------------------------------------------------------
+
+
+def prior_covariances(X_pred: np.ndarray) -> np.ndarray:  # noqa: N803 - the paper's name
+    """X(k|k-1) per step from the logged X(k+1|k): shifted one step, NaN at k = 0.
+
+    Args:
+        X_pred: (T, K, n, n), row k holding X(k+1|k).
+    Returns:
+        (T, K, n, n), row k holding X(k|k-1), which matches the a-priori error at k.
+    """
+    X_pred = np.asarray(X_pred, dtype=float)
+    out = np.full_like(X_pred, np.nan)
+    out[1:] = X_pred[:-1]
+    return out
+
+
+def msee_calibration(error: np.ndarray, X_prior: np.ndarray) -> dict[str, Any]:  # noqa: N803
+    """How well the MSEE X(k|k-1) describes the a-priori errors y(k) - x_hat(k|k-1).
+
+    Args:
+        error: (T, K, n) a-priori errors, NaN where none exists.
+        X_prior: (T, K, n, n) the matching X(k|k-1) (see `prior_covariances`).
+    Returns:
+        sigma1/2/3_coverage: per-component fractions within 1/2/3 sqrt(X_ii), over the
+        components where both exist (NaN when none); nees_mean: the mean of
+        e^T X^-1 e over the N samples with a finite error and covariance; nees_lower,
+        nees_upper: its two-sided 95% chi-square band chi2(nN)/N (samples taken as
+        independent); nees_samples: N; nees_exceed_95: the fraction of samples above
+        the chi-square(n) 95% quantile. NaN where N = 0.
+    """
+    e = np.asarray(error, dtype=float)
+    X = np.asarray(X_prior, dtype=float)
+    n = e.shape[-1]
+    e2, X2 = e.reshape(-1, n), X.reshape(-1, n, n)
+    sigma = np.sqrt(np.maximum(np.diagonal(X2, axis1=1, axis2=2), 0.0))
+    ok = np.isfinite(e2) & np.isfinite(sigma)
+    out: dict[str, Any] = {}
+    for i, name in enumerate(("sigma1_coverage", "sigma2_coverage", "sigma3_coverage"), 1):
+        hit = np.abs(e2[ok]) <= i * sigma[ok]
+        out[name] = float(hit.mean()) if hit.size else math.nan
+    rows = np.isfinite(e2).all(axis=1) & np.isfinite(X2.reshape(len(X2), -1)).all(axis=1)
+    N = int(rows.sum())  # noqa: N806
+    if N == 0:
+        out.update(nees_mean=math.nan, nees_lower=math.nan, nees_upper=math.nan)
+        out.update(nees_samples=0, nees_exceed_95=math.nan)
+        return out
+    ee, XX = e2[rows], X2[rows]
+    nees = np.einsum("ki,ki->k", ee, np.linalg.solve(XX, ee[..., None])[..., 0])
+    tail = (1.0 - NEES_CONFIDENCE) / 2.0
+    out["nees_mean"] = float(nees.mean())
+    out["nees_lower"] = float(stats.chi2.ppf(tail, n * N) / N)
+    out["nees_upper"] = float(stats.chi2.ppf(1.0 - tail, n * N) / N)
+    out["nees_samples"] = N
+    out["nees_exceed_95"] = float(np.mean(nees > stats.chi2.ppf(NEES_CONFIDENCE, n)))
+    return out
+
+
+# --- one episode ---------------------------------------------------------------------------
+
+
+def trajectory_metrics(
+    robot: np.ndarray,
+    goal: Sequence[float] | None,
+    ts: float,
+    interventions: np.ndarray,
+    phi: np.ndarray | None = None,
+) -> dict[str, Any]:
+    """Efficiency, freezing, intervention and time outside the safe set of one episode.
+
+    Args:
+        robot: (T, 4) robot states [x, y, v, theta] per control step.
+        goal: [G_x, G_y] (m), or None where the caller judges the goal itself (an
+            episode that ends at the goal): then reached_goal is False, time_to_goal
+            None and every step counts for freezing.
+        ts: control period (s).
+        interventions: (T,) |u - clip(u_ref)| per step.
+        phi: (T, K) the controller's safety index per human (None: not filtered).
+    Returns:
+        reached_goal, time_to_goal, path_length, froze, freezing_events,
+        frozen_time, frozen_fraction, mean_intervention, max_intervention,
+        phi_positive_time, phi_positive_fraction.
+    """
+    robot = np.asarray(robot, dtype=float)
+    reached, time_to_goal = (
+        (False, None) if goal is None else goal_reached(robot, np.asarray(goal, dtype=float), ts)
+    )
+    goal_step = None if time_to_goal is None else int(round(time_to_goal / ts))
+    mean_fix, max_fix = intervention(interventions)
+    positive_time, positive_fraction = (0.0, 0.0) if phi is None else phi_positive(phi, ts)
+    return {
+        "reached_goal": reached,
+        "time_to_goal": time_to_goal,
+        "path_length": path_length(robot),
+        **freezing(robot[:, 2], ts, goal_step),
+        "mean_intervention": mean_fix,
+        "max_intervention": max_fix,
+        "phi_positive_time": positive_time,
+        "phi_positive_fraction": positive_fraction,
+    }
+
+
+# --- over episodes ---------------------------------------------------------------------------
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """Wilson score interval (lo, hi) of a binomial proportion successes / n.
+
+    z = 1.96 gives 95%. With n = 0 nothing is known and the interval is (0, 1).
+
+    Raises:
+        ValueError: n < 0, successes outside [0, n], or z <= 0.
+    """
+    if n < 0 or not 0 <= successes <= n:
+        raise ValueError(f"need 0 <= successes <= n, got successes={successes!r}, n={n!r}")
+    if z <= 0:
+        raise ValueError(f"z must be > 0, got {z!r}")
+    if n == 0:
+        return 0.0, 1.0
+    p = successes / n
+    denom = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+#: Per-episode rates of `aggregate`: name -> the test of one episode's metrics.
+RATES = {
+    "success": lambda e: success(e["reached_goal"], e["collision_events"]),
+    "collision": lambda e: e["collision_events"] > 0,
+    "at_fault": lambda e: e["at_fault_collision_events"] > 0,
+    "freezing": lambda e: bool(e.get("froze", False)),
+}
+#: Numeric per-episode metrics `aggregate` averages (when present).
+MEANS = (
+    "min_distance",
+    "time_to_goal",
+    "path_length",
+    "frozen_time",
+    "mean_intervention",
+    "phi_positive_fraction",
+    "velocity_total_variation",
+    "accel_sign_changes",
+    "sigma1_coverage",
+    "nees_mean",
+)
+
+
+def aggregate(episodes: Iterable[Mapping[str, Any]], z: float = 1.96) -> dict[str, Any]:
+    """Rates with Wilson intervals and means with normal intervals over episodes' metrics.
+
+    Returns:
+        episodes (n); <rate>_rate, <rate>_lo, <rate>_hi for each of `RATES`;
+        <metric>_mean and <metric>_ci = [lo, hi] for each of `MEANS` present
+        (None values, e.g. time_to_goal when not reached, are left out;
+        None when no value is left); feasible_fraction pooled over active steps.
+    """
+    episodes = list(episodes)
+    n = len(episodes)
+    out: dict[str, Any] = {"episodes": n}
+    for name, test in RATES.items():
+        k = sum(1 for e in episodes if test(e))
+        lo, hi = wilson_interval(k, n, z)
+        out[f"{name}_rate"] = k / n if n else None
+        out[f"{name}_lo"], out[f"{name}_hi"] = lo, hi
+    for key in MEANS:
+        values = [e[key] for e in episodes if e.get(key) is not None]
+        values = np.asarray([v for v in values if math.isfinite(v)], dtype=float)
+        if not values.size:
+            if any(key in e for e in episodes):
+                out[f"{key}_mean"], out[f"{key}_ci"] = None, None
+            continue
+        mean = float(values.mean())
+        half = z * float(values.std(ddof=1)) / math.sqrt(values.size) if values.size > 1 else 0.0
+        out[f"{key}_mean"], out[f"{key}_ci"] = mean, [mean - half, mean + half]
+    if all("active_steps" in e for e in episodes) and episodes:
+        out["feasible_fraction"] = pooled_feasible_fraction(episodes)
+    return out
 
 
 def json_safe(value: Any) -> Any:
