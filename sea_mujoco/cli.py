@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import NoReturn
 
 from sea_mujoco import __version__, usage
-from sea_mujoco.config import Config
+from sea_mujoco.config import ALGORITHMS, Config
 from sea_mujoco.errors import ConfigError, SeaMujocoError
 from sea_mujoco.files import write_text
 
@@ -351,7 +351,7 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--robot", default="unicycle", help="unicycle or diff_drive")
         p.add_argument("--scenario", default="crossing", help="crossing, head_on, overtaking, ...")
         if algo:
-            p.add_argument("--algo", default="sea", choices=("sea", "ssa", "none"))
+            p.add_argument("--algo", default="sea", choices=ALGORITHMS)
         p.add_argument("--seed", type=int, default=0, help="scenario and sensor-noise seed")
 
     p = add("run", "Run one scenario in MuJoCo; save the episode log, metrics and plots.", cmd_run)
@@ -417,7 +417,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("action", choices=("list", "run"), help="list the tasks, or run episodes")
     p.add_argument("--domain", default="unicycle", help="robot: unicycle or diff_drive")
     p.add_argument("--task", default="crossing", help="scenario (see `suite list`)")
-    p.add_argument("--filter", default="sea", choices=("sea", "ssa", "none"))
+    p.add_argument("--filter", default="sea", choices=ALGORITHMS)
     p.add_argument("--policy", default="goal", choices=("goal", "random"))
     p.add_argument("--episodes", type=int, default=1)
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode")

@@ -20,7 +20,13 @@ CONTACT_DISTANCE = 0.6
 #: Radius (m) of a human's body: its collision cylinder (models/human/human.xml).
 HUMAN_RADIUS = 0.3
 
-ALGORITHMS = ("sea", "ssa", "none")
+#: The algorithms of `control.controller.SafetyController`: the paper's two and no filter.
+SAFE_SET_ALGORITHMS = ("sea", "ssa", "none")
+#: The comparators of `control.comparators` (as in BIS): potential field, sliding mode,
+#: zeroing barrier function, safe sublevel set.
+COMPARATOR_ALGORITHMS = ("pf", "sm", "zbf", "sss")
+#: Every algorithm `--algo`, `--filter` and `control.make_controller` accept.
+ALGORITHMS = SAFE_SET_ALGORITHMS + COMPARATOR_ALGORITHMS
 #: Safety indices: the closest-approach index (feasible by design) and the paper's.
 INDICES = ("approach", "paper")
 
@@ -153,6 +159,28 @@ class Config:
     # without bound (lambda_SEA ~ 1e4 m^2/s after 30 s) and freezes the robot.
     forget_after: float = 2.0
 
+    # --- comparators (sea_mujoco.control.comparators; BIS's defaults where they fit) -----
+    # Potential field: eta (m^3/s^2) of U = eta/2 (1/d - 1/d_0)^2. 10 gives a push of
+    # 1.5 m/s^2 (> a_max) at d = 1.5 m and 6.7 m/s^2 at 1 m, so the field overrides
+    # the baseline's a_max before contact (0.6 m).
+    pf_gain: float = 10.0
+    # d_0 (m): the field's range; the paper's d_min.
+    pf_range: float = 3.0
+    # Sliding mode on the paper's index: reaching rate kappa (m^2/s) of s_dot = -kappa,
+    # the decrease SSA asks of the same index (eta_r + lambda_ssa = 1 + 6).
+    sm_rate: float = 7.0
+    # Boundary layer epsilon (m^2): s_dot = -kappa s / epsilon for 0 < s < epsilon, so
+    # the law is continuous at the surface s = 0 and does not chatter. 1 m^2 is
+    # about 0.17 m of distance at d = 3 m.
+    sm_layer: float = 1.0
+    # ZBF as in BIS (its defaults): h = d + t d_dot - d_min >= 0 with t (s) = 0.5,
+    # h_dot >= -gamma h with gamma (1/s) = 1.
+    zbf_horizon: float = 0.5
+    zbf_gamma: float = 1.0
+    # Safe sublevel set: phi_dot <= -gamma phi (1/s) on the paper's index; 1 as the ZBF's,
+    # so the two differ in their index only.
+    sss_gamma: float = 1.0
+
     # --- sensing ---------------------------------------------------------------
     # beta of the human-velocity low-pass (sensing.HumanStateRebuilder); 0 is
     # the raw difference of positions. 0.7: in the paper run SEA on the
@@ -167,6 +195,8 @@ class Config:
         _positive(self, "ts", "a_max", "omega_max", "k_v", "k_theta", "d_min", "k_phi")
         _positive(self, "w_pos", "w_vel", "gain0", "theta_mse0", "gain_max_trace")
         _positive(self, "sensor_range", "forget_after", "v_max", "horizon", "tau_min")
+        _positive(self, "pf_gain", "pf_range", "sm_rate", "sm_layer", "zbf_horizon")
+        _positive(self, "zbf_gamma", "sss_gamma")
         if self.tau_min > self.horizon:
             raise ConfigError(f"tau_min must be <= horizon, got {self.tau_min} > {self.horizon}")
         if not isinstance(self.approach_resolve, bool):

@@ -20,7 +20,8 @@ import numpy as np
 
 from sea_mujoco.config import CONTACT_DISTANCE, Config
 from sea_mujoco.control.baseline import baseline_control
-from sea_mujoco.control.controller import ControlStep, SafetyController
+from sea_mujoco.control.comparators import make_controller
+from sea_mujoco.control.controller import ControlStep
 from sea_mujoco.control.qp import INFEASIBLE
 from sea_mujoco.experiments import metrics as m
 from sea_mujoco.files import atomic_path
@@ -331,7 +332,7 @@ def run_episode(
         seed: reseeds the plant's sensor noise when given.
     """
     goals = human_goals if human_goals is not None else [PAPER_HUMAN_GOAL] * len(humans)
-    ctrl = SafetyController(cfg, len(humans), algorithm, goals)
+    ctrl = make_controller(cfg, len(humans), algorithm, goals)
     rebuild = [HumanStateRebuilder(cfg.ts, cfg.velocity_smoothing) for _ in humans]
     goal = np.asarray(goal, dtype=float)
     xy = np.asarray(start[:2], dtype=float)

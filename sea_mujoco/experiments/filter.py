@@ -16,7 +16,8 @@ import numpy as np
 
 from sea_mujoco.config import ALGORITHMS, Config
 from sea_mujoco.control.baseline import baseline_control
-from sea_mujoco.control.controller import UNFILTERED, SafetyController
+from sea_mujoco.control.comparators import make_controller
+from sea_mujoco.control.controller import UNFILTERED
 from sea_mujoco.control.qp import INFEASIBLE
 from sea_mujoco.errors import ConfigError
 from sea_mujoco.experiments import metrics as m
@@ -29,7 +30,8 @@ class SafetyFilter(dm_env.Environment):
 
     Args:
         env: an environment from `sea_mujoco.suite.load`.
-        filter: "sea", "ssa", or "none" (a pass-through, to measure the filter's effect).
+        filter: "sea", "ssa", "none" (a pass-through, to measure the filter's effect), or a
+            comparator of `sea_mujoco.control.comparators` ("pf", "sm", "zbf", "sss").
         cfg: the controller's config (defaults to the task's).
 
     After each step, `diagnostics` holds: `margin` (K,) (m for the approach
@@ -53,7 +55,7 @@ class SafetyFilter(dm_env.Environment):
     def reset(self) -> dm_env.TimeStep:
         ts = self.env.reset()
         task = self.env.task
-        self._ctrl = SafetyController(self.cfg, task.n_humans, self.filter, task.human_goals)
+        self._ctrl = make_controller(self.cfg, task.n_humans, self.filter, task.human_goals)
         self._rebuild = [
             HumanStateRebuilder(self.cfg.ts, self.cfg.velocity_smoothing)
             for _ in range(task.n_humans)
