@@ -238,3 +238,13 @@ def test_comparator_config_fields_are_validated():
     for field in ("pf_gain", "pf_range", "sm_rate", "sm_layer", "zbf_horizon", "zbf_gamma"):
         with pytest.raises(ConfigError, match=field):
             Config(**{field: 0.0})
+
+
+def test_every_algorithm_is_selectable_on_the_command_line():
+    from sea_mujoco.cli import build_parser
+
+    parser = build_parser()
+    for algo in ALGORITHMS:
+        assert parser.parse_args(["run", "--algo", algo]).algo == algo
+        args = ["suite", "run", "--domain", "unicycle", "--task", "crossing", "--filter", algo]
+        assert parser.parse_args(args).filter == algo
