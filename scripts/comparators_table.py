@@ -7,8 +7,9 @@ Runs `run_filtered_episode` with the goal policy for every (cell, algorithm, see
 the same seeds for every algorithm (common random numbers), and prints a Markdown
 table per cell: success and collision rates with Wilson 95% intervals, at-fault
 events, the pooled feasible_fraction, time to goal (mean over the episodes that
-reached it, with its 95% interval), the smallest distance and the mean time with
-phi > 0. The README's comparator table comes from this script.
+reached it, with its 95% interval), the episodes that froze, the smallest distance
+and the mean fraction of time with phi > 0 (each controller's own index).
+The README's comparator table comes from this script.
 """
 
 from __future__ import annotations
@@ -39,8 +40,8 @@ def table(rows: list[dict]) -> str:
     """Markdown table of the rows (each: domain, task, algo, seed + the episode's metrics)."""
     out = [
         "| cell | algo | success [95% CI] | collisions [95% CI] | at fault | feasible "
-        "| time to goal s [95% CI] | min dist m | phi > 0 |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| time to goal s [95% CI] | froze | min dist m | phi > 0 |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     cells = sorted({(r["domain"], r["task"]) for r in rows})
     algos = [a for a in ALGORITHMS if any(r["algo"] == a for r in rows)]
@@ -62,7 +63,7 @@ def table(rows: list[dict]) -> str:
                 f"| {round(a['collision_rate'] * n)}/{n} "
                 f"[{a['collision_lo']:.2f}, {a['collision_hi']:.2f}] "
                 f"| {sum(e['at_fault_collision_events'] for e in eps)} "
-                f"| {a['feasible_fraction']:.3f} | {ttg} "
+                f"| {a['feasible_fraction']:.3f} | {ttg} | {round(a['freezing_rate'] * n)}/{n} "
                 f"| {min(e['min_distance'] for e in eps):.2f} "
                 f"| {_cell(a.get('phi_positive_fraction_mean'))} |"
             )
