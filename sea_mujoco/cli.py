@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -35,6 +36,9 @@ EXAMPLES = {
     "suite": "example: sea-mujoco suite list\n"
     "example: sea-mujoco suite run --domain unicycle --task crossing --filter sea "
     "--policy goal --episodes 5 --seed 0 --out out/suite.json",
+    "sweep": "example: sea-mujoco sweep examples/sweep_small.toml --out out/sweep --workers 2\n"
+    "example: sea-mujoco sweep examples/sweep_small.toml --out out/sweep_ray --ray local\n"
+    "Run again on the same --out to resume: finished episodes are skipped.",
 }
 
 
@@ -286,6 +290,31 @@ def suite_total(rows: list[dict]) -> dict:
     }
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    import time
+
+    from sea_mujoco.experiments import sweep
+    from sea_mujoco.viz import sweep_plots
+
+    if args.workers < 1:
+        raise SeaMujocoError(f"--workers must be >= 1, got {args.workers}")
+    experiment = sweep.load_experiment(args.experiment)
+    if args.ray:
+        sweep.import_ray()  # the clear error, before any work
+    base = _config(args) if (args.config or args.index) else None
+    out = Path(args.out)
+    t0 = time.perf_counter()
+    rows = sweep.run_sweep(experiment, out, args.workers, args.ray, base, progress=True)
+    paths = sweep.write_outputs(experiment, rows, out, time.perf_counter() - t0)
+    cells = sweep.summarize(rows, list(experiment.grid))
+    paths["roc"] = sweep_plots.roc(cells, out / "roc.png")
+    paths["bars"] = sweep_plots.bars(cells, out / "bars.png")
+    print(paths["markdown"].read_text(), end="")
+    names = ", ".join(p.name for p in paths.values())
+    print(f"{len(rows)} episodes; wrote {names} to {out}")
+    return 0
+
+
 def cmd_synthesize(args: argparse.Namespace) -> int:
     from sea_mujoco.control.synthesis import Envelope, feasibility_map, synthesize
     from sea_mujoco.robots.base import robot_class
@@ -421,6 +450,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=1)
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode")
     p.add_argument("--out", help="also write the per-episode and total results as JSON")
+    p = add(
+        "sweep",
+        "Run robots x tasks x algorithms x config grid x seeds from an experiment TOML file.",
+        cmd_sweep,
+    )
+    p.add_argument("experiment", help="the experiment file (TOML; see the README, Sweeps)")
+    p.add_argument("--out", required=True, help="output folder; an existing one is resumed")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="local worker processes (default: the CPU count); with --ray local, its CPUs",
+    )
+    p.add_argument(
+        "--ray",
+        metavar="ADDRESS",
+        help="run on a Ray cluster at ADDRESS, or 'local' to start one here "
+        '(pip install "sea_mujoco[ray]")',
+    )
+    p.epilog += (
+        "\n--config/--index give the base config; the experiment's [config] and [grid] override it."
+    )
     return parser
 
 
