@@ -276,6 +276,39 @@ def bench_video(cfg: Config, frames: int = 50, repeats: int = 3) -> dict[str, fl
     return out
 
 
+def bench_sweep(cfg: Config, episodes: int = 24, repeats: int = 2) -> dict[str, float]:
+    """sweep_episodes_per_s_1_worker and sweep_speedup_2_workers (same episodes, same run).
+
+    The episodes are SEA on unicycle/crossing, seeds 0..episodes-1, run by the
+    sweep's `LocalRunner` (1 worker: in this process; 2: a pool of spawned
+    processes). Each runner is warmed first (a worker's first episode imports
+    the package and loads numba's cache, ~2 s), so the rates are steady-state.
+    Rounds alternate 1 and 2 workers; the medians of `repeats` rounds are kept.
+    """
+    from sea_mujoco.experiments import sweep
+
+    experiment = sweep.parse_experiment(
+        {"robots": ["unicycle"], "tasks": ["crossing"], "algorithms": ["sea"], "seeds": episodes}
+    )
+    specs = sweep.plan(experiment, base=cfg)
+    rates: dict[int, list[float]] = {1: [], 2: []}
+    runners = {w: sweep.LocalRunner(w) for w in rates}
+    try:
+        for workers, runner in runners.items():
+            for _ in runner.run(specs[: 2 * workers]):  # warm-up: every worker starts
+                pass
+        for _ in range(repeats):
+            for workers, runner in runners.items():
+                t0 = time.perf_counter()
+                n = sum(1 for _ in runner.run(specs))
+                rates[workers].append(n / (time.perf_counter() - t0))
+    finally:
+        for runner in runners.values():
+            runner.close()
+    one, two = (float(np.median(rates[w])) for w in (1, 2))
+    return {"sweep_episodes_per_s_1_worker": one, "sweep_speedup_2_workers": two / one}
+
+
 def run_benchmarks(
     cfg: Config | None = None, quick: bool = False, video: bool = True
 ) -> dict[str, float]:
@@ -295,4 +328,5 @@ def run_benchmarks(
     out.update(bench_physics(cfg, episodes))
     if video:
         out.update(bench_video(cfg, frames=10 if quick else 50, repeats=1 if quick else 5))
+    out.update(bench_sweep(cfg, episodes=4 if quick else 24, repeats=1 if quick else 2))
     return out

@@ -28,6 +28,10 @@ def _point_label(params: Mapping[str, Any]) -> str:
     return ", ".join(f"{k}={v}" for k, v in params.items())
 
 
+def _values_label(params: Mapping[str, Any]) -> str:
+    return ", ".join(str(v) for v in params.values())
+
+
 def _panels(cells: Sequence[Mapping[str, Any]]) -> list[tuple[str, str]]:
     return list(dict.fromkeys((c["robot"], c["task"]) for c in cells))
 
@@ -41,7 +45,7 @@ def roc(cells: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
     to goal and are left out (the bars figure shows their success rate).
     """
     panels = _panels(cells)
-    cols = min(len(panels), 4)
+    cols = 2 if len(panels) in (2, 4) else min(len(panels), 3)
     rows = -(-len(panels) // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.6 * rows), squeeze=False)
     algos = list(dict.fromkeys(c["algorithm"] for c in cells))
@@ -71,7 +75,7 @@ def roc(cells: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
             if algo != "none":  # the unfiltered robot ignores the safety parameters
                 for c, xi, yi in zip(mine, x, y, strict=True):
                     ax.annotate(
-                        _point_label(c["params"]),
+                        _values_label(c["params"]),
                         (xi, 100 * yi),
                         textcoords="offset points",
                         xytext=(4, 4),
@@ -79,12 +83,15 @@ def roc(cells: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
                         color=_colour(algo, i),
                     )
         ax.set_title(f"{robot} / {task}", fontsize=10)
-        ax.set_xlabel("median time to goal (s), episodes that reached it")
+        ax.set_xlabel("median time to goal (s) of the episodes that reached it")
         ax.set_ylabel("collision rate (%)")
         ax.grid(alpha=0.3)
     for ax in list(axes.flat)[len(panels) :]:
         ax.set_visible(False)
     axes.flat[0].legend(fontsize=8)
+    grid = list(cells[0]["params"]) if cells else []
+    if grid:
+        fig.suptitle(f"points labelled by {', '.join(grid)}; Wilson 95% bars", fontsize=9)
     fig.tight_layout()
     return _save(fig, path)
 
