@@ -1,6 +1,7 @@
 """Sweeps: the experiment file, the plan (common random numbers), the local pool and Ray
 giving the same episodes, resume, the summary's intervals and the outputs."""
 
+import importlib.util
 import json
 import math
 import shutil
@@ -192,7 +193,8 @@ def test_cli_sweep_writes_every_output_and_resumes(local, tmp_path, capsys):
     )
     assert main(["sweep", str(toml), "--out", str(folder), "--workers", "1"]) == 0
     assert f"{len(rows)} episodes" in capsys.readouterr().out
-    for name in ("episodes.parquet", "summary.json", "summary.md", "roc.png", "bars.png"):
+    table = "episodes.parquet" if importlib.util.find_spec("pyarrow") else "episodes.csv"
+    for name in (table, "summary.json", "summary.md", "roc.png", "bars.png"):
         assert (folder / name).stat().st_size > 0, name
     summary = json.loads((folder / "summary.json").read_text())
     assert summary["episodes"] == len(rows) and len(summary["cells"]) == 8
