@@ -46,7 +46,7 @@ from typing import Any, NamedTuple
 
 from sea_mujoco.config import ALGORITHMS, Config
 from sea_mujoco.errors import ConfigError, SeaMujocoError
-from sea_mujoco.experiments.metrics import json_safe, pooled_feasible_fraction
+from sea_mujoco.experiments.metrics import json_safe, pooled_feasible_fraction, wilson_interval
 
 #: The keys an experiment file may hold (top level), and its tables.
 EXPERIMENT_KEYS = ("robots", "robot", "tasks", "task", "algorithms", "seeds", "policy", "index")
@@ -509,13 +509,11 @@ def _cell_value(value: Any) -> Any:
 
 
 def wilson(successes: int, n: int) -> tuple[float | None, float | None]:
-    """Wilson score 95% interval of a binomial rate (scipy); (None, None) when n = 0."""
+    """Wilson score 95% interval of a binomial rate (`metrics.wilson_interval`);
+    (None, None) when n = 0."""
     if n == 0:
         return None, None
-    from scipy.stats import binomtest
-
-    ci = binomtest(successes, n).proportion_ci(0.95, method="wilson")
-    return float(ci.low), float(ci.high)
+    return wilson_interval(successes, n)
 
 
 def _median(values: Iterable[float | None]) -> float | None:
