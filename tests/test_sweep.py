@@ -138,7 +138,7 @@ def test_summary_intervals_are_wilson_and_json_is_valid(local):
     experiment, _, rows = local
     cells = sweep.summarize(rows, list(experiment.grid))
     assert len(cells) == 8 and all(c["episodes"] == 3 for c in cells)
-    z = 1.959963984540054
+    z = 1.96  # metrics.wilson_interval's default
     for c in cells:
         for name in ("success", "collision", "at_fault_collision"):
             k, n = c[name]["count"], c["episodes"]
