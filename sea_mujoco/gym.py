@@ -46,8 +46,9 @@ from sea_mujoco import suite
 from sea_mujoco.config import Config
 from sea_mujoco.experiments.filter import SafetyFilter
 
-#: Diagnostics that are wall times, left out of `info`.
-NONDETERMINISTIC = ("controller_us",)
+#: Diagnostics left out of `info`: wall times, and the belief's a-priori error, NaN
+#: where a human has no prediction yet (NaN != NaN: Gymnasium's determinism check).
+NONDETERMINISTIC = ("controller_us", "error")
 
 
 class SafeHriEnv(gymnasium.Env):
@@ -128,8 +129,8 @@ class SafeHriEnv(gymnasium.Env):
         truncated = bool(ts.last()) and not terminated
         diagnostics = env.diagnostics
         collision = bool(ts.observation["collision"][0] > 0.0)
-        # Wall time differs run to run: kept out of info, so that info is
-        # deterministic for a seed (Gymnasium's checker); see `diagnostics`.
+        # Kept out of info so that it is deterministic for a seed (Gymnasium's
+        # checker): see NONDETERMINISTIC and `diagnostics`.
         info = {k: v for k, v in diagnostics.items() if k not in NONDETERMINISTIC}
         info["cost"] = float(diagnostics["distance"] < self.cfg.d_min)
         info["collision"] = collision
