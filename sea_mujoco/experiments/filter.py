@@ -42,6 +42,7 @@ class SafetyFilter(dm_env.Environment):
     L_j u; negative means violated), `intervention` (|u - clip(u_ref)|),
     `distance` (closest true distance, m), `controller_us`, `u_ref`, `u`, and the
     prediction of each human `x_pred` (K, 4) and `X_pred` (K, 4, 4) (for overlays).
+    `last_step` is the controller's whole `ControlStep` of the last step.
     """
 
     def __init__(self, env, filter: str = "sea", cfg: Config | None = None) -> None:  # noqa: A002
@@ -77,6 +78,7 @@ class SafetyFilter(dm_env.Environment):
         t0 = time.perf_counter()
         step = self._ctrl.step(x_r, self.env.task.robot, measured, np.asarray(action, float))
         controller_us = (time.perf_counter() - t0) * 1e6
+        self.last_step = step  # the whole ControlStep (the metrics read its a-priori error)
         ts = self.env.step(step.u)
         self._obs = None if ts.last() else ts.observation
         rows = step.safe_set
@@ -97,7 +99,6 @@ class SafetyFilter(dm_env.Environment):
             "u": step.u,
             "x_pred": step.x_pred,
             "X_pred": step.X_pred,
-            "error": step.error,
         }
         return ts
 
@@ -178,7 +179,7 @@ def run_filtered_episode(
         active.append(bool(d["active"].any()))
         feasible.append(d["feasible"])
         fix.append(d["intervention"])
-        trace.append((x_r, d["phi"], d["error"], d["X_pred"], d["u"]))
+        trace.append((x_r, d["phi"], env.last_step.error, d["X_pred"], d["u"]))
         obs = ts.observation
     collided = bool(obs["collision"][0])
     physics = env.physics
