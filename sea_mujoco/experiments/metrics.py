@@ -89,7 +89,8 @@ GLOSSARY: tuple[Metric, ...] = (
            "control steps with at least one active safety row (phi >= 0, known human)"),
     Metric("feasible_fraction", "1",
            "of the active steps, the fraction whose QP was feasible (the answer met every "
-           "row); 1.0 when none was active, and for the comparators without a QP (pf, sm)",
+           "row); 1.0 when none was active. pf: always 1.0 (no constraint); sm: the "
+           "fraction on which its reaching law was met within the bounds",
            "#{active and feasible} / #{active}"),
     Metric("phi_positive_time", "s",
            "time during which some human's safety index (the controller's own) was positive",
