@@ -137,6 +137,8 @@ def test_wilson_interval_solves_the_score_equation():
         for p in (lo, hi):  # the endpoints are the roots of (p_hat - p)^2 = z^2 p (1 - p) / n
             if 0.0 < p < 1.0:
                 assert abs((p_hat - p) ** 2 - z * z * p * (1 - p) / n) < 1e-12
+            else:  # clipped at 0 or 1 only where p_hat is 0 or 1
+                assert p == p_hat
         assert lo <= p_hat <= hi
     assert round(wilson_interval(5, 10)[0], 4) == 0.2366  # the value tables give
     assert wilson_interval(0, 0) == (0.0, 1.0)

@@ -404,7 +404,8 @@ def trajectory_metrics(
 def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
     """Wilson score interval (lo, hi) of a binomial proportion successes / n.
 
-    z = 1.96 gives 95%. With n = 0 nothing is known and the interval is (0, 1).
+    z = 1.96 gives 95% (the confidence is 2 Phi(z) - 1); scipy's `binomtest` computes
+    it. With n = 0 nothing is known and the interval is (0, 1).
 
     Raises:
         ValueError: n < 0, successes outside [0, n], or z <= 0.
@@ -415,11 +416,9 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
         raise ValueError(f"z must be > 0, got {z!r}")
     if n == 0:
         return 0.0, 1.0
-    p = successes / n
-    denom = 1.0 + z * z / n
-    centre = (p + z * z / (2 * n)) / denom
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return max(0.0, centre - half), min(1.0, centre + half)
+    confidence = 2.0 * float(stats.norm.cdf(z)) - 1.0
+    ci = stats.binomtest(int(successes), int(n)).proportion_ci(confidence, method="wilson")
+    return float(ci.low), float(ci.high)
 
 
 #: Per-episode rates of `aggregate`: name -> the test of one episode's metrics.
