@@ -248,3 +248,15 @@ def test_every_algorithm_is_selectable_on_the_command_line():
         assert parser.parse_args(["run", "--algo", algo]).algo == algo
         args = ["suite", "run", "--domain", "unicycle", "--task", "crossing", "--filter", algo]
         assert parser.parse_args(args).filter == algo
+
+
+@pytest.mark.parametrize("algo", COMPARATOR_ALGORITHMS)
+def test_a_human_at_the_robots_point_gives_a_flagged_brake(algo):
+    """d = 0 leaves every index undefined (0/0): u stays finite, brakes, and is flagged."""
+    cfg = Config()
+    x_r = np.array([1.0, 2.0, 0.5, 0.0])
+    step = cmp.make_controller(cfg, 1, algo).step(
+        x_r, Unicycle, np.array([[1.0, 2.0, 0.0, 0.0]]), np.array([0.3, 0.1])
+    )
+    np.testing.assert_array_equal(step.u, [-cfg.a_max, 0.0])
+    assert step.status == INFEASIBLE

@@ -199,7 +199,13 @@ class _Comparator:
         x_r = np.asarray(x_r, dtype=float)
         known, x_h, x_pred, _ = _stand_in_unknown(x_r, base.x_post, base.x_pred, base.X_pred)
         rates = _rates(x_h, x_pred, cfg, self._age * cfg.ts > cfg.accel_after)  # (9)
-        u, status, violation, rows, fallback = self._control(x_r, robot, x_h, rates, known, base.u)
+        with np.errstate(divide="ignore", invalid="ignore"):  # d = 0 is handled below
+            u, status, violation, rows, fallback = self._control(
+                x_r, robot, x_h, rates, known, base.u
+            )
+        if not np.all(np.isfinite(u)) or np.any(known & np.isnan(rows.phi)):
+            # a human at the robot's very point (d = 0): the indices are undefined; brake
+            u, status, violation = -np.sign(x_r[2]) * np.array([cfg.a_max, 0.0]), INFEASIBLE, np.inf
         u = np.clip(u, cfg.u_min, cfg.u_max)
         return base._replace(
             u=u,
@@ -216,8 +222,9 @@ class _Comparator:
         raise NotImplementedError
 
     def _rows(self, phi, L, S, margin, d_star, known, active):  # noqa: N803
-        """A SafeSet of the comparator's own rows; unknown humans are 0 u <= INACTIVE_S."""
-        on = active & known
+        """A SafeSet of the comparator's own rows; unknown humans are 0 u <= INACTIVE_S,
+        and so is a row left undefined (not finite) by a human at the robot's point."""
+        on = active & known & np.isfinite(S) & np.isfinite(L).all(axis=1)
         return SafeSet(
             np.where(on[:, None], L, 0.0),
             np.where(on, S, INACTIVE_S),
