@@ -46,9 +46,8 @@ from sea_mujoco import suite
 from sea_mujoco.config import Config
 from sea_mujoco.experiments.filter import SafetyFilter
 
-#: Diagnostics left out of `info`: wall times, and the belief's a-priori error, NaN
-#: where a human has no prediction yet (NaN != NaN: Gymnasium's determinism check).
-NONDETERMINISTIC = ("controller_us", "error")
+#: Diagnostics that are wall times, left out of `info`.
+NONDETERMINISTIC = ("controller_us",)
 
 
 class SafeHriEnv(gymnasium.Env):
@@ -129,8 +128,8 @@ class SafeHriEnv(gymnasium.Env):
         truncated = bool(ts.last()) and not terminated
         diagnostics = env.diagnostics
         collision = bool(ts.observation["collision"][0] > 0.0)
-        # Kept out of info so that it is deterministic for a seed (Gymnasium's
-        # checker): see NONDETERMINISTIC and `diagnostics`.
+        # Wall time differs run to run: kept out of info, so that info is
+        # deterministic for a seed (Gymnasium's checker); see `diagnostics`.
         info = {k: v for k, v in diagnostics.items() if k not in NONDETERMINISTIC}
         info["cost"] = float(diagnostics["distance"] < self.cfg.d_min)
         info["collision"] = collision
