@@ -29,6 +29,8 @@ def test_step_rejects_nan_robot_state_and_reference():
         ctrl.step(np.zeros(4), Unicycle, np.zeros((2, 4)), np.zeros(2))
     with pytest.raises(ConfigError, match="algorithm"):
         SafetyController(Config(), 1, "cbf")
+    with pytest.raises(ConfigError, match="make_controller"):  # a comparator: not this class
+        SafetyController(Config(), 1, "pf")
 
 
 def test_nan_measurements_never_reach_the_control():

@@ -12,7 +12,7 @@ from typing import NamedTuple, NoReturn, Protocol
 
 import numpy as np
 
-from sea_mujoco.config import ALGORITHMS, Config
+from sea_mujoco.config import SAFE_SET_ALGORITHMS, Config
 from sea_mujoco.control.belief import BeliefBank
 from sea_mujoco.control.qp import SOLVED, QPResult, SafeSetQP
 from sea_mujoco.control.safety import INACTIVE_S, SafeSet, safe_set
@@ -78,8 +78,11 @@ class SafetyController:
         algorithm: str = "sea",
         human_goals: Sequence[Sequence[float]] | np.ndarray | None = None,
     ) -> None:
-        if algorithm not in ALGORITHMS:
-            raise ConfigError(f"algorithm must be one of {ALGORITHMS}, got {algorithm!r}")
+        if algorithm not in SAFE_SET_ALGORITHMS:
+            raise ConfigError(
+                f"algorithm must be one of {SAFE_SET_ALGORITHMS} (comparators: "
+                f"control.make_controller), got {algorithm!r}"
+            )
         if int(n_humans) != n_humans or n_humans < 1:
             raise ConfigError(f"n_humans must be an integer >= 1, got {n_humans!r}")
         goals = np.zeros((n_humans, 2)) if human_goals is None else np.array(human_goals, float)
