@@ -17,13 +17,11 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 
-from sea_mujoco.config import Config  # noqa: E402
-from sea_mujoco.experiments.episode import metrics, run_episode  # noqa: E402
-from sea_mujoco.world.humans import WaypointHuman  # noqa: E402
-from sea_mujoco.world.scene import World  # noqa: E402
+from sea_mujoco.experiments.episode import metrics  # noqa: E402
+from sea_mujoco.experiments.experiment import Experiment  # noqa: E402
 
 
-def walker(rng: np.random.Generator) -> WaypointHuman:
+def walker(rng: np.random.Generator) -> dict:
     """4 min-jerk segments; a segment's peak speed is 1.875 x its mean speed."""
     points, durations = [rng.uniform(-8, 8, 2)], []
     for _ in range(4):
@@ -31,7 +29,12 @@ def walker(rng: np.random.Generator) -> WaypointHuman:
         peak = rng.uniform(0.8, 3.0)
         durations.append(max(1.875 * np.linalg.norm(nxt - points[-1]) / peak, 1.0))
         points.append(nxt)
-    return WaypointHuman(points, durations, start_time=rng.uniform(0, 3))
+    return {
+        "kind": "waypoints",
+        "points": [p.tolist() for p in points],
+        "durations": [float(d) for d in durations],
+        "start_time": float(rng.uniform(0, 3)),
+    }
 
 
 def main() -> None:
@@ -39,8 +42,7 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=60)
     parser.add_argument("--index", default="approach", choices=("approach", "paper"))
     args = parser.parse_args()
-    cfg = Config() if args.index == "approach" else Config.paper()
-    world = World("unicycle", 2, cfg)
+    index = None if args.index == "approach" else "paper"
     totals = {
         a: dict(events=0, fault=0, active=0, feasible=0.0, goals=0, d=np.inf)
         for a in ("sea", "ssa")
@@ -51,10 +53,17 @@ def main() -> None:
         a = rng.uniform(0, 2 * np.pi)
         start = (7 * np.cos(a), 7 * np.sin(a), a + np.pi)
         goal = (-7 * np.cos(a), -7 * np.sin(a))
+        exp = Experiment(
+            scenario="paper",  # its robot and humans replaced; its 30 s kept
+            humans=tuple(humans),
+            start=start,
+            goal=goal,
+            human_goals="unknown",
+            index=index,
+        )
+        cfg = exp.cfg()
         for algo, t in totals.items():
-            log = run_episode(
-                world, cfg, algo, humans, np.zeros((2, 2)), start, goal, steps=300, seed=ep
-            )
+            log = exp.run(algo, ep)[1]
             m = metrics(log, cfg)
             t["events"] += m["collision_events"]
             t["fault"] += m["at_fault_collision_events"]

@@ -11,8 +11,7 @@ from qpsolvers import solve_qp
 from sea_mujoco.config import Config
 from sea_mujoco.control.belief import BeliefBank, HumanBelief
 from sea_mujoco.control.qp import SOLVED, QPResult, SafeSetQP
-from sea_mujoco.experiments.episode import run_numeric
-from sea_mujoco.world.humans import WaypointHuman, paper_human
+from sea_mujoco.experiments.experiment import Experiment, run_paper
 
 
 def median_us(fn: Callable[[int], object], n: int, warmup: int = 20) -> float:
@@ -66,7 +65,7 @@ def _time_against_daqp(cfg: Config, probs: list[tuple[np.ndarray, ...]]) -> tupl
 
 
 def _captured_qp_problems(cfg: Config, episodes: int, seed: int) -> list[tuple[np.ndarray, ...]]:
-    """The (u_ref, L, S) of every QP the SEA controller solves in numeric paper episodes."""
+    """The (u_ref, L, S) of every QP the SEA controller solves in paper episodes (unicycle)."""
     captured = []
     solve = SafeSetQP.solve
 
@@ -77,7 +76,7 @@ def _captured_qp_problems(cfg: Config, episodes: int, seed: int) -> list[tuple[n
     SafeSetQP.solve = record
     try:
         for e in range(episodes):
-            run_numeric(cfg, "sea", seed=seed + e)
+            run_paper(cfg, "sea", seed=seed + e)
     finally:
         SafeSetQP.solve = solve
     return captured
@@ -87,7 +86,7 @@ def bench_qp(cfg: Config, n: int = 2000, seed: int = 0) -> dict[str, float]:
     """The QP as the controller uses it, against daqp on the same problems, same run.
 
     Problems: n random feasible 1-row ones (a point of the box meets the row)
-    and every QP of 3 numeric SEA paper episodes (the controller's 2K + 2 rows
+    and every QP of 3 SEA paper episodes (MuJoCo unicycle) (the controller's 2K + 2 rows
     under the approach index; some infeasible: `qp_infeasible_fraction`), one
     workspace per row count. Each problem is solved by
     `SafeSetQP` and by qpsolvers' daqp back to back, so drift hits both alike.
@@ -179,18 +178,27 @@ def bench_controller(
 ) -> tuple[float, float]:
     """(median, p99) us of one SEA controller step (belief + prediction + margins + QP).
 
-    Timed inside the closed loop of the numeric paper scenario, with the paper's
+    Timed inside the one loop on the paper scenario (MuJoCo unicycle), with the paper's
     human plus n_humans - 1 scripted walkers crossing the area.
     """
     rng = np.random.default_rng(seed)
     times = []
     for e in range(episodes):
-        humans = [paper_human()] + [
-            WaypointHuman([rng.uniform(-8, 8, 2), rng.uniform(-8, 8, 2)], [rng.uniform(10, 25)])
+        walkers = [
+            {
+                "kind": "waypoints",
+                "points": [rng.uniform(-8, 8, 2).tolist(), rng.uniform(-8, 8, 2).tolist()],
+                "durations": [float(rng.uniform(10, 25))],
+            }
             for _ in range(n_humans - 1)
         ]
-        goals = [h.points[-1] for h in humans]
-        log = run_numeric(cfg, "sea", seed=seed + e, humans=humans, human_goals=goals)
+        exp = Experiment(
+            scenario="paper",
+            humans=({"kind": "paper"}, *walkers),
+            human_goals="known",
+            config=cfg.to_dict(),
+        )
+        log = exp.run("sea", seed + e)[1]
         times.append(log.controller_us[20:])
     times = np.concatenate(times)
     return float(np.median(times)), float(np.percentile(times, 99))
@@ -204,7 +212,6 @@ def bench_physics(cfg: Config, episodes: int = 3) -> dict[str, float]:
     """
     import mujoco
 
-    from sea_mujoco.experiments.episode import run_episode
     from sea_mujoco.world.scene import World
 
     world = World("unicycle", 1, cfg)
@@ -213,7 +220,7 @@ def bench_physics(cfg: Config, episodes: int = 3) -> dict[str, float]:
     factors = []
     for e in range(episodes):
         t0 = time.perf_counter()
-        log = run_episode(world, cfg, "sea", [paper_human()], seed=e)
+        log = run_paper(cfg, "sea", seed=e)
         factors.append(log.steps * cfg.ts / (time.perf_counter() - t0))
     factor = float(np.median(factors))
     step_us = cfg.ts / factor * 1e6  # wall time of one control step of the episode

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -22,8 +23,15 @@ from sea_mujoco.errors import ConfigError, SeaMujocoError
 from sea_mujoco.files import write_text
 
 EXAMPLES = {
-    "run": "example: sea-mujoco run --robot unicycle --scenario crossing --algo sea --out out/run",
-    "compare": "example: sea-mujoco compare --robot diff_drive --scenario head_on --seed 3",
+    "run": "example: sea-mujoco run --robot unicycle --scenario crossing --algo sea --out out/run\n"
+    "example: sea-mujoco run --track t.csv --start -5,-5,0 --goal 6,6 --duration 30 "
+    "--algo sea --seed 0 --out out/track\n"
+    "example: sea-mujoco run --experiment examples/orca_crowd.toml --out out/orca",
+    "compare": "example: sea-mujoco compare --robot diff_drive --scenario head_on --seed 3\n"
+    "example: sea-mujoco compare --experiment examples/track_replay.toml",
+    "interactive": "example: sea-mujoco interactive --scenario crossing --algo sea\n"
+    "keys: the arrows walk the human (each press adds 0.3 m/s), space stops it; or drag "
+    "its body (double-click it, then ctrl + right mouse button)",
     "video": "example: sea-mujoco video --scenario crossing --algo sea --out out/crossing.mp4\n"
     "example: sea-mujoco video --scenario crossing --compare --out out/compare.mp4\n"
     "example: sea-mujoco video --scenario crowd --camera showcase --panel --out out/crowd.mp4",
@@ -51,10 +59,16 @@ def load_config(path: str | None, index: str | None = None) -> Config:
     base = Config.paper if index == "paper" else Config
     if path is None:
         return base()
-    if sys.version_info >= (3, 11):
-        import tomllib
-    else:  # pragma: no cover
-        import tomli as tomllib
+    values = _config_file_values(path)
+    try:
+        return base(**values)
+    except ConfigError as exc:
+        raise ConfigError(f"config file {path!r}: {exc}") from None
+
+
+def _config_file_values(path: str) -> dict:
+    """The values of a config TOML file, checked against Config's fields (q as tuples)."""
+    tomllib = _tomllib()
     p = Path(path)
     if not p.is_file():
         raise SeaMujocoError(f"config file {path!r} does not exist")
@@ -67,9 +81,9 @@ def load_config(path: str | None, index: str | None = None) -> Config:
             values[key] = tuple(tuple(v) if isinstance(v, list) else v for v in value)
     try:
         Config.from_mapping(values)  # names an unknown key or a bad value
-        return base(**values)
     except ConfigError as exc:
         raise ConfigError(f"config file {path!r}: {exc}") from None
+    return values
 
 
 def _config(args: argparse.Namespace) -> Config:
@@ -84,22 +98,15 @@ def _write_json(path: str | Path, value) -> None:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from sea_mujoco.experiments.episode import metrics, run_episode, run_numeric
+    from sea_mujoco.experiments.episode import metrics
+    from sea_mujoco.experiments.experiment import run_paper
     from sea_mujoco.experiments.fig3 import simulate_fig3
     from sea_mujoco.viz import plots
-    from sea_mujoco.world.humans import paper_human
-    from sea_mujoco.world.scene import World
 
     cfg = _config(args)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    logs = {}
-    for algo in ("sea", "ssa"):
-        if args.robot == "numeric":
-            logs[algo] = run_numeric(cfg, algo, seed=args.seed)
-        else:
-            world = World(args.robot, 1, cfg)
-            logs[algo] = run_episode(world, cfg, algo, [paper_human()], seed=args.seed)
+    logs = {algo: run_paper(cfg, algo, args.seed, args.robot) for algo in ("sea", "ssa")}
     result = {algo: metrics(log, cfg) for algo, log in logs.items()}
     r3 = simulate_fig3(args.seed)
     result["fig3"] = {"sigma3_coverage": r3.coverage()}
@@ -117,41 +124,123 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
-def _scenario_run(args: argparse.Namespace, algorithm: str):
-    """One MuJoCo run of args.scenario for args.robot; returns (log, cfg)."""
-    from sea_mujoco.experiments.episode import run_scenario
+def experiment_from_args(args: argparse.Namespace):
+    """The experiment of a command: --experiment FILE.toml (or the defaults), then the flags.
 
-    cfg = _config(args)
-    _, log, _ = run_scenario(args.robot, args.scenario, algorithm, args.seed, cfg)
-    return log, cfg
+    Flags override the file: --robot, --scenario, --n-humans, --human-model, --track
+    (repeatable; the tracks replace the humans), --start, --goal, --human-goals,
+    --duration, --algo, --seed, --policy, --index; config values come from the file's
+    [config], then --config FILE.toml, then --d-min and --set KEY=VALUE (repeatable).
+
+    Raises:
+        ConfigError: a bad value; the message names the flag or the key.
+    """
+    from sea_mujoco.experiments.experiment import Experiment
+
+    exp = Experiment.from_toml(args.experiment) if args.experiment else Experiment()
+    changes: dict = {}
+    for flag in ("robot", "scenario", "n_humans", "human_model", "duration", "policy", "index"):
+        value = getattr(args, flag, None)
+        if value is not None:
+            changes[flag] = value
+    if getattr(args, "track", None):
+        changes["humans"] = tuple({"kind": "track", "file": f} for f in args.track)
+    if getattr(args, "start", None) is not None:
+        changes["start"] = _floats(args.start, 3, "--start", "X,Y,THETA")
+    if getattr(args, "goal", None) is not None:
+        changes["goal"] = _floats(args.goal, 2, "--goal", "X,Y")
+    goals = getattr(args, "human_goals", None)
+    if goals is not None:
+        if goals in ("unknown", "known", "scenario"):
+            changes["human_goals"] = goals
+        else:
+            changes["human_goals"] = tuple(
+                _floats(g, 2, "--human-goals", "X,Y;X,Y;...") for g in goals.split(";")
+            )
+    if getattr(args, "algo", None) is not None:
+        changes["algorithms"] = (args.algo,)
+    if getattr(args, "seed", None) is not None:
+        changes["seeds"] = (args.seed,)
+    config = dict(_config_file_values(args.config)) if args.config else {}
+    if getattr(args, "d_min", None) is not None:
+        config["d_min"] = args.d_min
+    for item in getattr(args, "set", None) or ():
+        key, value = _key_value(item)
+        config[key] = value
+    if config:
+        changes["config"] = config
+    try:
+        return exp.replace(**changes) if changes else exp
+    except ConfigError as exc:
+        raise ConfigError(f"experiment: {exc}") from None
+
+
+def _floats(text: str, n: int, flag: str, form: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != n or not all(math.isfinite(v) for v in values):
+        raise ConfigError(f"{flag} must be {n} finite numbers {form}, got {text!r}")
+    return values
+
+
+def _key_value(item: str) -> tuple[str, object]:
+    """KEY=VALUE of --set; VALUE is read as TOML (a number, true/false, a list), else text."""
+    if "=" not in item:
+        raise ConfigError(f"--set must be KEY=VALUE, got {item!r}")
+    key, text = (part.strip() for part in item.split("=", 1))
+    tomllib = _tomllib()
+    try:
+        value = tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = text
+    if isinstance(value, list):
+        value = tuple(tuple(v) if isinstance(v, list) else v for v in value)
+    return key, value
+
+
+def _tomllib():
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover
+        import tomli as tomllib
+    return tomllib
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     from sea_mujoco.experiments.episode import metrics
     from sea_mujoco.viz import plots
 
-    log, cfg = _scenario_run(args, args.algo)
+    exp = experiment_from_args(args)
+    cfg = exp.cfg()
     out = Path(args.out)
-    log.save(out / f"episode_{args.algo}.npz", cfg)
-    result = metrics(log, cfg)
-    _write_json(out / f"metrics_{args.algo}.json", result)
-    plots.profiles({args.algo: log}, cfg, out / f"profiles_{args.algo}.png")
-    print((out / f"metrics_{args.algo}.json").read_text(), end="")
-    print(f"wrote the log, metrics and profiles of {args.algo} to {out}")
+    for algo in exp.algorithms:
+        for seed in exp.seeds:
+            name = algo if len(exp.seeds) == 1 else f"{algo}_seed{seed}"
+            _, log = exp.run(algo, seed)
+            log.save(out / f"episode_{name}.npz", cfg)
+            _write_json(out / f"metrics_{name}.json", metrics(log, cfg))
+            plots.profiles({algo: log}, cfg, out / f"profiles_{name}.png")
+            print((out / f"metrics_{name}.json").read_text(), end="")
+    print(f"wrote the logs, metrics and profiles of {', '.join(exp.algorithms)} to {out}")
     return 0
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
     from sea_mujoco.experiments.episode import metrics
 
-    results = {}
-    for algo in ("ssa", "sea", "none"):
-        log, cfg = _scenario_run(args, algo)
-        results[algo] = metrics(log, cfg)
-    keys = list(results["sea"])
-    print(f"{'metric':28s} {'ssa':>12s} {'sea':>12s} {'none':>12s}")
+    exp = experiment_from_args(args)
+    if not args.experiment:
+        exp = exp.replace(algorithms=("ssa", "sea", "none"))
+    cfg = exp.cfg()
+    seed = exp.seeds[0]
+    results = {algo: metrics(exp.run(algo, seed)[1], cfg) for algo in exp.algorithms}
+    algos = list(results)
+    keys = list(results[algos[0]])
+    print(f"{'metric':28s} " + " ".join(f"{a:>12s}" for a in algos))
     for key in keys:
-        cells = [results[a][key] for a in ("ssa", "sea", "none")]
+        cells = [results[a][key] for a in algos]
         print(f"{key:28s} " + " ".join(f"{_cell(c):>12s}" for c in cells))
     if args.out:
         _write_json(args.out, results)
@@ -168,23 +257,36 @@ def _cell(value) -> str:
 def cmd_video(args: argparse.Namespace) -> int:
     from sea_mujoco.viz.render import make_video
 
+    exp = experiment_from_args(args)
     path = make_video(
         args.out,
-        _config(args),
-        robot=args.robot,
-        scenario=args.scenario,
-        algorithm=args.algo,
+        exp.cfg(),
+        algorithm=exp.algorithms[0],
         camera=args.camera,
         width=args.width,
         height=args.height,
         fps=args.fps,
-        seed=args.seed,
+        seed=exp.seeds[0],
         compare=args.compare,
-        duration=args.duration,
         still=args.still,
         panel=args.panel,
+        experiment=exp,
     )
     print(f"wrote {path}" + (f" and {args.still}" if args.still else ""))
+    return 0
+
+
+def cmd_interactive(args: argparse.Namespace) -> int:
+    from sea_mujoco.experiments.episode import metrics
+    from sea_mujoco.experiments.interactive import run_interactive
+
+    exp = experiment_from_args(args)
+    log = run_interactive(exp, exp.algorithms[0], exp.seeds[0], script=args.script)
+    if args.out:
+        cfg, out = exp.cfg(), Path(args.out)
+        log.save(out / f"episode_{log.algorithm}.npz", cfg)
+        _write_json(out / f"metrics_{log.algorithm}.json", metrics(log, cfg))
+        print(f"wrote the log and metrics of {log.algorithm} to {out}")
     return 0
 
 
@@ -347,20 +449,72 @@ def build_parser() -> argparse.ArgumentParser:
         return p
 
     def scenario_options(p: argparse.ArgumentParser, algo: bool = True) -> None:
-        p.add_argument("--robot", default="unicycle", help="unicycle or diff_drive")
-        p.add_argument("--scenario", default="crossing", help="crossing, head_on, overtaking, ...")
+        """The experiment as flags (`experiment_from_args`); unset flags keep the file's."""
+        p.add_argument(
+            "--experiment", help="TOML experiment file (examples/; the flags below override it)"
+        )
+        p.add_argument("--robot", help="unicycle or diff_drive (default unicycle)")
+        p.add_argument(
+            "--scenario",
+            help="crossing (default), head_on, overtaking, crowd, random, or paper (the "
+            "paper's exact run)",
+        )
+        p.add_argument("--n-humans", type=int, help="number of humans (crowd, random)")
+        p.add_argument(
+            "--human-model", choices=("social_force", "orca"), help="reactive walkers' model"
+        )
+        p.add_argument(
+            "--track",
+            action="append",
+            metavar="FILE.csv",
+            help="replay a recorded track t,x,y as a human (repeatable; replaces the humans)",
+        )
+        p.add_argument("--start", metavar="X,Y,THETA", help="robot start (m, m, rad)")
+        p.add_argument("--goal", metavar="X,Y", help="robot goal (m)")
+        p.add_argument(
+            "--human-goals",
+            metavar="unknown|known|scenario|X,Y;...",
+            help="what the robot is told of the humans' goals (default: unknown for given "
+            "humans, the scenario's for its own)",
+        )
+        p.add_argument("--d-min", type=float, help="safe distance d_min (m)")
+        p.add_argument(
+            "--set",
+            action="append",
+            metavar="KEY=VALUE",
+            help="any config field (docs/config.md), e.g. --set qp_rate=control (repeatable)",
+        )
+        p.add_argument("--policy", choices=("goal", "random"), help="reference policy")
         if algo:
-            p.add_argument("--algo", default="sea", choices=("sea", "ssa", "none"))
-        p.add_argument("--seed", type=int, default=0, help="scenario and sensor-noise seed")
+            p.add_argument("--algo", choices=("sea", "ssa", "none"), help="default sea")
+        p.add_argument("--seed", type=int, help="scenario and sensor-noise seed (default 0)")
+        p.add_argument(
+            "--duration", type=float, help="seconds of simulation (default: the scenario's)"
+        )
 
-    p = add("run", "Run one scenario in MuJoCo; save the episode log, metrics and plots.", cmd_run)
+    p = add(
+        "run", "Run an experiment in MuJoCo; save the episode logs, metrics and plots.", cmd_run
+    )
     scenario_options(p)
     p.add_argument("--out", default="out/run", help="output folder (created if missing)")
     p = add(
-        "compare", "Run a scenario under SSA, SEA and no filter; print the metrics.", cmd_compare
+        "compare",
+        "Run an experiment under SSA, SEA and no filter (or its algorithms); print the metrics.",
+        cmd_compare,
     )
     scenario_options(p, algo=False)
     p.add_argument("--out", help="also write the metrics as JSON to this file")
+    p = add(
+        "interactive",
+        "Open the MuJoCo viewer with the robot under SEA; move the human with the mouse or keys.",
+        cmd_interactive,
+    )
+    scenario_options(p)
+    p.add_argument(
+        "--script",
+        help="CSV t,key of scripted key presses (up, down, left, right, stop) instead of a person",
+    )
+    p.add_argument("--out", help="also save the log and metrics to this folder")
     p = add("video", "Render a scenario to an MP4 (H.264), offscreen.", cmd_video)
     scenario_options(p)
     p.add_argument(
@@ -372,7 +526,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--height", type=int, default=480)
     p.add_argument("--fps", type=float, default=10.0, help="10 plays at the speed of T_s = 0.1 s")
     p.add_argument("--compare", action="store_true", help="SSA (left) and SEA (right) side by side")
-    p.add_argument("--duration", type=float, help="seconds of simulation (default: the scenario's)")
     p.add_argument("--out", default="out/video.mp4", help="the MP4 file")
     p.add_argument("--still", help="also save the middle frame as this PNG")
     p.add_argument(
@@ -392,7 +545,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--robot",
         default="unicycle",
-        help="robot of the MuJoCo world (unicycle, diff_drive), or 'numeric' for no physics",
+        help="robot of the MuJoCo world (unicycle, diff_drive)",
     )
     p = add("bench", "Benchmark the QP and the controller step; print medians (us).", cmd_bench)
     p.add_argument("--out", help="also write the results as JSON to this file")
@@ -424,10 +577,27 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Flags whose value may start with "-" (a negative coordinate: --start -5,-5,0).
+COORDINATE_FLAGS = ("--start", "--goal", "--human-goals")
+
+
+def _join_coordinates(argv: list[str]) -> list[str]:
+    """`--start -5,-5,0` as `--start=-5,-5,0`, which argparse reads as a value."""
+    out, i = [], 0
+    while i < len(argv):
+        if argv[i] in COORDINATE_FLAGS and i + 1 < len(argv):
+            out.append(f"{argv[i]}={argv[i + 1]}")
+            i += 2
+        else:
+            out.append(argv[i])
+            i += 1
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of `sea-mujoco`; returns the exit code."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_join_coordinates(sys.argv[1:] if argv is None else list(argv)))
     try:
         usage.check(args)
         return args.func(args)

@@ -23,6 +23,8 @@ HUMAN_RADIUS = 0.3
 ALGORITHMS = ("sea", "ssa", "none")
 #: Safety indices: the closest-approach index (feasible by design) and the paper's.
 INDICES = ("approach", "paper")
+#: When the QP runs: every physics step, or once per sensor period T_s.
+QP_RATES = ("physics", "control")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -38,6 +40,11 @@ class Config:
     # Sampling time T_s (s) of sensing, belief and control. 0.1 s gives the
     # paper's ~300 steps for a ~30 s crossing at walking speed.
     ts: float = 0.1
+    # When the safe-set QP (16) is solved: "physics" solves it every physics step
+    # with the robot's current state and the latest prediction (the design's
+    # default; on the diff drive 25 solves per T_s), "control" once per T_s with
+    # u held in between (cheaper; BENCHMARKS.md compares both).
+    qp_rate: str = "physics"
 
     # --- robot bounds (Sec. VI: |v_dot| <= a_max, |theta_dot| <= omega_max) -----
     # 1 m/s^2 and 2 rad/s: a small mobile base; a_max also limits how hard the
@@ -182,6 +189,8 @@ class Config:
             "human_accel_max",
             "accel_after",
         )
+        if self.qp_rate not in QP_RATES:
+            raise ConfigError(f"qp_rate must be one of {QP_RATES}, got {self.qp_rate!r}")
         if self.index not in INDICES:
             raise ConfigError(f"index must be one of {INDICES}, got {self.index!r}")
         _nonnegative(self, "eta_r", "lambda_ssa", "lambda_o", "dtheta")

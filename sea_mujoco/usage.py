@@ -22,7 +22,7 @@ from sea_mujoco.viz import gl
 
 #: Subcommands whose --out is a folder (the others write one file). `sweep`
 #: (DESIGN.md: `sweep EXPERIMENT.toml --out DIR`) is listed for when it lands.
-OUT_FOLDERS = ("run", "reproduce", "plot", "sweep")
+OUT_FOLDERS = ("run", "reproduce", "plot", "sweep", "interactive")
 #: Subcommands that render with MuJoCo's OpenGL context.
 RENDERING = ("video",)
 #: File suffixes the encoders accept.
@@ -143,11 +143,13 @@ def check(args: argparse.Namespace) -> None:
     if command in NEEDS:
         optional(*NEEDS[command], command)
     cfg = load_config(getattr(args, "config", None))
-    scenario = getattr(args, "scenario", None)
-    if scenario is not None:
-        _check_timing(args, cfg)
+    robot = getattr(args, "robot", None)
+    if hasattr(args, "experiment"):  # the experiment flags: the experiment is checked whole
+        exp = _experiment(args)
+        cfg, robot = exp.cfg(), exp.robot
+        _check_timing(args, exp, cfg)
     if command == "video":
-        _check_video(args)
+        _check_video(args, robot)
     out = getattr(args, "out", None)
     if out is not None:
         if command in OUT_FOLDERS:
@@ -158,22 +160,38 @@ def check(args: argparse.Namespace) -> None:
         writable_file(args.still, "--still", IMAGE_SUFFIXES)
 
 
-def _check_timing(args: argparse.Namespace, cfg: Config) -> None:
-    """--scenario is known; --duration (if any) and T_s fit in its time limit."""
-    from sea_mujoco.world.scenarios import SCENARIOS
+def _experiment(args: argparse.Namespace):
+    """The experiment of the flags, or a UsageError naming the flag or key."""
+    from sea_mujoco.cli import experiment_from_args
+    from sea_mujoco.world.scenarios import ALL_SCENARIOS
 
-    if args.scenario not in SCENARIOS:
+    if args.scenario is not None and args.scenario not in ALL_SCENARIOS:
         raise UsageError(
-            f"--scenario {args.scenario!r} is unknown; valid ones are {sorted(SCENARIOS)}"
+            f"--scenario {args.scenario!r} is unknown; valid ones are {sorted(ALL_SCENARIOS)}"
         )
-    limit = SCENARIOS[args.scenario](np.random.RandomState(args.seed)).time_limit
+    if getattr(args, "duration", None) is not None:
+        positive_finite(args.duration, "--duration")
+    try:
+        return experiment_from_args(args)
+    except SeaMujocoError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _check_timing(args: argparse.Namespace, exp, cfg: Config) -> None:
+    """--duration (if any) and T_s fit in the scenario's time limit (any duration when
+    the experiment brings its own humans)."""
+    from sea_mujoco.world.scenarios import ALL_SCENARIOS
+
+    limit = ALL_SCENARIOS[exp.scenario](np.random.RandomState(exp.seeds[0])).time_limit
+    if exp.humans:
+        limit = math.inf
     if getattr(args, "duration", None) is not None:
         duration(args.duration, "--duration", limit, cfg.ts)
-    elif cfg.ts >= limit:
+    elif exp.duration is None and cfg.ts >= limit:
         raise UsageError(f"ts = {cfg.ts:g} s is not shorter than the scenario ({limit:g} s)")
 
 
-def _check_video(args: argparse.Namespace) -> None:
+def _check_video(args: argparse.Namespace, robot: str | None) -> None:
     """Frame size, frame rate and a camera the robot's world has."""
     from sea_mujoco.viz.render import camera_names
     from sea_mujoco.world.scene import build_model
@@ -181,6 +199,6 @@ def _check_video(args: argparse.Namespace) -> None:
     args.width = even_size(args.width, "--width")
     args.height = even_size(args.height, "--height")
     positive_finite(args.fps, "--fps")
-    cameras = camera_names(build_model(args.robot, 1))
+    cameras = camera_names(build_model(robot or "unicycle", 1))
     if args.camera not in cameras:
         raise UsageError(f"--camera {args.camera!r} is unknown; valid ones are {cameras}")

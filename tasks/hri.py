@@ -3,6 +3,18 @@
 Domain = robot, task = scenario (`sea_mujoco.world.scenarios`). A domain module calls
 `make_suite(robot_name)` once; that registers one factory per scenario, so the
 domains differ in one word.
+
+This environment is the project's one episode loop (with `experiments.filter.SafetyFilter`
+and a policy around it). It is multi-rate: one environment step is one sensor period
+T_s (`cfg.ts`: observation, belief); inside it, every physics step the task moves the
+humans to the end of that physics step, asks `replan` (when set, the safety filter's QP
+at the robot's current state) for u, and calls the robot's `apply` with one contract:
+`apply(data, x_period, u_held, T_s)`, x_period the robot state at the start of the
+period and u_held the control held over the period from there: its theta_dot is the
+latest u's, its v_dot the one that gives the speed v(k) + (v_dot applied so far + the
+latest v_dot for the rest of the period) at the period's end (so an adapter's speed
+target, v(k) + v_dot T_s, means "the latest v_dot from now on" at any rate; with u
+held it is u). Contacts are checked after every physics step.
 """
 
 from __future__ import annotations
@@ -21,7 +33,7 @@ from dm_env import specs
 from sea_mujoco.config import CONTACT_DISTANCE, Config
 from sea_mujoco.experiments.metrics import GOAL_TOLERANCE  # the episode ends there as a success
 from sea_mujoco.robots.base import robot_class
-from sea_mujoco.world.scenarios import N_HUMANS, SCENARIOS
+from sea_mujoco.world.scenarios import ALL_SCENARIOS, N_HUMANS, SCENARIOS, Scenario
 from sea_mujoco.world.scene import ContactMonitor, MocapHumans, RangeBearingSensors, build_model
 
 
@@ -40,6 +52,20 @@ class Physics(mujoco.Physics):
         """(K,) true robot-human distances (m)."""
         return np.linalg.norm(self.human_xy() - self.robot_xy(), axis=1)
 
+    #: Set by the task: called around each physics step, (before, after)(physics).
+    physics_step_hooks: tuple | None = None
+
+    def step(self, nstep: int = 1) -> None:
+        """nstep physics steps, each between the task's hooks (humans, u, contacts)."""
+        if self.physics_step_hooks is None:
+            super().step(nstep)
+            return
+        before, after = self.physics_step_hooks
+        for _ in range(nstep):
+            before(self)
+            super().step(1)
+            after(self)
+
 
 def get_model_and_assets(robot: str, n_humans: int) -> Physics:
     """The compiled world of `robot` with `n_humans` humans, as a Physics."""
@@ -49,24 +75,64 @@ def get_model_and_assets(robot: str, n_humans: int) -> Physics:
 class HriTask(base.Task):
     """Reach the goal among humans.
 
-    Action: u = [v_dot, theta_dot], bounded by the config's a_max, omega_max,
-    the same for every robot. Observations (fixed shapes, new arrays each step):
+    Action: u = [v_dot, theta_dot] at the start of the sensor period, bounded by
+    the config's a_max, omega_max, the same for every robot; `replan`, when set,
+    gives u at each later physics step of the period from the robot's current
+    state. Observations (fixed shapes, new arrays each step, sensed at T_s):
     `robot_state` [x, y, v, theta]; `goal_relative` (goal in the robot frame);
     `human_range_bearing` (K, 2) noisy (d_rel, theta_rel), zero where unseen;
     `human_visible` (K,) 1/0; `collision` (1,) 1 once the robot touched a human.
-    Reward: progress toward the goal in the step (m). A collision ends the
-    episode (discount 0); reaching the goal ends it with discount 1.
+    Reward: progress toward the goal in the step (m). With `terminate`, a
+    collision ends the episode (discount 0) and reaching the goal ends it with
+    discount 1; without, only the time limit ends it.
+
+    Args:
+        robot: a registered robot name or Robot subclass.
+        scenario: a scenario name (`world.scenarios.ALL_SCENARIOS`) or a function
+            random -> `Scenario` (an experiment's); then `n_humans` is required.
+        n_humans: the number of humans (default: the named scenario's).
+
+    After each step: `touching` (K,) bool, the humans touched during the period;
+    `human_states` (K, 4) the true states written last; `period_min_distance` the
+    smallest robot-human distance over the period's physics steps (m);
+    `physics_steps` the physics steps taken in the episode.
     """
 
-    def __init__(self, robot: str, scenario: str, cfg: Config | None = None, random=None):
-        if scenario not in SCENARIOS:
-            raise ValueError(f"unknown task {scenario!r}; valid tasks are {sorted(SCENARIOS)}")
+    def __init__(
+        self,
+        robot: str,
+        scenario,
+        cfg: Config | None = None,
+        random=None,
+        n_humans: int | None = None,
+        terminate: bool = True,
+    ):
+        if isinstance(scenario, str):
+            if scenario not in ALL_SCENARIOS:
+                raise ValueError(
+                    f"unknown task {scenario!r}; valid tasks are {sorted(ALL_SCENARIOS)}"
+                )
+            self.scenario_name, self._draw = scenario, ALL_SCENARIOS[scenario]
+            n_humans = N_HUMANS.get(scenario, 1) if n_humans is None else n_humans
+        else:
+            if n_humans is None:
+                raise ValueError("a scenario function needs n_humans")
+            self.scenario_name, self._draw = getattr(scenario, "__name__", "custom"), scenario
         self.cfg = cfg or Config()
         self.robot_cls = robot_class(robot)
-        self.scenario_name = scenario
-        self.n_humans = N_HUMANS[scenario]
+        self.n_humans = int(n_humans)
+        self.terminate = bool(terminate)
         self.robot = None  # the adapter, bound to the physics at the first episode
+        #: The safety filter's QP at a later physics step of a period: (x_r, elapsed s
+        #: since the sample) -> u (None: u held over T_s).
+        self.replan = None
         super().__init__(random=random)
+        # The sensor noise has its own stream, seeded like the scenario's: a seed gives
+        # the same scenario and the same noise to every algorithm.
+        if isinstance(random, (int, np.integer)) and not isinstance(random, bool):
+            self.noise_random = np.random.default_rng(int(random))
+        else:
+            self.noise_random = np.random.default_rng(self.random.randint(2**31 - 1))
 
     def _bind(self, physics: Physics) -> None:
         model = physics.model.ptr
@@ -79,16 +145,30 @@ class HriTask(base.Task):
     def initialize_episode(self, physics: Physics) -> None:
         """Draw the scenario from `self.random` and place robot and humans."""
         self._bind(physics)
-        self.scenario = SCENARIOS[self.scenario_name](self.random)
-        self.human_goals = self.scenario.human_goals
+        scenario: Scenario = self._draw(self.random)
+        if len(scenario.humans) != self.n_humans:
+            raise ValueError(
+                f"the scenario has {len(scenario.humans)} humans, the task {self.n_humans}"
+            )
+        self.scenario = scenario
+        self.human_goals = scenario.human_goals
         data = physics.data.ptr
-        self.robot.set_pose(data, *self.scenario.start)
-        xy = self.scenario.start[:2]
-        self.mocap.write(data, np.array([h.state(0.0, xy) for h in self.scenario.humans]))
+        self.robot.set_pose(data, *scenario.start)
+        xy = np.asarray(scenario.start[:2], dtype=float)
+        self.human_states = np.array([h.state(0.0, xy) for h in scenario.humans])
+        self.mocap.write(data, self.human_states)
         physics.forward()
+        physics.physics_step_hooks = (self._before_physics_step, self._after_physics_step)
         self.goal_distance = self._distance_to_goal(physics)
         self._progress = 0.0
         self._collided = False
+        self.touching = np.zeros(self.n_humans, dtype=bool)
+        self.period_min_distance = float(physics.human_distances().min())
+        self.physics_steps = 0
+        self._u = np.zeros(2)
+        self._x_period = self.robot.state(data)
+        self._substep = 0
+        self._accel_sum = 0.0
 
     def _distance_to_goal(self, physics: Physics) -> float:
         return float(np.linalg.norm(self.scenario.goal - physics.robot_xy()))
@@ -111,25 +191,48 @@ class HriTask(base.Task):
         return spec
 
     def before_step(self, action, physics: Physics) -> None:
-        """Move the humans to the current time and turn u into ctrl."""
+        """Hold u = action from the start of the period; the hooks do the rest."""
         u = np.asarray(action, dtype=float)
         if u.shape != (2,) or not np.all(np.isfinite(u)):
             raise ValueError(f"action must be 2 finite numbers [v_dot, theta_dot], got {action!r}")
-        u = np.clip(u, self.cfg.u_min, self.cfg.u_max)
+        self._u = np.clip(u, self.cfg.u_min, self.cfg.u_max)
+        self._x_period = self.robot.state(physics.data.ptr)
+        self._substep = 0
+        self._accel_sum = 0.0  # integral of v_dot over the period so far (m/s)
+        self.touching = np.zeros(self.n_humans, dtype=bool)
+        self.period_min_distance = np.inf
+
+    def _before_physics_step(self, physics: Physics) -> None:
+        """Humans to the end of this physics step, u (replanned), then `apply` (module doc)."""
         data = physics.data.ptr
         x_r = self.robot.state(data)
-        t = float(data.time)
-        self.mocap.write(data, np.array([h.state(t, x_r[:2]) for h in self.scenario.humans]))
-        self.robot.apply(data, x_r, u, self.cfg.ts)
+        dt = float(physics.model.opt.timestep)
+        if self._substep > 0 and self.replan is not None:
+            u = self.replan(x_r, self._substep * dt)
+            self._u = np.clip(u, self.cfg.u_min, self.cfg.u_max)
+        t = float(data.time) + dt
+        self.human_states = np.array([h.state(t, x_r[:2]) for h in self.scenario.humans])
+        self.mocap.write(data, self.human_states)
+        # Held over the period from x_period: the v_dot applied so far, then u from now on.
+        ts, elapsed = self.cfg.ts, self._substep * dt
+        v_dot = (self._accel_sum + self._u[0] * max(ts - elapsed, 0.0)) / ts
+        self.robot.apply(data, self._x_period, np.array([v_dot, self._u[1]]), ts)
+        self._accel_sum += self._u[0] * dt
+        self._substep += 1
+
+    def _after_physics_step(self, physics: Physics) -> None:
+        """Contacts (MuJoCo's, or bodies overlapping) and the closest distance."""
+        d = physics.human_distances()
+        self.touching |= self.contacts.touching(physics.data.ptr) | (d < CONTACT_DISTANCE)
+        self.period_min_distance = min(self.period_min_distance, float(d.min()))
+        self.physics_steps += 1
 
     def after_step(self, physics: Physics) -> None:
-        """Progress and collisions (MuJoCo contacts, or bodies overlapping)."""
+        """Progress and collisions of the period."""
         distance = self._distance_to_goal(physics)
         self._progress = self.goal_distance - distance
         self.goal_distance = distance
-        touching = self.contacts.touching(physics.data.ptr).any()
-        overlap = physics.human_distances().min() < CONTACT_DISTANCE
-        self._collided = self._collided or bool(touching or overlap)
+        self._collided = self._collided or bool(self.touching.any())
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
         """The robot's own state and its noisy measurements (see the class docstring)."""
@@ -137,7 +240,7 @@ class HriTask(base.Task):
         x_r = self.robot.state(data)
         c, s = math.cos(x_r[3]), math.sin(x_r[3])
         dg = self.scenario.goal - x_r[:2]
-        readings = self.sensors.measure(data, self.random)
+        readings = self.sensors.measure(data, self.noise_random)
         rb = np.zeros((self.n_humans, 2))
         seen = np.zeros(self.n_humans)
         for j, r in enumerate(readings):
@@ -156,7 +259,9 @@ class HriTask(base.Task):
         return float(self._progress)
 
     def get_termination(self, physics: Physics):
-        """0.0 (failure) on collision, 1.0 (success) at the goal, else None."""
+        """With `terminate`: 0.0 (failure) on collision, 1.0 (success) at the goal; else None."""
+        if not self.terminate:
+            return None
         if self._collided:
             return 0.0
         if self.goal_distance < GOAL_TOLERANCE:
@@ -166,22 +271,30 @@ class HriTask(base.Task):
 
 def make_environment(
     robot: str,
-    scenario: str,
+    scenario,
     time_limit: float | None = None,
     random=None,
     environment_kwargs: dict | None = None,
     cfg: Config | None = None,
+    n_humans: int | None = None,
+    terminate: bool = True,
 ) -> control.Environment:
-    """A control.Environment of `scenario` for `robot`; control period cfg.ts."""
-    task = HriTask(robot, scenario, cfg, random=random)
+    """A control.Environment of `scenario` (a name or a function, as `HriTask`) for
+    `robot`; one environment step is the sensor period cfg.ts, of the robot's
+    `default_decimation` physics steps. The episode lasts `time_limit` seconds
+    (default: the scenario's), rounded to whole periods."""
+    task = HriTask(robot, scenario, cfg, random=random, n_humans=n_humans, terminate=terminate)
     physics = get_model_and_assets(robot, task.n_humans)
     decimation = task.robot_cls.default_decimation
     physics.model.opt.timestep = task.cfg.ts / decimation
     if time_limit is None:
-        time_limit = SCENARIOS[scenario](np.random.RandomState(0)).time_limit
+        time_limit = task._draw(np.random.RandomState(0)).time_limit
+    steps = max(1, round(time_limit / task.cfg.ts))
     kwargs = dict(environment_kwargs or {})
     kwargs.setdefault("n_sub_steps", decimation)
-    return control.Environment(physics, task, time_limit=time_limit, **kwargs)
+    # (steps - 0.5) periods: dm_control ends at the first step count >= the limit / period.
+    limit = (steps - 0.5) * task.cfg.ts
+    return control.Environment(physics, task, time_limit=limit, **kwargs)
 
 
 def make_suite(robot: str) -> containers.TaggedTasks:

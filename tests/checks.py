@@ -20,13 +20,11 @@ def assert_every_element_named(model: mujoco.MjModel) -> None:
 
 def paper_runs(cfg, seeds, robot: str = "unicycle") -> dict:
     """{seed: {algo: (log, metrics)}} of the paper's scenario in MuJoCo under SSA and SEA."""
-    from sea_mujoco.experiments.episode import metrics, run_episode
-    from sea_mujoco.world.humans import paper_human
-    from sea_mujoco.world.scene import World
+    from sea_mujoco.experiments.episode import metrics
+    from sea_mujoco.experiments.experiment import run_paper
 
-    world = World(robot, 1, cfg)
     out = {}
     for seed in seeds:
-        logs = {a: run_episode(world, cfg, a, [paper_human()], seed=seed) for a in ("ssa", "sea")}
+        logs = {a: run_paper(cfg, a, seed, robot) for a in ("ssa", "sea")}
         out[seed] = {a: (log, metrics(log, cfg)) for a, log in logs.items()}
     return out

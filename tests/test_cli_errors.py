@@ -13,7 +13,7 @@ import pytest
 from sea_mujoco import Config, __version__
 from sea_mujoco.cli import main
 from sea_mujoco.errors import RenderError
-from sea_mujoco.experiments.episode import run_numeric
+from sea_mujoco.experiments.experiment import run_paper
 from sea_mujoco.viz.render import write_video
 
 
@@ -193,7 +193,7 @@ def test_ts_longer_than_the_scenario_is_refused(tmp_path, capsys):
 
 
 def test_plot_of_a_truncated_or_foreign_file(tmp_path, capsys):
-    good = run_numeric(Config(), "sea", steps=5).save(tmp_path / "g.npz")
+    good = run_paper(Config(), "sea", duration=0.5).save(tmp_path / "g.npz")
     data = good.read_bytes()
     (tmp_path / "t.npz").write_bytes(data[: len(data) // 2])
     _fails(["plot", str(tmp_path / "t.npz")], capsys, "t.npz is not a readable episode log")

@@ -4,8 +4,8 @@ import pytest
 from sea_mujoco.config import Config
 from sea_mujoco.control.controller import UNFILTERED, SafetyController
 from sea_mujoco.errors import ConfigError, MeasurementError
-from sea_mujoco.experiments.episode import EpisodeLog, metrics, run_numeric
-from sea_mujoco.world.humans import WaypointHuman
+from sea_mujoco.experiments.episode import EpisodeLog, metrics
+from sea_mujoco.experiments.experiment import Experiment, run_paper
 
 
 class Unicycle:
@@ -70,9 +70,9 @@ def test_filter_brakes_when_heading_at_a_close_human():
 
 
 @pytest.mark.parametrize("algorithm", ["ssa", "sea"])
-def test_numeric_paper_scenario_runs_and_stays_apart(algorithm):
+def test_paper_scenario_runs_and_stays_apart(algorithm):
     cfg = Config()
-    log = run_numeric(cfg, algorithm, seed=0)
+    log = run_paper(cfg, algorithm, seed=0)
     m = metrics(log, cfg)
     assert m["steps"] == 300
     assert np.all(np.isfinite(log.u)) and np.all(np.abs(log.u) <= cfg.u_max + 1e-9)
@@ -85,17 +85,18 @@ def test_numeric_paper_scenario_runs_and_stays_apart(algorithm):
 
 def test_sea_margin_shrinks_as_it_learns():
     cfg = Config()
-    m = metrics(run_numeric(cfg, "sea", seed=0), cfg)
+    m = metrics(run_paper(cfg, "sea", seed=0), cfg)
     assert m["mean_margin_first_50"] > 2 * m["mean_margin_last_50"]
 
 
 def test_same_seed_same_run_and_log_roundtrip(tmp_path):
     cfg = Config()
-    human = WaypointHuman([(0, -3), (-5, 5)], [10.0])
-    a = run_numeric(cfg, "sea", seed=3, steps=60, humans=[human])
-    b = run_numeric(cfg, "sea", seed=3, steps=60, humans=[human])
+    human = {"kind": "waypoints", "points": [[0, -3], [-5, 5]], "durations": [10.0]}
+    exp = Experiment(scenario="paper", humans=(human,), duration=6.0, config=cfg.to_dict())
+    a = exp.run("sea", 3)[1]
+    b = exp.run("sea", 3)[1]
     np.testing.assert_array_equal(a.u, b.u)
-    c = run_numeric(cfg, "sea", seed=4, steps=60, humans=[human])
+    c = exp.run("sea", 4)[1]
     assert not np.array_equal(a.measured, c.measured)
     path = a.save(tmp_path / "log.npz", cfg)
     back = EpisodeLog.load(path)

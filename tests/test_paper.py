@@ -11,9 +11,7 @@ import pytest
 from checks import paper_runs
 
 from sea_mujoco.config import Config
-from sea_mujoco.experiments.episode import run_episode
-from sea_mujoco.world.humans import paper_human
-from sea_mujoco.world.scene import World
+from sea_mujoco.experiments.experiment import run_paper
 
 SEEDS = range(10)
 
@@ -68,7 +66,6 @@ def test_a_priori_3_sigma_bound_covers_the_prediction_errors(runs, seed):
 def test_sea_on_the_differential_drive_keeps_its_distance():
     """The same controller on wheel contacts: SEA stays above d_min on 3 seeds."""
     cfg = Config.paper()
-    world = World("diff_drive", 1, cfg)
     for seed in range(3):
-        log = run_episode(world, cfg, "sea", [paper_human()], seed=seed)
+        log = run_paper(cfg, "sea", seed, "diff_drive")
         assert log.distance.min() >= cfg.d_min and log.meta["contacts"] == 0

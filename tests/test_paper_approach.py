@@ -11,10 +11,9 @@ import pytest
 from checks import paper_runs
 
 from sea_mujoco.config import Config
-from sea_mujoco.experiments.episode import metrics, run_episode
+from sea_mujoco.experiments.episode import metrics
+from sea_mujoco.experiments.experiment import run_paper
 from sea_mujoco.experiments.metrics import pooled_feasible_fraction
-from sea_mujoco.world.humans import paper_human
-from sea_mujoco.world.scene import World
 
 SEEDS = range(10)
 
@@ -71,10 +70,9 @@ def test_on_the_differential_drive():
     under the paper's index, its servo lag lets it dip below d_min (measured
     2.72-3.08 m on seeds 0-3; README)."""
     cfg = Config()
-    world = World("diff_drive", 1, cfg)
     for seed in range(3):
         for algo in ("ssa", "sea"):
-            log = run_episode(world, cfg, algo, [paper_human()], seed=seed)
+            log = run_paper(cfg, algo, seed, "diff_drive")
             m = metrics(log, cfg)
             assert m["collision_events"] == 0 and m["feasible_fraction"] >= 0.97, (seed, algo)
             assert m["reached_goal"]

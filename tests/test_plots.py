@@ -5,7 +5,8 @@ import numpy as np
 
 from sea_mujoco.cli import main
 from sea_mujoco.config import Config
-from sea_mujoco.experiments.episode import run_numeric, saved_config
+from sea_mujoco.experiments.episode import saved_config
+from sea_mujoco.experiments.experiment import run_paper
 from sea_mujoco.experiments.fig3 import simulate_fig3
 from sea_mujoco.viz import plots
 
@@ -43,7 +44,7 @@ def test_fig3_band_is_smooth_and_the_axes_show_the_error(tmp_path, monkeypatch):
 
 def test_fig7_symlog_shows_both_the_prior_and_the_settled_errors(tmp_path, monkeypatch):
     made = _figures(monkeypatch)
-    log = run_numeric(Config(), "sea")
+    log = run_paper(Config(), "sea")
     plots.prediction_error(log, tmp_path / "f7.png")
     for i, ax in enumerate(made[0].axes):
         assert ax.get_yscale() == "symlog" and "error (m)" in ax.get_ylabel()
@@ -57,7 +58,7 @@ def test_fig7_symlog_shows_both_the_prior_and_the_settled_errors(tmp_path, monke
 def test_fig5_has_a_legend_start_goal_and_k_labels(tmp_path, monkeypatch):
     made = _figures(monkeypatch)
     cfg = Config()
-    logs = {a: run_numeric(cfg, a) for a in ("sea", "ssa")}
+    logs = {a: run_paper(cfg, a) for a in ("sea", "ssa")}
     plots.trajectories(logs, cfg, tmp_path / "f5.png")
     for ax in made[0].axes:
         labels = [t.get_text() for t in ax.get_legend().get_texts()]
@@ -69,7 +70,7 @@ def test_fig5_has_a_legend_start_goal_and_k_labels(tmp_path, monkeypatch):
 
 def test_plot_uses_the_config_stored_in_the_log(tmp_path, monkeypatch):
     cfg = dataclasses.replace(Config(), d_min=1.5)
-    path = run_numeric(cfg, "ssa", steps=20).save(tmp_path / "e.npz", cfg)
+    path = run_paper(cfg, "ssa", duration=2.0).save(tmp_path / "e.npz", cfg)
     assert saved_config(path).d_min == 1.5
     seen = []
     real = plots.profiles
@@ -83,7 +84,7 @@ def test_plot_uses_the_config_stored_in_the_log(tmp_path, monkeypatch):
 
 
 def test_a_log_without_a_config_plots_with_the_defaults(tmp_path):
-    path = run_numeric(Config(), "sea", steps=10).save(tmp_path / "e.npz")
+    path = run_paper(Config(), "sea", duration=1.0).save(tmp_path / "e.npz")
     assert saved_config(path) is None
     assert main(["plot", str(path), "--out", str(tmp_path / "figs")]) == 0
     assert sorted(p.name for p in (tmp_path / "figs").iterdir()) == [

@@ -3,8 +3,8 @@ import pytest
 
 from sea_mujoco.config import Config
 from sea_mujoco.errors import ConfigError
-from sea_mujoco.experiments.episode import metrics, run_episode
-from sea_mujoco.world.humans import paper_human
+from sea_mujoco.experiments.episode import metrics
+from sea_mujoco.experiments.experiment import run_paper
 from sea_mujoco.world.scene import World
 from sea_mujoco.world.sensing import HumanStateRebuilder, range_bearing
 
@@ -76,8 +76,7 @@ def test_bad_world_parameters():
 @pytest.mark.parametrize("robot", ["unicycle", "diff_drive"])
 def test_closed_loop_on_both_robots_with_the_same_controller(robot):
     cfg = Config()
-    w = World(robot, 1, cfg)
-    log = run_episode(w, cfg, "sea", [paper_human()], steps=120, seed=1)
+    log = run_paper(cfg, "sea", seed=1, robot=robot, duration=12.0)
     m = metrics(log, cfg)
     assert log.u.shape == (120, 2) and np.all(np.isfinite(log.u))
     assert m["collisions"] == 0 and log.meta["contacts"] == 0

@@ -110,6 +110,7 @@ class SafetyController:
         self._age = np.zeros(self.n_humans, dtype=int)  # updates learnt since the prior
         self._u_cl = np.zeros((self.n_humans, 6))  # u_H^cl = [x_R, G_H] (10) per human
         self._u_cl[:, 4:] = self.human_goals
+        self._belief = None  # the latest BeliefBank update (prediction of every human)
 
     def _approach_rows(self, rows: SafeSet, v: float) -> tuple[np.ndarray, np.ndarray]:
         """L, S for the approach index: its certified rows, the present-distance rows
@@ -166,6 +167,39 @@ class SafetyController:
             self._age[j] = 0
         self._u_cl[:, :4] = x_r
         b = self.beliefs.update(y_h, self._u_cl)
+        self._belief = b
+        if self.algorithm != "none":
+            self._age += b.accepted
+        return self._solve(x_r, robot, u_ref)
+
+    def replan(
+        self, x_r: np.ndarray, robot: ControlAffine, u_ref: np.ndarray, elapsed: float = 0.0
+    ) -> ControlStep:
+        """The safe set and the QP again, at the robot's current state, with the latest
+        prediction (no belief update): what a loop calls between two sensor samples.
+
+        Args: as in `step`; x_r is the robot's state now, `elapsed` the time since the
+            last `step` (s): the human estimates x_hat(k|k) and x_hat(k+1|k) move on
+            along their predicted rate (x_hat(k+1|k) - x_hat(k|k)) / T_s by that much,
+            so that robot and humans are taken at the same time. Call `step` first.
+        Raises:
+            MeasurementError: x_r or u_ref not finite.
+        """
+        x_r = np.asarray(x_r, dtype=float)
+        u_ref = np.asarray(u_ref, dtype=float)
+        if x_r.shape != (4,) or not np.isfinite(x_r.sum()):
+            raise MeasurementError(f"robot state must be 4 finite numbers, got {x_r}")
+        if u_ref.shape != (2,) or not np.isfinite(u_ref.sum()):
+            raise MeasurementError(f"u_ref must be 2 finite numbers, got {u_ref}")
+        if self._belief is None:
+            raise MeasurementError("replan needs a belief: call step first")
+        return self._solve(x_r, robot, u_ref, elapsed)
+
+    def _solve(
+        self, x_r: np.ndarray, robot: ControlAffine, u_ref: np.ndarray, elapsed: float = 0.0
+    ) -> ControlStep:
+        """Safe set (6-9) and QP (16) from the latest belief, `elapsed` s after it."""
+        b = self._belief
         x_post, x_pred, X_pred, error, accepted = (
             b.posterior,
             b.prediction,
@@ -173,12 +207,14 @@ class SafetyController:
             b.error,
             b.accepted,
         )
+        if elapsed > 0.0:  # both estimates move on along the predicted rate (same rate)
+            shift = (elapsed / self.cfg.ts) * (x_pred - x_post)
+            x_post, x_pred = x_post + shift, x_pred + shift
         u_box = np.clip(u_ref, self.cfg.u_min, self.cfg.u_max)
         if self.algorithm == "none":
             return ControlStep(
                 u_box, u_ref, UNFILTERED, 0.0, 0.0, None, x_post, x_pred, X_pred, error, accepted
             )
-        self._age += accepted
         learnt = self._age * self.cfg.ts > self.cfg.accel_after
         rows = safe_set(x_r, robot, x_post, x_pred, X_pred, self.cfg, self.algorithm, learnt)
         if self.cfg.index == "approach":

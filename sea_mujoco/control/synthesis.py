@@ -24,8 +24,8 @@ within `tolerance` of the best (the candidates differ by under 1%) and, of
 those, the ones most feasible on the stress families. The
 certificate alone cannot tell a sound index from one that looks away from a
 close human (a large tau_0 judges the gap 1 s ahead, not now), so the second
-stage runs each kept candidate in closed loop on the physics-free paper
-scenario (`episode.run_numeric`, SSA and SEA, two noise seeds) and keeps those
+stage runs each kept candidate in closed loop on the paper scenario
+(`experiment.run_paper`, MuJoCo unicycle, SSA and SEA, two noise seeds) and keeps those
 that hold d_min there; the fastest to the goal wins, ties going to the least
 active. The robot enters through its vectorised f, g and reference point (see
 `dynamics.unicycle_reference`).
@@ -218,11 +218,12 @@ def closed_loop_check(cfg: Config, seeds: tuple[int, ...] = (0, 1)) -> dict[str,
         {"min_distance": m over all runs, "holds_d_min": bool, "mean_time_to_goal": s
         (a run that misses the goal counts as its full 30 s)}.
     """
-    from sea_mujoco.experiments.episode import metrics, run_numeric
+    from sea_mujoco.experiments.episode import metrics
+    from sea_mujoco.experiments.experiment import run_paper
 
     dist, times = [], []
     for algorithm, seed in itertools.product(("ssa", "sea"), seeds):
-        m = metrics(run_numeric(cfg, algorithm, seed=seed), cfg)
+        m = metrics(run_paper(cfg, algorithm, seed=seed), cfg)
         dist.append(m["min_distance"])
         times.append(m["time_to_goal"] if m["reached_goal"] else m["steps"] * cfg.ts)
     return {

@@ -1,40 +1,35 @@
-"""Episode logs, the paper's metrics, and the physics-free paper scenario.
+"""The one episode loop (`run_episode`), its log and the paper's metrics.
 
-A log holds one row per control step k. `EpisodeLog.save` writes it as `.npz`
-(arrays named as the fields below, plus `config_json` and `meta_json`), the
-documented format that `sea-mujoco plot` reads.
+The loop is a policy around `filter.SafetyFilter` around an environment of
+`tasks.hri` (dm_control); every command (run, compare, reproduce, video,
+suite run, interactive, and sweeps) goes through it. A log holds one row per
+sensor period k (T_s). `EpisodeLog.save` writes it as `.npz` (arrays named as
+the fields below, plus `config_json` and `meta_json`), the documented format
+that `sea-mujoco plot` reads.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
-import time
 import zipfile
 import zlib
-from collections.abc import Sequence
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from sea_mujoco.config import CONTACT_DISTANCE, Config
-from sea_mujoco.control.baseline import baseline_control
-from sea_mujoco.control.controller import ControlStep, SafetyController
+from sea_mujoco.control.controller import ControlStep
 from sea_mujoco.control.qp import INFEASIBLE
-from sea_mujoco.experiments.metrics import collision_events, feasibility, goal_reached
+from sea_mujoco.experiments.metrics import (
+    GOAL_TOLERANCE,
+    collision_events,
+    feasibility,
+    goal_reached,
+)
 from sea_mujoco.files import atomic_path
-from sea_mujoco.robots.dynamics import unicycle_f, unicycle_g, unicycle_reference, unicycle_step
-from sea_mujoco.world.humans import HumanMotion, paper_human
-from sea_mujoco.world.sensing import HumanStateRebuilder, noisy_range_bearing, rebuild_states
-
-#: Start, goal and human goal of the paper's scenario (Sec. VI-C; "(0.5)" is (0, 5)).
-PAPER_START = (-5.0, -5.0, 0.0, np.pi / 2)
-PAPER_GOAL = (0.0, 5.0)
-PAPER_HUMAN_GOAL = (-5.0, 5.0)
-#: Steps of the paper's run (Fig. 5 shows k up to 302).
-PAPER_STEPS = 300
-
 
 #: What numpy raises on a truncated, corrupt or non-.npz file.
 _UNREADABLE = (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zlib.error)
@@ -65,7 +60,9 @@ class EpisodeLog:
     qp_fallback: np.ndarray  # (T,) bool: the QP's certificate failed; an exact method answered
     intervention: np.ndarray  # (T,) |u - clip(u_ref)|, the filter's own change
     contact: np.ndarray  # (T, K) bool: robot in contact with human j during step k
-    controller_us: np.ndarray  # (T,) wall time of the controller step, microseconds
+    controller_us: np.ndarray  # (T,) wall time of the controller in period k (belief + QPs), us
+    qp_solves: np.ndarray  # (T,) QPs solved in period k (1, or its physics steps)
+    period_min_distance: np.ndarray  # (T,) closest distance over period k's physics steps (m)
     algorithm: str = "sea"
     meta: dict[str, Any] = dataclasses.field(default_factory=dict)
 
@@ -135,7 +132,7 @@ def saved_config(path: str | Path) -> Config | None:
 
 
 class Recorder:
-    """Collects one row per step and builds an `EpisodeLog`."""
+    """Collects one row per sensor period and builds an `EpisodeLog`."""
 
     def __init__(self) -> None:
         self.rows: list[dict[str, Any]] = []
@@ -146,11 +143,14 @@ class Recorder:
         t: float,
         x_r: np.ndarray,
         humans: np.ndarray,
-        measured: np.ndarray,
         step: ControlStep,
-        controller_us: float = float("nan"),
+        diagnostics: dict[str, Any],
+        contact: np.ndarray,
+        period_min_distance: float,
     ) -> None:
-        """Record step k: true states, measurements and what the controller did."""
+        """Record period k: the states at its start, what the filter did in it (the
+        sample's `ControlStep` and the period's `SafetyFilter.diagnostics`) and the
+        humans touched during it."""
         K = humans.shape[0]
         sigma = self._last_sigma if self._last_sigma is not None else np.full((K, 4), np.nan)
         rows = step.safe_set
@@ -159,7 +159,7 @@ class Recorder:
                 t=t,
                 robot=np.array(x_r, dtype=float),
                 humans=np.array(humans, dtype=float),
-                measured=np.array(measured, dtype=float),
+                measured=np.array(diagnostics["measured"], dtype=float),
                 u_ref=step.u_ref,
                 u=step.u,
                 distance=np.linalg.norm(humans[:, :2] - x_r[:2], axis=1),
@@ -170,25 +170,77 @@ class Recorder:
                 X_pred=step.X_pred,
                 error=step.error,
                 sigma=sigma,
-                qp_ok=step.violation == 0.0,
-                violation=step.violation,
-                feasible=step.status != INFEASIBLE,
-                qp_fallback=step.fallback,
-                intervention=step.intervention,
-                contact=np.zeros(K, dtype=bool),
-                controller_us=controller_us,
+                qp_ok=diagnostics["violation"] == 0.0,
+                violation=diagnostics["violation"],
+                feasible=bool(diagnostics["feasible"]) and step.status != INFEASIBLE,
+                qp_fallback=bool(diagnostics["qp_fallback"]),
+                intervention=diagnostics["intervention"],
+                contact=np.asarray(contact, dtype=bool).copy(),
+                controller_us=diagnostics["controller_us"],
+                qp_solves=diagnostics["qp_solves"],
+                period_min_distance=period_min_distance,
             )
         )
         self._last_sigma = np.sqrt(np.maximum(np.diagonal(step.X_pred, axis1=1, axis2=2), 0.0))
-
-    def mark_contact(self, contact: np.ndarray) -> None:
-        """Record which humans the robot touched during the last recorded step."""
-        self.rows[-1]["contact"] = np.asarray(contact, dtype=bool)
 
     def log(self, algorithm: str, **meta: Any) -> EpisodeLog:
         """The log of the steps recorded so far."""
         cols = {k: np.array([r[k] for r in self.rows]) for k in self.rows[0]}
         return EpisodeLog(**cols, algorithm=algorithm, meta=meta)
+
+
+def run_episode(env, policy: Callable[[Any], np.ndarray], on_step=None) -> EpisodeLog:
+    """The one episode loop: reset, then policy -> filter -> environment until the end.
+
+    Args:
+        env: a `filter.SafetyFilter` around an environment of `tasks.hri`.
+        policy: observation -> u_ref (`filter.make_policy`; the baseline (43-44) is "goal").
+        on_step: `on_step(k, env)`, called before period k is simulated (the physics
+            then shows row k of the log); a renderer records states there, the
+            interactive viewer syncs there. A true answer ends the episode there
+            (from k = 1 on: a log has at least one period).
+    Returns:
+        The log; its meta holds: goal, start, human_goals (None: unknown), return
+        (sum of rewards), end ("collision", "goal", "time", or "stopped" by
+        on_step), contacts (periods with a contact), physics_steps.
+    """
+    ts = env.reset()
+    task, physics = env.task, env.physics
+    rec = Recorder()
+    total, k, stopped = 0.0, 0, False
+    while not ts.last():
+        obs = ts.observation
+        x_r = np.array(obs["robot_state"], dtype=float)
+        humans = task.human_states.copy()
+        t = float(physics.data.time)
+        if on_step is not None and on_step(k, env) and k > 0:
+            stopped = True
+            break
+        ts = env.step(policy(obs))
+        total += float(ts.reward or 0.0)
+        rec.add(
+            t, x_r, humans, env.last_step, env.diagnostics, task.touching, task.period_min_distance
+        )
+        k += 1
+    if stopped:
+        end = "stopped"
+    elif ts.discount == 0.0:
+        end = "collision"
+    elif task.terminate and task.goal_distance < GOAL_TOLERANCE:
+        end = "goal"
+    else:
+        end = "time"
+    log = rec.log(
+        env.filter,
+        goal=[float(g) for g in task.scenario.goal],
+        start=[float(v) for v in task.scenario.start],
+        human_goals=None if task.human_goals is None else np.asarray(task.human_goals).tolist(),
+        end=end,
+        contacts=int(sum(bool(r["contact"].any()) for r in rec.rows)),
+        physics_steps=int(task.physics_steps),
+    )
+    log.meta["return"] = total
+    return log
 
 
 def metrics(log: EpisodeLog, cfg: Config) -> dict[str, Any]:
@@ -198,7 +250,7 @@ def metrics(log: EpisodeLog, cfg: Config) -> dict[str, Any]:
       feasible_fraction, collision_events, at_fault_collision_events,
       reached_goal, time_to_goal (s or None);
 
-    - min_distance (m), collisions (steps with d < CONTACT_DISTANCE),
+    - min_distance (m, over every physics step), collisions (steps with d < CONTACT_DISTANCE),
       d_min_violations (steps with d < d_min);
     - sigma3_coverage: fraction of a-priori errors within +-3 sigma (all humans,
       all 4 components, where both exist);
@@ -222,6 +274,9 @@ def metrics(log: EpisodeLog, cfg: Config) -> dict[str, Any]:
     active_steps, feasible_fraction = feasibility(log.active, log.feasible)
     events, at_fault = collision_events(log.contact, log.robot, log.humans)
     reached, time_to_goal = goal_reached(log.robot, np.asarray(log.meta["goal"]), cfg.ts)
+    if not reached and log.meta.get("end") == "goal":  # reached during the last period
+        reached, time_to_goal = True, log.steps * cfg.ts
+    closest_any = float(min(closest.min(), np.min(log.period_min_distance)))
     return {
         "active_steps": active_steps,
         "feasible_fraction": feasible_fraction,
@@ -231,7 +286,7 @@ def metrics(log: EpisodeLog, cfg: Config) -> dict[str, Any]:
         "time_to_goal": time_to_goal,
         "mean_intervention": float(log.intervention.mean()),
         "qp_fallbacks": int(log.qp_fallback.sum()),
-        "min_distance": float(closest.min()),
+        "min_distance": closest_any,
         "collisions": int(np.sum(closest < CONTACT_DISTANCE)),
         "d_min_violations": int(np.sum(closest < cfg.d_min)),
         "sigma3_coverage": coverage,
@@ -249,177 +304,3 @@ def metrics(log: EpisodeLog, cfg: Config) -> dict[str, Any]:
 def _nanmean(a: np.ndarray) -> float:
     a = a[np.isfinite(a)]
     return float(a.mean()) if a.size else float("nan")
-
-
-class NumericPlant:
-    """The paper's vehicle (42) integrated with RK4, and exact human positions.
-
-    It offers the same interface as `world.World`: reset, set_humans,
-    robot_state, measure, step, in_contact. Measurements follow the MuJoCo
-    sensors (`sensing.noisy_range_bearing`): noise of std `noise` (m) per
-    component of each human's position in the robot frame, then the config's
-    range and field of view.
-    """
-
-    def __init__(self, cfg: Config, n_humans: int, noise: float = 0.01, seed: int = 0) -> None:
-        self.cfg, self.n_humans, self.noise = cfg, n_humans, noise
-        self.rng = np.random.default_rng(seed)
-        self.robot = self  # f and g below
-        self._x = np.zeros(4)
-        self._humans = np.zeros((n_humans, 4))
-
-    f = staticmethod(unicycle_f)
-    g = staticmethod(unicycle_g)
-    reference = staticmethod(unicycle_reference)
-
-    def reset(self, start: Sequence[float], humans: np.ndarray, seed: int | None = None) -> None:
-        """Robot at rest at start = [x, y, theta]."""
-        if seed is not None:
-            self.rng = np.random.default_rng(seed)
-        self._x = np.array([start[0], start[1], 0.0, start[2]], dtype=float)
-        self.set_humans(humans)
-
-    def set_humans(self, humans: np.ndarray) -> None:
-        """Set the true human states (K, 4)."""
-        self._humans = np.array(humans, dtype=float)
-
-    def robot_state(self) -> np.ndarray:
-        """x_R, exact."""
-        return self._x.copy()
-
-    def measure(self) -> list[tuple[float, float] | None]:
-        """Noisy (d_rel, theta_rel) per human, None when out of view."""
-        c, s = np.cos(self._x[3]), np.sin(self._x[3])
-        cfg = self.cfg
-        out = []
-        for h in self._humans:
-            dx, dy = h[0] - self._x[0], h[1] - self._x[1]
-            out.append(
-                noisy_range_bearing(
-                    c * dx + s * dy,
-                    -s * dx + c * dy,
-                    self.noise,
-                    self.rng,
-                    cfg.sensor_range,
-                    cfg.sensor_half_fov,
-                )
-            )
-        return out
-
-    def step(self, u: np.ndarray, humans: np.ndarray) -> None:
-        """Integrate (42) over T_s with u held."""
-        self._x = unicycle_step(self._x, u, self.cfg.ts)
-
-    def in_contact(self) -> np.ndarray:
-        """(K,) bool: the bodies overlap (distance below CONTACT_DISTANCE)."""
-        d = np.linalg.norm(self._humans[:, :2] - self._x[:2], axis=1)
-        return d < CONTACT_DISTANCE
-
-
-def run_episode(
-    plant,
-    cfg: Config,
-    algorithm: str,
-    humans: Sequence[HumanMotion],
-    human_goals: Sequence[Sequence[float]] | None = None,
-    start: Sequence[float] = (PAPER_START[0], PAPER_START[1], PAPER_START[3]),
-    goal: Sequence[float] = PAPER_GOAL,
-    steps: int = PAPER_STEPS,
-    seed: int | None = None,
-    on_step=None,
-) -> EpisodeLog:
-    """Run the closed loop on a plant (`NumericPlant` or `world.World`).
-
-    Every control step: humans move (their sources write the plant), the
-    robot senses, the belief learns, the safe set and the QP give u, u is
-    applied. `on_step(k, plant, step)` is called once u is decided and before
-    the plant advances, so the plant's state matches row k of the log.
-
-    Args:
-        start: robot pose [x, y, theta]; goal: [G_x, G_y].
-        seed: reseeds the plant's sensor noise when given.
-    """
-    goals = human_goals if human_goals is not None else [PAPER_HUMAN_GOAL] * len(humans)
-    ctrl = SafetyController(cfg, len(humans), algorithm, goals)
-    rebuild = [HumanStateRebuilder(cfg.ts, cfg.velocity_smoothing) for _ in humans]
-    goal = np.asarray(goal, dtype=float)
-    xy = np.asarray(start[:2], dtype=float)
-    plant.reset(start, np.array([h.state(0.0, xy) for h in humans]), seed=seed)
-    rec = Recorder()
-    contacts = 0
-    for k in range(steps):
-        t = k * cfg.ts
-        x_r = plant.robot_state()
-        truth = np.array([h.state(t, x_r[:2]) for h in humans])
-        plant.set_humans(truth)
-        measured = rebuild_states(rebuild, x_r, plant.measure())
-        u_ref = baseline_control(x_r, goal, cfg.k_v, cfg.k_theta)
-        t0 = time.perf_counter()
-        step = ctrl.step(x_r, plant.robot, measured, u_ref)
-        rec.add(t, x_r, truth, measured, step, (time.perf_counter() - t0) * 1e6)
-        if on_step is not None:
-            on_step(k, plant, step)
-        plant.step(step.u, truth)
-        touching = plant.in_contact()
-        rec.mark_contact(touching)
-        contacts += int(touching.any())
-    return rec.log(algorithm, seed=seed, goal=list(goal), contacts=contacts)
-
-
-def run_numeric(
-    cfg: Config,
-    algorithm: str,
-    seed: int = 0,
-    steps: int = PAPER_STEPS,
-    humans: Sequence[HumanMotion] | None = None,
-    human_goals: Sequence[Sequence[float]] | None = None,
-    noise: float = 0.01,
-) -> EpisodeLog:
-    """The paper's scenario without physics (`NumericPlant`)."""
-    humans = list(humans) if humans is not None else [paper_human()]
-    plant = NumericPlant(cfg, len(humans), noise=noise)
-    log = run_episode(plant, cfg, algorithm, humans, human_goals, steps=steps, seed=seed)
-    log.meta["world"] = "numeric"
-    return log
-
-
-def run_scenario(
-    robot: str,
-    scenario: str,
-    algorithm: str,
-    seed: int,
-    cfg: Config,
-    duration: float | None = None,
-    on_step=None,
-):
-    """A scenario of `sea_mujoco.world.scenarios`, drawn from `seed`, run in the MuJoCo world.
-
-    Returns:
-        (world, log, scenario). The run lasts the scenario's time limit, or
-        `duration` seconds when shorter.
-    Raises:
-        ConfigError: an unknown scenario, listing the valid ones.
-    """
-    from sea_mujoco.errors import ConfigError
-    from sea_mujoco.world.scenarios import SCENARIOS
-    from sea_mujoco.world.scene import World
-
-    if scenario not in SCENARIOS:
-        raise ConfigError(f"unknown scenario {scenario!r}; valid ones are {sorted(SCENARIOS)}")
-    scen = SCENARIOS[scenario](np.random.RandomState(seed))
-    world = World(robot, len(scen.humans), cfg, seed=seed)
-    seconds = scen.time_limit if duration is None else min(duration, scen.time_limit)
-    log = run_episode(
-        world,
-        cfg,
-        algorithm,
-        scen.humans,
-        scen.human_goals,
-        start=scen.start,
-        goal=scen.goal,
-        steps=max(1, int(round(seconds / cfg.ts))),
-        seed=seed,
-        on_step=on_step,
-    )
-    log.meta.update(robot=robot, scenario=scenario)
-    return world, log, scen

@@ -2,13 +2,23 @@
 
 The agent's action is the reference u_ref; the filter runs the controller on
 the environment's own sensed observations (robot state, noisy range-bearing
-per human, visibility mask) and steps the environment with the safe u.
+per human, visibility mask) and steps the environment with the safe u. With
+the filter, the environment and a policy (`goal_policy` is the baseline
+(43-44)) this is the project's one episode loop (`episode.run_episode`).
+
+Rates: sensing, the human-state rebuild and the belief run once per
+environment step (the sensor period T_s). The safe-set QP runs at the start of
+the period and, with `cfg.qp_rate == "physics"` (the default), again at every
+later physics step of the period with the robot's current state and the
+latest prediction (`SafetyController.replan`, called by the task's physics
+hook). With "control" u is held over the period.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from typing import Any
 
 import dm_env
@@ -16,29 +26,39 @@ import numpy as np
 
 from sea_mujoco.config import ALGORITHMS, Config
 from sea_mujoco.control.baseline import baseline_control
-from sea_mujoco.control.controller import UNFILTERED, SafetyController
+from sea_mujoco.control.controller import UNFILTERED, ControlStep, SafetyController
 from sea_mujoco.control.qp import INFEASIBLE
 from sea_mujoco.errors import ConfigError
-from sea_mujoco.experiments.metrics import GOAL_TOLERANCE, collision_events, feasibility, json_safe
+from sea_mujoco.experiments.episode import metrics, run_episode
+from sea_mujoco.experiments.metrics import json_safe
 from sea_mujoco.world.sensing import HumanStateRebuilder, rebuild_states
+
+#: Policies by name: the baseline law (43-44) and a uniform random u.
+POLICIES = ("goal", "random")
 
 
 class SafetyFilter(dm_env.Environment):
-    """Wraps a `sea_mujoco.suite` environment.
+    """Wraps an environment of `tasks.hri` (`sea_mujoco.suite.load`, or an experiment's).
 
     Args:
-        env: an environment from `sea_mujoco.suite.load`.
+        env: the environment.
         filter: "sea", "ssa", or "none" (a pass-through, to measure the filter's effect).
         cfg: the controller's config (defaults to the task's).
 
-    After each step, `diagnostics` holds: `margin` (K,) (m for the approach
-    index, m^2/s for the paper's), `phi` (K,) per human, `active` (K,) bool,
-    `qp_status`, `feasible` (bool: the QP was a projection; True when no row is
-    active), `qp_fallback` (the QP's certificate failed and an exact method
-    answered), `violation` (largest row violation of u), `slack` (min_j S_j -
-    L_j u; negative means violated), `intervention` (|u - clip(u_ref)|),
-    `distance` (closest true distance, m), `controller_us`, `u_ref`, `u`, and the
-    prediction of each human `x_pred` (K, 4) and `X_pred` (K, 4, 4) (for overlays).
+    After each step, `diagnostics` holds, for the period just simulated:
+    `margin` (K,) (m for the approach index, m^2/s for the paper's), `phi` (K,)
+    per human, `active` (K,) bool (at the sensor sample), `qp_status` (of the
+    first QP of the period), `feasible` (bool: every QP of the period was a
+    projection; True when no row is active), `qp_solves` (QPs in the period:
+    1, or the physics steps with qp_rate "physics"), `qp_fallback` (a QP's
+    certificate failed and an exact method answered), `violation` (largest row
+    violation over the period), `slack` (min_j S_j - L_j u at the sample;
+    negative means violated), `intervention` (mean |u - clip(u_ref)| over the
+    period's QPs), `distance` (closest true distance at the end, m),
+    `controller_us` (wall time of the belief update and every QP of the
+    period), `u_ref`, `u` (at the sample), `measured` (K, 4) (the rebuilt human
+    states the belief got), the prediction of each human `x_pred` (K, 4) and
+    `X_pred` (K, 4, 4) (for overlays). `last_step` is the sample's `ControlStep`.
     """
 
     def __init__(self, env, filter: str = "sea", cfg: Config | None = None) -> None:  # noqa: A002
@@ -57,9 +77,19 @@ class SafetyFilter(dm_env.Environment):
             HumanStateRebuilder(self.cfg.ts, self.cfg.velocity_smoothing)
             for _ in range(task.n_humans)
         ]
+        physics_rate = self.cfg.qp_rate == "physics" and self.filter != "none"
+        task.replan = self._replan if physics_rate else None
         self._obs = ts.observation
         self.diagnostics = {}
         return ts
+
+    def _replan(self, x_r: np.ndarray, elapsed: float) -> np.ndarray:
+        """The QP at a later physics step of the period, `elapsed` s after the sample."""
+        t0 = time.perf_counter()
+        step = self._ctrl.replan(x_r, self.env.task.robot, self._u_ref, elapsed)
+        self._wall += time.perf_counter() - t0
+        self._period.append(step)
+        return step.u
 
     def step(self, action) -> dm_env.TimeStep:
         if self._obs is None:
@@ -71,31 +101,39 @@ class SafetyFilter(dm_env.Environment):
             for rb, seen in zip(obs["human_range_bearing"], obs["human_visible"], strict=True)
         ]
         measured = rebuild_states(self._rebuild, x_r, readings)
+        self._u_ref = np.asarray(action, float)
         t0 = time.perf_counter()
-        step = self._ctrl.step(x_r, self.env.task.robot, measured, np.asarray(action, float))
-        controller_us = (time.perf_counter() - t0) * 1e6
+        step = self._ctrl.step(x_r, self.env.task.robot, measured, self._u_ref)
+        self._wall = time.perf_counter() - t0
+        self._period: list[ControlStep] = [step]
         ts = self.env.step(step.u)
         self._obs = None if ts.last() else ts.observation
-        rows = step.safe_set
+        self.last_step = step
+        self.diagnostics = self._summary(step, measured)
+        return ts
+
+    def _summary(self, step: ControlStep, measured: np.ndarray) -> dict[str, Any]:
+        rows, period = step.safe_set, self._period
         k = self.env.task.n_humans
-        self.diagnostics = {
+        return {
             "margin": rows.margin if rows else np.full(k, np.nan),
             "phi": rows.phi if rows else np.full(k, np.nan),
             "active": rows.active if rows else np.zeros(k, bool),
             "qp_status": step.status,
-            "feasible": step.status != INFEASIBLE,
-            "qp_fallback": step.fallback,
-            "violation": step.violation,
-            "intervention": step.intervention,
+            "feasible": all(s.status != INFEASIBLE for s in period),
+            "qp_solves": len(period),
+            "qp_fallback": any(s.fallback for s in period),
+            "violation": max(s.violation for s in period),
+            "intervention": float(np.mean([s.intervention for s in period])),
             "slack": float(np.min(rows.S - rows.L @ step.u)) if rows else float("inf"),
             "distance": float(self.env.physics.human_distances().min()),
-            "controller_us": controller_us if step.status != UNFILTERED else 0.0,
+            "controller_us": self._wall * 1e6 if step.status != UNFILTERED else 0.0,
             "u_ref": step.u_ref,
             "u": step.u,
+            "measured": measured,
             "x_pred": step.x_pred,
             "X_pred": step.X_pred,
         }
-        return ts
 
     def action_spec(self):
         return self.env.action_spec()
@@ -137,6 +175,20 @@ def random_policy(rng: np.random.Generator, cfg: Config) -> np.ndarray:
     return rng.uniform(cfg.u_min, cfg.u_max)
 
 
+def make_policy(name: str, cfg: Config, seed: int) -> Callable[[Any], np.ndarray]:
+    """observation -> u_ref for a policy of POLICIES ("random" is seeded by `seed`).
+
+    Raises:
+        ConfigError: an unknown policy name.
+    """
+    if name == "goal":
+        return lambda obs: goal_policy(obs, cfg)
+    if name == "random":
+        rng = np.random.default_rng(seed)
+        return lambda obs: random_policy(rng, cfg)
+    raise ConfigError(f"policy must be one of {POLICIES}, got {name!r}")
+
+
 def run_filtered_episode(
     domain: str,
     task: str,
@@ -145,59 +197,34 @@ def run_filtered_episode(
     seed: int,
     cfg: Config | None = None,
 ) -> dict[str, float | int | bool | None]:
-    """One episode of `sea_mujoco.suite` with the filter; returns its summary.
+    """One episode of `sea_mujoco.suite` with the filter, through `episode.run_episode`.
 
-    Keys: return, collisions (1 if the episode ended in a collision; it ends
-    there), the keys of `sea_mujoco.experiments.metrics` (active_steps, feasible_fraction,
-    collision_events, at_fault_collision_events, reached_goal, time_to_goal in s
-    or None, min_distance in m), mean_intervention, mean_qp_us, max_qp_us, steps.
+    Returns the episode's metrics (`episode.metrics`: active_steps,
+    feasible_fraction, collision_events, at_fault_collision_events,
+    reached_goal, time_to_goal in s or None, min_distance in m over every
+    physics step, smoothness, ...) plus: return, collisions (1 if the episode
+    ended in a collision; it ends there), mean_qp_us and max_qp_us (controller
+    wall time per sensor period, us), qp_solves, steps.
     """
     from sea_mujoco import suite
 
-    if policy not in ("goal", "random"):
-        raise ConfigError(f"policy must be 'goal' or 'random', got {policy!r}")
+    if policy not in POLICIES:
+        raise ConfigError(f"policy must be one of {POLICIES}, got {policy!r}")
     env = SafetyFilter(suite.load(domain, task, task_kwargs={"random": seed, "cfg": cfg}), filter)
-    cfg = env.cfg
-    rng = np.random.default_rng(seed)
-    ts = env.reset()
-    total, closest, qp, active, feasible, fix = 0.0, np.inf, [], [], [], []
-    obs = ts.observation
-    while not ts.last():
-        x_r = obs["robot_state"]
-        action = goal_policy(obs, cfg) if policy == "goal" else random_policy(rng, cfg)
-        ts = env.step(action)
-        d = env.diagnostics
-        total += ts.reward or 0.0
-        closest = min(closest, d["distance"])
-        qp.append(d["controller_us"])
-        active.append(bool(d["active"].any()))
-        feasible.append(d["feasible"])
-        fix.append(d["intervention"])
-        obs = ts.observation
-    collided = bool(obs["collision"][0])
-    physics = env.physics
-    touching = np.zeros((1, env.task.n_humans), dtype=bool)
-    if collided:  # the episode ends at the first contact: one event, judged at its step
-        distances = physics.human_distances()
-        touching[0] = distances <= distances.min() + 1e-9
-    humans = physics.human_xy()[None]
-    events, at_fault = collision_events(touching, x_r[None], humans)
-    active_steps, feasible_fraction = feasibility(np.array(active), np.array(feasible))
-    reached = not collided and env.task.goal_distance < GOAL_TOLERANCE
+    log = run_episode(env, make_policy(policy, env.cfg, seed))
+    return episode_summary(log, env.cfg)
+
+
+def episode_summary(log, cfg: Config) -> dict[str, float | int | bool | None]:
+    """The suite's row of one episode log (see `run_filtered_episode`)."""
+    m = metrics(log, cfg)
+    qp = log.controller_us
     return json_safe(
         {
-            "return": total,
-            "collisions": int(collided),
-            "active_steps": active_steps,
-            "feasible_fraction": feasible_fraction,
-            "collision_events": events,
-            "at_fault_collision_events": at_fault,
-            "reached_goal": bool(reached),
-            "time_to_goal": len(qp) * cfg.ts if reached else None,
-            "min_distance": float(closest),
-            "mean_intervention": float(np.mean(fix)) if fix else 0.0,
-            "mean_qp_us": float(np.mean(qp)) if qp else 0.0,
-            "max_qp_us": float(np.max(qp)) if qp else 0.0,
-            "steps": len(qp),
+            **m,
+            "return": log.meta["return"],
+            "collisions": int(log.meta["end"] == "collision"),
+            "mean_qp_us": float(np.mean(qp)) if qp.size else 0.0,
+            "max_qp_us": float(np.max(qp)) if qp.size else 0.0,
         }
     )

@@ -316,11 +316,20 @@ class StateRecorder:
     def __init__(self) -> None:
         self.states: list[np.ndarray] = []
 
-    def __call__(self, k: int, world, step) -> None:
+    def __call__(self, k: int, env) -> None:
+        """`episode.run_episode`'s on_step: the physics state before period k."""
+        model, data = env.physics.model.ptr, env.physics.data.ptr
         spec = mujoco.mjtState.mjSTATE_INTEGRATION
-        state = np.empty(mujoco.mj_stateSize(world.model, spec))
-        mujoco.mj_getState(world.model, world.data, state, spec)
+        state = np.empty(mujoco.mj_stateSize(model, spec))
+        mujoco.mj_getState(model, data, state, spec)
         self.states.append(state)
+
+
+@dataclasses.dataclass
+class RecordedWorld:
+    """The compiled model of a recorded run (what the renderer needs of its world)."""
+
+    model: mujoco.MjModel
 
 
 def run_points(log: EpisodeLog, goal: Sequence[float]) -> np.ndarray:
@@ -445,44 +454,55 @@ def _encode(tmp: Path, frames, n_frames: int, fps: float, size, show: bool, name
 
 
 def record_run(
-    robot: str,
-    scenario: str,
-    algorithm: str,
-    seed: int,
-    cfg: Config,
+    robot: str = "unicycle",
+    scenario: str = "crossing",
+    algorithm: str = "sea",
+    seed: int = 0,
+    cfg: Config | None = None,
     duration: float | None = None,
     progress: bool = False,
+    experiment=None,
 ):
-    """`episode.run_scenario` with the physics state of every step recorded.
+    """One episode of the one loop (`Experiment.run`) with the physics state of every step
+    recorded: the `experiment`'s, or robot, scenario and duration under `cfg`.
 
     `progress` shows a bar over the simulated steps.
 
     Returns:
-        (world, log, states, scenario).
+        (world, log, states, scenario): world a `RecordedWorld`, scenario the episode's.
     """
     from tqdm import tqdm
 
-    from sea_mujoco.experiments.episode import run_scenario
-    from sea_mujoco.world.scenarios import SCENARIOS
+    from sea_mujoco.experiments.experiment import Experiment
 
+    if experiment is None:
+        experiment = Experiment(
+            robot=robot,
+            scenario=scenario,
+            duration=duration,
+            config=(cfg or Config()).to_dict(),
+        )
+    elif duration is not None:
+        experiment = experiment.replace(duration=duration)
     recorder = StateRecorder()
     on_step = recorder
     bar = None
-    if progress and scenario in SCENARIOS:
-        limit = SCENARIOS[scenario](np.random.RandomState(seed)).time_limit
-        seconds = limit if duration is None else min(duration, limit)
-        bar = tqdm(total=round(seconds / cfg.ts), desc=f"simulating {algorithm}", unit="step")
+    if progress:
+        ts = experiment.cfg().ts
+        seconds = experiment.draw(np.random.RandomState(seed)).time_limit
+        bar = tqdm(total=round(seconds / ts), desc=f"simulating {algorithm}", unit="step")
 
-        def on_step(k, world, step) -> None:
-            recorder(k, world, step)
+        def on_step(k, env) -> None:
+            recorder(k, env)
             bar.update()
 
     try:
-        world, log, scen = run_scenario(robot, scenario, algorithm, seed, cfg, duration, on_step)
+        env, log = experiment.run(algorithm, seed, on_step)
     finally:
         if bar is not None:
             bar.close()
-    return world, log, recorder.states, scen
+    world = RecordedWorld(env.physics.model.ptr)
+    return world, log, recorder.states, env.task.scenario
 
 
 def video_frames(
@@ -566,20 +586,22 @@ def make_video(
     still: str | Path | None = None,
     labels: bool = True,
     panel: bool = False,
+    experiment=None,
 ) -> Path:
     """Render one run (or SSA | SEA side by side with `compare`) to an MP4; one frame per step.
 
     With `compare`, both runs share the scenario and the noise seed and each
     half is `width` wide, so the video is 2 * width wide (plus the panel's
-    width with `panel`). `still` also saves the middle frame as a PNG. Both
-    files are written atomically. The progress bars (simulation, then
+    width with `panel`). An `experiment` (`experiments.experiment.Experiment`)
+    replaces robot, scenario and duration. `still` also saves the middle frame
+    as a PNG. Both files are written atomically. The progress bars (simulation, then
     rendering) show on a terminal only (`progress=None`).
     """
     if fps <= 0:
         raise RenderError(f"fps must be > 0, got {fps}")
     show = sys.stderr.isatty() if progress is None else progress
     algos = ("ssa", "sea") if compare else (algorithm,)
-    runs = [record_run(robot, scenario, a, seed, cfg, duration, show) for a in algos]
+    runs = [record_run(robot, scenario, a, seed, cfg, duration, show, experiment) for a in algos]
     frames, n, size = video_frames(runs, cfg, camera, width, height, labels, panel)
     middle: list[np.ndarray] = []
 

@@ -204,16 +204,21 @@ class ContactMonitor:
     def __init__(self, model: mujoco.MjModel, n_humans: int) -> None:
         self.robot = _geoms_of(model, model.body("base").id)
         self.humans = [_geoms_of(model, model.body(f"human{j}_body").id) for j in range(n_humans)]
+        self._is_robot = np.zeros(model.ngeom, dtype=bool)
+        self._is_robot[list(self.robot)] = True
+        self._human_of = np.full(model.ngeom, -1)  # geom -> human j, or -1
+        for j, geoms in enumerate(self.humans):
+            self._human_of[list(geoms)] = j
 
     def touching(self, data: mujoco.MjData) -> np.ndarray:
-        """(K,) bool from the current contacts."""
+        """(K,) bool from the current contacts (vectorised: run every physics step)."""
         touching = np.zeros(len(self.humans), dtype=bool)
-        for c in data.contact[: data.ncon]:
-            pair = {int(c.geom1), int(c.geom2)}
-            if pair & self.robot:
-                for j, geoms in enumerate(self.humans):
-                    if pair & geoms:
-                        touching[j] = True
+        if data.ncon:
+            g = data.contact.geom[: data.ncon]
+            h0, h1 = self._human_of[g[:, 0]], self._human_of[g[:, 1]]
+            r0, r1 = self._is_robot[g[:, 0]], self._is_robot[g[:, 1]]
+            touching[h1[r0 & (h1 >= 0)]] = True
+            touching[h0[r1 & (h0 >= 0)]] = True
         return touching
 
 
