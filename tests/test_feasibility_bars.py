@@ -14,6 +14,10 @@ miss it, 0.962-0.986, README):
 - head_on + random policy under SSA, and crowd + goal policy under SEA, on the
   diff drive.
 Their floors below are the measured values (rounded down), not goals.
+
+The episodes run the QP once per control period (`qp_rate = "control"`), the rate of
+the suite loop these floors were measured on; the default physics rate (25 QPs per
+period on the diff drive, 5x the wall time) on the diff-drive cells: BENCHMARKS.md.
 """
 
 import itertools
@@ -21,10 +25,12 @@ import itertools
 import pytest
 
 from sea_mujoco import suite
+from sea_mujoco.config import Config
 from sea_mujoco.experiments.filter import run_filtered_episode
 from sea_mujoco.experiments.metrics import pooled_feasible_fraction
 
 SEEDS = range(5)
+CONTROL_RATE = Config(qp_rate="control")
 CELLS = [
     (d, t, p) for d in sorted(suite.TASKS_BY_DOMAIN) for t in suite.TASKS_BY_DOMAIN[d]
     for p in ("goal", "random")
@@ -41,7 +47,7 @@ MEASURED_BELOW_BAR = {
 @pytest.mark.parametrize(("domain", "task", "policy"), CELLS)
 def test_feasible_and_collision_free(domain, task, policy):
     rows = {
-        (algo, seed): run_filtered_episode(domain, task, algo, policy, seed)
+        (algo, seed): run_filtered_episode(domain, task, algo, policy, seed, CONTROL_RATE)
         for algo, seed in itertools.product(("sea", "ssa"), SEEDS)
     }
     assert sum(r["collision_events"] for r in rows.values()) == 0

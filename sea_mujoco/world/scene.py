@@ -67,7 +67,9 @@ def build_model(robot: str | type[Robot], n_humans: int) -> mujoco.MjModel:
 
 
 class World:
-    """A compiled scene with its data, robot adapter and sensors.
+    """A compiled scene with its data, robot adapter and sensors: a plant primitive for
+    tests of the robots and the sensors. No command runs episodes on it: the one
+    episode loop is `experiments.episode.run_episode` on the dm_control task.
 
     Args:
         robot: a registered robot name or Robot subclass.
