@@ -9,3 +9,4 @@ viewer (`interactive`), the per-episode metrics (`metrics`) and the Fig. 3 study
 May import: `sea_mujoco.control`, `sea_mujoco.world`, `sea_mujoco.robots`,
 `sea_mujoco.config`, `sea_mujoco.errors`, and the dm_control tasks
 (`sea_mujoco.tasks`, the loop's environment). Data flows down: nothing below imports it.
+"""
