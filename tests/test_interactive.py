@@ -28,7 +28,7 @@ def display():
     )
     time.sleep(1.0)
     if proc.poll() is not None:
-        pytest.skip(f"Xvfb could not start display :{number}")
+        pytest.fail(f"Xvfb is installed but could not start display :{number}")
     yield f":{number}"
     proc.terminate()
     proc.wait(timeout=10)
