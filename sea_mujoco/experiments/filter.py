@@ -77,8 +77,10 @@ class SafetyFilter(dm_env.Environment):
             HumanStateRebuilder(self.cfg.ts, self.cfg.velocity_smoothing)
             for _ in range(task.n_humans)
         ]
+        # A controller without `replan` (a comparator) runs at the control rate; the
+        # diagnostics' qp_solves (1 per period) shows it.
         physics_rate = self.cfg.qp_rate == "physics" and self.filter != "none"
-        task.replan = self._replan if physics_rate else None
+        task.replan = self._replan if physics_rate and hasattr(self._ctrl, "replan") else None
         self._obs = ts.observation
         self.diagnostics = {}
         return ts
