@@ -143,6 +143,7 @@ class Recorder:
         t: float,
         x_r: np.ndarray,
         humans: np.ndarray,
+        measured: np.ndarray,
         step: ControlStep,
         diagnostics: dict[str, Any],
         contact: np.ndarray,
@@ -159,7 +160,7 @@ class Recorder:
                 t=t,
                 robot=np.array(x_r, dtype=float),
                 humans=np.array(humans, dtype=float),
-                measured=np.array(diagnostics["measured"], dtype=float),
+                measured=np.array(measured, dtype=float),
                 u_ref=step.u_ref,
                 u=step.u,
                 distance=np.linalg.norm(humans[:, :2] - x_r[:2], axis=1),
@@ -219,7 +220,14 @@ def run_episode(env, policy: Callable[[Any], np.ndarray], on_step=None) -> Episo
         ts = env.step(policy(obs))
         total += float(ts.reward or 0.0)
         rec.add(
-            t, x_r, humans, env.last_step, env.diagnostics, task.touching, task.period_min_distance
+            t,
+            x_r,
+            humans,
+            env.last_measured,
+            env.last_step,
+            env.diagnostics,
+            task.touching,
+            task.period_min_distance,
         )
         k += 1
     if stopped:

@@ -56,9 +56,11 @@ class SafetyFilter(dm_env.Environment):
     negative means violated), `intervention` (mean |u - clip(u_ref)| over the
     period's QPs), `distance` (closest true distance at the end, m),
     `controller_us` (wall time of the belief update and every QP of the
-    period), `u_ref`, `u` (at the sample), `measured` (K, 4) (the rebuilt human
-    states the belief got), the prediction of each human `x_pred` (K, 4) and
-    `X_pred` (K, 4, 4) (for overlays). `last_step` is the sample's `ControlStep`.
+    period), `u_ref`, `u` (at the sample), the prediction of each human `x_pred`
+    (K, 4) and `X_pred` (K, 4, 4) (for overlays). `last_step` is the sample's
+    `ControlStep` and `last_measured` (K, 4) the rebuilt human states the belief
+    got (NaN rows: unseen), kept out of `diagnostics` (NaN breaks Gymnasium's
+    determinism check of `info`).
     """
 
     def __init__(self, env, filter: str = "sea", cfg: Config | None = None) -> None:  # noqa: A002
@@ -110,11 +112,11 @@ class SafetyFilter(dm_env.Environment):
         self._period: list[ControlStep] = [step]
         ts = self.env.step(step.u)
         self._obs = None if ts.last() else ts.observation
-        self.last_step = step
-        self.diagnostics = self._summary(step, measured)
+        self.last_step, self.last_measured = step, measured
+        self.diagnostics = self._summary(step)
         return ts
 
-    def _summary(self, step: ControlStep, measured: np.ndarray) -> dict[str, Any]:
+    def _summary(self, step: ControlStep) -> dict[str, Any]:
         rows, period = step.safe_set, self._period
         k = self.env.task.n_humans
         return {
@@ -132,7 +134,6 @@ class SafetyFilter(dm_env.Environment):
             "controller_us": self._wall * 1e6 if step.status != UNFILTERED else 0.0,
             "u_ref": step.u_ref,
             "u": step.u,
-            "measured": measured,
             "x_pred": step.x_pred,
             "X_pred": step.X_pred,
         }
