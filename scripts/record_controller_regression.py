@@ -2,7 +2,8 @@
 
     python scripts/record_controller_regression.py --out tests/data/controller_regression.npz
 
-Each case is a numeric episode (the paper's scenario, plus walkers for K > 1). Its
+Each case is an episode of the paper's scenario (plus walkers for K > 1; the
+recording committed was made on the numeric plant that the one loop replaced). Its
 inputs (x_r, y_h, u_ref per step) replayed open loop into a fresh SafetyController
 must give the recorded u, status and rows again (tests/test_controller_regression.py).
 Re-record only when a change of behaviour is meant, and say so in the commit.
@@ -16,8 +17,7 @@ import numpy as np
 
 from sea_mujoco.config import Config
 from sea_mujoco.control.controller import SafetyController
-from sea_mujoco.experiments.episode import run_numeric
-from sea_mujoco.world.humans import WaypointHuman, paper_human
+from sea_mujoco.experiments.experiment import Experiment
 
 #: (name, index, algorithm, n_humans, steps)
 CASES = [
@@ -33,11 +33,21 @@ def record(index: str, algorithm: str, n_humans: int, steps: int, seed: int = 0)
     """Run one episode with a recording wrapper around SafetyController.step."""
     cfg = Config() if index == "approach" else Config.paper()
     rng = np.random.default_rng(seed)
-    humans = [paper_human()] + [
-        WaypointHuman([rng.uniform(-8, 8, 2), rng.uniform(-8, 8, 2)], [rng.uniform(10, 25)])
+    walkers = [
+        {
+            "kind": "waypoints",
+            "points": [rng.uniform(-8, 8, 2).tolist(), rng.uniform(-8, 8, 2).tolist()],
+            "durations": [float(rng.uniform(10, 25))],
+        }
         for _ in range(n_humans - 1)
     ]
-    goals = [h.points[-1] for h in humans]
+    exp = Experiment(
+        scenario="paper",
+        humans=({"kind": "paper"}, *walkers),
+        human_goals="known",
+        duration=steps * cfg.ts,
+        config=cfg.to_dict(),
+    )
     rows: dict[str, list] = {k: [] for k in ("x_r", "y_h", "u_ref", "u", "status", "S", "phi")}
     original = SafetyController.step
 
@@ -52,11 +62,11 @@ def record(index: str, algorithm: str, n_humans: int, steps: int, seed: int = 0)
 
     SafetyController.step = step
     try:
-        run_numeric(cfg, algorithm, seed=seed, steps=steps, humans=humans, human_goals=goals)
+        env = exp.run(algorithm, seed)[0]
     finally:
         SafetyController.step = original
     out = {k: np.array(v) for k, v in rows.items()}
-    out["goals"] = np.array(goals, dtype=float)
+    out["goals"] = np.array(env.task.human_goals, dtype=float)
     return out
 
 

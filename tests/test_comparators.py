@@ -16,7 +16,8 @@ from sea_mujoco.control.controller import SafetyController
 from sea_mujoco.control.qp import INFEASIBLE, SOLVED
 from sea_mujoco.control.safety import safety_index
 from sea_mujoco.errors import ConfigError
-from sea_mujoco.experiments.episode import metrics, run_numeric
+from sea_mujoco.experiments.episode import metrics
+from sea_mujoco.experiments.experiment import run_paper
 from sea_mujoco.experiments.metrics import json_safe
 from sea_mujoco.robots.dynamics import unicycle_f, unicycle_g, unicycle_reference
 
@@ -226,9 +227,9 @@ def test_comparators_give_finite_bounded_controls(algo):
 
 @pytest.mark.parametrize("algo", COMPARATOR_ALGORITHMS)
 def test_comparators_run_the_paper_scenario(algo):
-    """The numeric paper run: no collision, the goal reached, valid JSON metrics."""
+    """The paper run: no collision, the goal reached, valid JSON metrics."""
     cfg = Config()
-    log = run_numeric(cfg, algo, seed=0)
+    log = run_paper(cfg, algo, seed=0)
     m = metrics(log, cfg)
     assert m["collision_events"] == 0 and m["reached_goal"]
     assert json.loads(json.dumps(json_safe(m), allow_nan=False))["steps"] == 300

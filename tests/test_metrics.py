@@ -228,10 +228,11 @@ def test_aggregate_rates_intervals_and_valid_json():
 
 def test_episode_metrics_use_the_metric_functions():
     from sea_mujoco.config import Config
-    from sea_mujoco.experiments.episode import metrics, run_numeric
+    from sea_mujoco.experiments.episode import metrics
+    from sea_mujoco.experiments.experiment import run_paper
 
     cfg = Config()
-    log = run_numeric(cfg, "sea", seed=0, steps=120)
+    log = run_paper(cfg, "sea", seed=0, duration=12.0)
     got = metrics(log, cfg)
     assert got["velocity_total_variation"] == velocity_total_variation(log.robot[:, 2])
     assert got["accel_sign_changes"] == accel_sign_changes(log.u[:, 0], cfg.a_max)

@@ -56,12 +56,13 @@ def test_plan_is_the_product_with_the_same_seeds_in_every_cell():
 
 def test_common_random_numbers_across_the_grid(local):
     """The unfiltered robot ignores d_min: with the same seed (same humans, same noise)
-    its episodes at d_min 1.5 and 3.0 are the same episode, metric for metric."""
+    its episodes at d_min 1.5 and 3.0 are the same episode, metric for metric (but
+    d_min_violations, which counts the steps below the d_min it is given)."""
     _, _, rows = local
     none = {}
     for r in _results(rows).values():
         if r["algorithm"] == "none":
-            metrics = {k: v for k, v in r.items() if k not in ("key", "params")}
+            metrics = {k: v for k, v in r.items() if k not in ("key", "params", "d_min_violations")}
             none.setdefault((r["task"], r["seed"]), []).append(metrics)
     assert len(none) == 6
     for pair in none.values():

@@ -115,6 +115,7 @@ class SafetyController:
         )
         self._u_cl = np.zeros((self.n_humans, 6))  # u_H^cl = [x_R, G_H] (10) per human
         self._u_cl[:, 4:] = self.human_goals
+        self._belief = None  # the latest BeliefBank update (prediction of every human)
 
     def _approach_rows(self, rows: SafeSet, v: float) -> tuple[np.ndarray, np.ndarray]:
         """L, S for the approach index: its certified rows, the present-distance rows
@@ -156,7 +157,7 @@ class SafetyController:
         x_r = np.asarray(x_r, dtype=float)
         u_ref = np.asarray(u_ref, dtype=float)
         y_h = np.asarray(y_h, dtype=float)
-        K, cfg = self.n_humans, self.cfg  # noqa: N806
+        K = self.n_humans  # noqa: N806
         if (
             x_r.shape != (4,)
             or u_ref.shape != (2,)
@@ -166,15 +167,47 @@ class SafetyController:
             _reject(x_r, u_ref, y_h, K)
         self._u_cl[:, :4] = x_r
         b = self.beliefs.update(y_h, self._u_cl)
+        self._belief = b
+        return self._solve(x_r, robot, u_ref)
+
+    def replan(
+        self, x_r: np.ndarray, robot: ControlAffine, u_ref: np.ndarray, elapsed: float = 0.0
+    ) -> ControlStep:
+        """The safe set and the QP again, at the robot's current state, with the latest
+        prediction (no belief update): what a loop calls between two sensor samples.
+
+        Args: as in `step`; x_r is the robot's state now, `elapsed` the time since the
+            last `step` (s): the human estimates x_hat(k|k) and x_hat(k+1|k) move on
+            along their predicted rate (x_hat(k+1|k) - x_hat(k|k)) / T_s by that much,
+            so that robot and humans are taken at the same time. Call `step` first.
+        Raises:
+            MeasurementError: x_r or u_ref not finite, or no `step` yet.
+        """
+        x_r = np.asarray(x_r, dtype=float)
+        u_ref = np.asarray(u_ref, dtype=float)
+        if x_r.shape != (4,) or u_ref.shape != (2,) or not math.isfinite(x_r.sum() + u_ref.sum()):
+            _reject(x_r, u_ref, np.zeros((self.n_humans, 4)), self.n_humans)
+        if self._belief is None:
+            raise MeasurementError("replan needs a belief: call step first")
+        return self._solve(x_r, robot, u_ref, elapsed)
+
+    def _solve(
+        self, x_r: np.ndarray, robot: ControlAffine, u_ref: np.ndarray, elapsed: float = 0.0
+    ) -> ControlStep:
+        """Safe set (6-9) and QP (16) from the latest belief, `elapsed` s after it."""
+        b, cfg = self._belief, self.cfg
+        x_post, x_pred = b.posterior, b.prediction
+        if elapsed > 0.0:  # both estimates move on along the predicted rate (same rate)
+            shift = (elapsed / cfg.ts) * (x_pred - x_post)
+            x_post, x_pred = x_post + shift, x_pred + shift
         u_box = np.minimum(np.maximum(u_ref, cfg.u_min), cfg.u_max)
         if self.algorithm == "none":
             return ControlStep(
-                u_box, u_ref, UNFILTERED, 0.0, 0.0, None, *b[:2], b.covariance, b.error, b.accepted
-            )
+                u_box, u_ref, UNFILTERED, 0.0, 0.0, None, x_post, x_pred, b.covariance, b.error,
+                b.accepted,
+            )  # fmt: skip
         learnt = b.age * cfg.ts > cfg.accel_after
-        rows = safe_set(
-            x_r, robot, b.posterior, b.prediction, b.covariance, cfg, self.algorithm, learnt
-        )
+        rows = safe_set(x_r, robot, x_post, x_pred, b.covariance, cfg, self.algorithm, learnt)
         if cfg.index == "approach":
             L, S = self._approach_rows(rows, float(x_r[2]))  # noqa: N806
         else:
@@ -188,8 +221,8 @@ class SafetyController:
             result.violation,
             math.sqrt(du @ du),
             rows,
-            b.posterior,
-            b.prediction,
+            x_post,
+            x_pred,
             b.covariance,
             b.error,
             b.accepted,
