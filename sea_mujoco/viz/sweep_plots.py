@@ -24,10 +24,6 @@ def _colour(algo: str, i: int) -> str:
     return _COLOURS.get(algo, f"C{i + 3}")
 
 
-def _point_label(params: Mapping[str, Any]) -> str:
-    return ", ".join(f"{k}={v}" for k, v in params.items())
-
-
 def _values_label(params: Mapping[str, Any]) -> str:
     return ", ".join(str(v) for v in params.values())
 
@@ -45,7 +41,7 @@ def roc(cells: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
     to goal and are left out (the bars figure shows their success rate).
     """
     panels = _panels(cells)
-    cols = 2 if len(panels) in (2, 4) else min(len(panels), 3)
+    cols = {2: 2, 4: 2, 8: 4}.get(len(panels), min(len(panels), 3))
     rows = -(-len(panels) // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.6 * rows), squeeze=False)
     algos = list(dict.fromkeys(c["algorithm"] for c in cells))
@@ -97,17 +93,27 @@ def roc(cells: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
 
 
 def bars(cells: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
-    """Success and collision rates per cell (Wilson 95% bars), one bar per algorithm."""
-    groups = list(dict.fromkeys((c["robot"], c["task"], tuple(c["params"].items())) for c in cells))
+    """Success and collision rates per cell (Wilson 95% bars), one bar per algorithm.
+
+    One row of axes per (robot, metric); the groups along x are task and grid point.
+    """
+    robots = list(dict.fromkeys(c["robot"] for c in cells))
+    groups = list(dict.fromkeys((c["task"], tuple(c["params"].items())) for c in cells))
     algos = list(dict.fromkeys(c["algorithm"] for c in cells))
     by = {(c["robot"], c["task"], tuple(c["params"].items()), c["algorithm"]): c for c in cells}
     width = 0.8 / len(algos)
-    fig, axes = plt.subplots(2, 1, figsize=(max(6.0, 0.55 * len(groups) * len(algos)), 6.5))
-    for ax, metric in zip(axes, ("success", "collision"), strict=True):
+    rows = [(robot, metric) for robot in robots for metric in ("success", "collision")]
+    fig, axes = plt.subplots(
+        len(rows),
+        1,
+        figsize=(max(6.0, 0.3 * len(groups) * len(algos)), 2.6 * len(rows) + 0.8),
+        squeeze=False,
+    )
+    for ax, (robot, metric) in zip(axes[:, 0], rows, strict=True):
         for i, algo in enumerate(algos):
             xs, ys, errs = [], [], [[], []]
-            for g, group in enumerate(groups):
-                c = by.get((*group, algo))
+            for g, (task, params) in enumerate(groups):
+                c = by.get((robot, task, params, algo))
                 if c is None or c[metric]["rate"] is None:
                     continue
                 r, (lo, hi) = c[metric]["rate"], c[metric]["ci95"]
@@ -116,21 +122,18 @@ def bars(cells: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
                 errs[0].append(100 * (r - lo))
                 errs[1].append(100 * (hi - r))
             ax.bar(xs, ys, width, yerr=errs, capsize=2, color=_colour(algo, i), label=algo)
-        ax.set_ylabel(f"{metric} rate (%)")
+        ax.set_ylabel(f"{robot}\n{metric} rate (%)", fontsize=9)
         ax.set_ylim(0, 105)
         ax.set_xticks(range(len(groups)))
-        labels = [
-            f"{task}\n{_point_label(dict(params))}" if params else task
-            for _, task, params in groups
-        ]
-        if len({robot for robot, _, _ in groups}) > 1:
-            labels = [f"{robot}/{lab}" for (robot, _, _), lab in zip(groups, labels, strict=True)]
-        ax.set_xticklabels(labels, fontsize=7, rotation=60, ha="right")
+        labels = [f"{task}\n{_values_label(dict(p))}" if p else task for task, p in groups]
+        ax.set_xticklabels(labels, fontsize=7)
         ax.grid(axis="y", alpha=0.3)
-    axes[0].legend(fontsize=8, ncol=len(algos))
+    axes[0, 0].legend(fontsize=8, ncol=len(algos))
     n = sorted({c["episodes"] for c in cells})
     count = str(n[0]) if n[0] == n[-1] else f"{n[0]}-{n[-1]}"
-    fig.suptitle(f"per cell, {count} episodes each, Wilson 95% intervals", fontsize=9)
+    grid = list(cells[0]["params"]) if cells else []
+    under = f"; x: task and {', '.join(grid)}" if grid else ""
+    fig.suptitle(f"per cell, {count} episodes each, Wilson 95% intervals{under}", fontsize=9)
     fig.tight_layout()
     return _save(fig, path)
 
