@@ -276,14 +276,16 @@ def bench_video(cfg: Config, frames: int = 50, repeats: int = 3) -> dict[str, fl
     return out
 
 
-def bench_sweep(cfg: Config, episodes: int = 24, repeats: int = 2) -> dict[str, float]:
+def bench_sweep(cfg: Config, episodes: int = 12, repeats: int = 5) -> dict[str, float]:
     """sweep_episodes_per_s_1_worker and sweep_speedup_2_workers (same episodes, same run).
 
     The episodes are SEA on unicycle/crossing, seeds 0..episodes-1, run by the
     sweep's `LocalRunner` (1 worker: in this process; 2: a pool of spawned
     processes). Each runner is warmed first (a worker's first episode imports
     the package and loads numba's cache, ~2 s), so the rates are steady-state.
-    Rounds alternate 1 and 2 workers; the medians of `repeats` rounds are kept.
+    Each of `repeats` rounds times 1 then 2 workers back to back; the speed-up
+    is the median of the rounds' ratios (so a load change from other processes
+    hits both sides of a ratio alike), the rate the median of the 1-worker rounds.
     """
     from sea_mujoco.experiments import sweep
 
@@ -305,8 +307,11 @@ def bench_sweep(cfg: Config, episodes: int = 24, repeats: int = 2) -> dict[str, 
     finally:
         for runner in runners.values():
             runner.close()
-    one, two = (float(np.median(rates[w])) for w in (1, 2))
-    return {"sweep_episodes_per_s_1_worker": one, "sweep_speedup_2_workers": two / one}
+    ratios = np.array(rates[2]) / np.array(rates[1])
+    return {
+        "sweep_episodes_per_s_1_worker": float(np.median(rates[1])),
+        "sweep_speedup_2_workers": float(np.median(ratios)),
+    }
 
 
 def run_benchmarks(
@@ -328,5 +333,5 @@ def run_benchmarks(
     out.update(bench_physics(cfg, episodes))
     if video:
         out.update(bench_video(cfg, frames=10 if quick else 50, repeats=1 if quick else 5))
-    out.update(bench_sweep(cfg, episodes=4 if quick else 24, repeats=1 if quick else 2))
+    out.update(bench_sweep(cfg, episodes=4 if quick else 12, repeats=1 if quick else 5))
     return out

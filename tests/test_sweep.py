@@ -185,11 +185,7 @@ def test_cli_sweep_writes_every_output_and_resumes(local, tmp_path, capsys):
     _, out, rows = local
     folder = tmp_path / "cli"
     shutil.copytree(out, folder)
-    toml = tmp_path / "small.toml"
-    toml.write_text(
-        'robots = ["unicycle"]\ntasks = ["crossing", "head_on"]\nalgorithms = ["sea", "none"]\n'
-        "seeds = 3\n[grid]\nd_min = [1.5, 3.0]\n"
-    )
+    toml = _small_toml(tmp_path)
     assert main(["sweep", str(toml), "--out", str(folder), "--workers", "1"]) == 0
     assert f"{len(rows)} episodes" in capsys.readouterr().out
     for name in ("episodes.parquet", "summary.json", "summary.md", "roc.png", "bars.png"):
@@ -244,3 +240,39 @@ def test_bench_reports_the_sweep_rates():
     result = bench_sweep(Config(), episodes=2, repeats=1)
     assert set(result) == {"sweep_episodes_per_s_1_worker", "sweep_speedup_2_workers"}
     assert all(math.isfinite(v) and v > 0 for v in result.values())
+
+
+def _small_toml(tmp_path):
+    toml = tmp_path / "small.toml"
+    toml.write_text(
+        'robots = ["unicycle"]\ntasks = ["crossing", "head_on"]\nalgorithms = ["sea", "none"]\n'
+        "seeds = 3\n[grid]\nd_min = [1.5, 3.0]\n"
+    )
+    return toml
+
+
+def test_cli_ray_local_finishes_a_sweep_with_the_same_episodes(local, tmp_path, monkeypatch):
+    """`--ray local` (a private cluster on 127.0.0.1) runs the 2 episodes the record lacks."""
+    pytest.importorskip("ray", reason="ray is not installed (pip install 'sea_mujoco[ray]')")
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    _, out, rows = local
+    folder = tmp_path / "ray_local"
+    shutil.copytree(out, folder)
+    record = folder / sweep.RECORD_FILE
+    lines = record.read_text().splitlines()
+    record.write_text("\n".join(lines[:-2]) + "\n")
+    argv = ["sweep", str(_small_toml(tmp_path)), "--out", str(folder), "--ray", "local"]
+    assert main([*argv, "--workers", "2"]) == 0
+    again = list(sweep.read_records(record).values())
+    assert _results(again) == _results(rows)
+    ray_workers = {r["worker"] for r in again} - {r["worker"] for r in rows}
+    assert 1 <= len(ray_workers) <= 2
+
+
+def test_cli_ray_without_ray_names_the_extra(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # as if it were not installed
+    argv = ["sweep", str(_small_toml(tmp_path)), "--out", str(tmp_path / "o"), "--ray", "local"]
+    assert main(argv) == 2
+    line = capsys.readouterr().err.strip()
+    assert "optional package 'ray'" in line and 'pip install "sea_mujoco[ray]"' in line
+    assert not (tmp_path / "o" / sweep.RECORD_FILE).exists()

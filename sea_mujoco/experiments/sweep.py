@@ -370,6 +370,7 @@ class RayRunner:
         self._ray = ray
         if address == "local":
             ray.init(
+                address="local",  # a new cluster, even where another one is running
                 num_cpus=workers,
                 include_dashboard=False,
                 _node_ip_address="127.0.0.1",
