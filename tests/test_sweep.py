@@ -1,6 +1,7 @@
 """Sweeps: the experiment file, the plan (common random numbers), the local pool and Ray
 giving the same episodes, resume, the summary's intervals and the outputs."""
 
+import importlib.util
 import json
 import math
 import shutil
@@ -162,23 +163,18 @@ def _in(row, cell):
 def test_the_table_holds_one_tidy_row_per_episode(local, tmp_path, monkeypatch):
     experiment, _, rows = local
     table = sweep.tidy(rows, list(experiment.grid))
+    assert len(table) == len(rows) and "d_min" in table[0] and "params" not in table[0]
+    with monkeypatch.context() as m:
+        m.setitem(sys.modules, "pyarrow", None)  # as if it were not installed
+        path = sweep.write_table(table, tmp_path)
+    assert path.name == "episodes.csv"
+    lines = path.read_text().splitlines()
+    assert len(lines) == len(rows) + 1
+    assert lines[0].split(",")[:6] == ["robot", "task", "algorithm", "policy", "seed", "d_min"]
     pq = pytest.importorskip("pyarrow.parquet")
     path = sweep.write_table(table, tmp_path)
     assert path.name == "episodes.parquet"
-    back = pq.read_table(path).to_pylist()
-    assert back == table and "d_min" in back[0] and "params" not in back[0]
-    monkeypatch.setitem(sys.modules, "pyarrow", None)  # as if it were not installed
-    path = sweep.write_table(table, tmp_path)
-    assert path.name == "episodes.csv"
-    lines = path.read_text().splitlines()
-    assert len(lines) == len(rows) + 1 and lines[0].split(",")[:6] == [
-        "robot",
-        "task",
-        "algorithm",
-        "policy",
-        "seed",
-        "d_min",
-    ]
+    assert pq.read_table(path).to_pylist() == table
 
 
 def test_cli_sweep_writes_every_output_and_resumes(local, tmp_path, capsys):
@@ -188,7 +184,8 @@ def test_cli_sweep_writes_every_output_and_resumes(local, tmp_path, capsys):
     toml = _small_toml(tmp_path)
     assert main(["sweep", str(toml), "--out", str(folder), "--workers", "1"]) == 0
     assert f"{len(rows)} episodes" in capsys.readouterr().out
-    for name in ("episodes.parquet", "summary.json", "summary.md", "roc.png", "bars.png"):
+    table = "episodes.parquet" if importlib.util.find_spec("pyarrow") else "episodes.csv"
+    for name in (table, "summary.json", "summary.md", "roc.png", "bars.png"):
         assert (folder / name).stat().st_size > 0, name
     summary = json.loads((folder / "summary.json").read_text())
     assert summary["episodes"] == len(rows) and len(summary["cells"]) == 8
