@@ -301,7 +301,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     experiment = sweep.load_experiment(args.experiment)
     if args.ray:
         sweep.import_ray()  # the clear error, before any work
-    base = _config(args) if (args.config or args.index) else None
+    base = None  # the experiment's index, then its [config] and [grid]
+    if args.config or args.index:
+        base = load_config(args.config, args.index or experiment.index)
     out = Path(args.out)
     t0 = time.perf_counter()
     rows = sweep.run_sweep(experiment, out, args.workers, args.ray, base, progress=True)
@@ -470,7 +472,8 @@ def build_parser() -> argparse.ArgumentParser:
         '(pip install "sea_mujoco[ray]")',
     )
     p.epilog += (
-        "\n--config/--index give the base config; the experiment's [config] and [grid] override it."
+        "\n--config/--index give the base config (--index over the experiment's index); "
+        "the experiment's [config] and [grid] override it."
     )
     return parser
 
