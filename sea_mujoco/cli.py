@@ -291,8 +291,6 @@ def suite_total(rows: list[dict]) -> dict:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    import time
-
     from sea_mujoco.experiments import sweep
     from sea_mujoco.viz import sweep_plots
 
@@ -305,9 +303,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.config or args.index:
         base = load_config(args.config, args.index or experiment.index)
     out = Path(args.out)
-    t0 = time.perf_counter()
     rows = sweep.run_sweep(experiment, out, args.workers, args.ray, base, progress=True)
-    paths = sweep.write_outputs(experiment, rows, out, time.perf_counter() - t0)
+    paths = sweep.write_outputs(experiment, rows, out)
     cells = sweep.summarize(rows, list(experiment.grid))
     paths["roc"] = sweep_plots.roc(cells, out / "roc.png")
     paths["bars"] = sweep_plots.bars(cells, out / "bars.png")

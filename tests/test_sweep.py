@@ -95,6 +95,11 @@ def test_a_sweep_resumes_without_redoing_finished_episodes(local, tmp_path, monk
     sweep.run_sweep(experiment, folder, workers=1, progress=False)
     assert ran == []
     assert len(sweep.read_records(record)) == len(rows)
+    runs = sweep.read_lines(folder / sweep.RUNS_FILE)  # the first run, the resumed one
+    assert [(r["episodes_run"], r["finished"], r["workers"]) for r in runs] == [
+        (len(rows), True, 2),
+        (3, True, 1),
+    ]
 
 
 def _free_port() -> int:
@@ -189,6 +194,7 @@ def test_cli_sweep_writes_every_output_and_resumes(local, tmp_path, capsys):
         assert (folder / name).stat().st_size > 0, name
     summary = json.loads((folder / "summary.json").read_text())
     assert summary["episodes"] == len(rows) and len(summary["cells"]) == 8
+    assert len(summary["runs"]) == 1 and summary["wall_s"] == summary["runs"][0]["wall_s"] > 0
 
 
 @pytest.mark.parametrize(

@@ -56,6 +56,8 @@ POLICIES = ("goal", "random")
 TIMING_COLUMNS = ("mean_qp_us", "max_qp_us", "wall_s", "worker")
 #: Files of a sweep folder.
 RECORD_FILE = "episodes.jsonl"
+#: One JSON line per invocation that ran episodes: when, how, how many, how long.
+RUNS_FILE = "runs.jsonl"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -405,20 +407,25 @@ class RayRunner:
 # --- the record of finished episodes ---------------------------------------------
 
 
-def read_records(path: str | Path) -> dict[str, dict[str, Any]]:
-    """Rows of an append-only record by key; a torn last line (an interrupted write) is skipped."""
-    rows: dict[str, dict[str, Any]] = {}
+def read_lines(path: str | Path) -> list[dict[str, Any]]:
+    """The JSON objects of a JSON-lines file; a torn line (an interrupted write) is skipped."""
     p = Path(path)
     if not p.is_file():
-        return rows
+        return []
+    out = []
     for line in p.read_text().splitlines():
         try:
-            row = json.loads(line)
+            value = json.loads(line)
         except json.JSONDecodeError:
             continue
-        if isinstance(row, dict) and "key" in row:
-            rows[row["key"]] = row
-    return rows
+        if isinstance(value, dict):
+            out.append(value)
+    return out
+
+
+def read_records(path: str | Path) -> dict[str, dict[str, Any]]:
+    """Rows of an append-only record by key (a torn line is skipped; the last row of a key wins)."""
+    return {row["key"]: row for row in read_lines(path) if "key" in row}
 
 
 def run_sweep(
@@ -433,7 +440,8 @@ def run_sweep(
 
     Rows come back in plan order (robot, task, grid point, algorithm, seed). Each
     finished episode is appended to `out/episodes.jsonl` at once, so an
-    interrupted sweep loses only the episodes that were running.
+    interrupted sweep loses only the episodes that were running; each invocation
+    that ran episodes appends its wall time to `out/runs.jsonl`, interrupted or not.
     """
     from tqdm import tqdm
 
@@ -453,14 +461,29 @@ def run_sweep(
             disable=not progress,
             file=sys.stderr,
         )
-        with runner, bar, record.open("a") as f:
-            if record.stat().st_size and not record.read_text().endswith("\n"):
-                f.write("\n")  # a torn last line stays on its own
-            for row in runner.run(todo):
-                f.write(json.dumps(row) + "\n")
-                f.flush()
-                done[row["key"]] = row
-                bar.update(1)
+        run = {
+            "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+            "workers": workers,
+            "ray": ray,
+            "episodes_run": 0,
+            "finished": False,
+        }
+        t0 = time.perf_counter()
+        try:
+            with runner, bar, record.open("a") as f:
+                if record.stat().st_size and not record.read_text().endswith("\n"):
+                    f.write("\n")  # a torn last line stays on its own
+                for row in runner.run(todo):
+                    f.write(json.dumps(row) + "\n")
+                    f.flush()
+                    done[row["key"]] = row
+                    run["episodes_run"] += 1
+                    bar.update(1)
+            run["finished"] = True
+        finally:
+            run["wall_s"] = time.perf_counter() - t0
+            with (out / RUNS_FILE).open("a") as f:
+                f.write(json.dumps(run) + "\n")
     return [done[s.key] for s in specs]
 
 
@@ -593,20 +616,23 @@ def summary_markdown(cells: Sequence[Mapping[str, Any]], grid: Sequence[str]) ->
 
 
 def write_outputs(
-    experiment: Experiment, rows: list[dict[str, Any]], out: str | Path, wall_s: float
+    experiment: Experiment, rows: list[dict[str, Any]], out: str | Path
 ) -> dict[str, Path]:
     """The table, `summary.json` (cells + run facts), `summary.md`; returns their paths.
 
-    wall_s: the wall time (s) of this invocation (a resumed sweep: its last part).
+    The run facts: `runs` (the invocations of `out/runs.jsonl`) and `wall_s`,
+    their total wall time (s), so a sweep resumed in parts reports all of them.
     """
     from sea_mujoco.files import write_text
 
     out = Path(out)
     grid = list(experiment.grid)
     cells = summarize(rows, grid)
+    runs = [r for r in read_lines(out / RUNS_FILE) if "wall_s" in r]
     meta = {
         "episodes": len(rows),
-        "wall_s": wall_s,
+        "wall_s": sum(r["wall_s"] for r in runs),
+        "runs": runs,
         "episode_wall_s_median": _median(r["wall_s"] for r in rows),
         "workers_seen": len({r["worker"] for r in rows}),
         "grid": grid,
