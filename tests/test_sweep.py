@@ -96,6 +96,11 @@ def test_a_sweep_resumes_without_redoing_finished_episodes(local, tmp_path, monk
     sweep.run_sweep(experiment, folder, workers=1, progress=False)
     assert ran == []
     assert len(sweep.read_records(record)) == len(rows)
+    runs = sweep.read_lines(folder / sweep.RUNS_FILE)  # the first run, the resumed one
+    assert [(r["episodes_run"], r["finished"], r["workers"]) for r in runs] == [
+        (len(rows), True, 2),
+        (3, True, 1),
+    ]
 
 
 def _free_port() -> int:
@@ -164,34 +169,25 @@ def _in(row, cell):
 def test_the_table_holds_one_tidy_row_per_episode(local, tmp_path, monkeypatch):
     experiment, _, rows = local
     table = sweep.tidy(rows, list(experiment.grid))
+    assert len(table) == len(rows) and "d_min" in table[0] and "params" not in table[0]
+    with monkeypatch.context() as m:
+        m.setitem(sys.modules, "pyarrow", None)  # as if it were not installed
+        path = sweep.write_table(table, tmp_path)
+    assert path.name == "episodes.csv"
+    lines = path.read_text().splitlines()
+    assert len(lines) == len(rows) + 1
+    assert lines[0].split(",")[:6] == ["robot", "task", "algorithm", "policy", "seed", "d_min"]
     pq = pytest.importorskip("pyarrow.parquet")
     path = sweep.write_table(table, tmp_path)
     assert path.name == "episodes.parquet"
-    back = pq.read_table(path).to_pylist()
-    assert back == table and "d_min" in back[0] and "params" not in back[0]
-    monkeypatch.setitem(sys.modules, "pyarrow", None)  # as if it were not installed
-    path = sweep.write_table(table, tmp_path)
-    assert path.name == "episodes.csv"
-    lines = path.read_text().splitlines()
-    assert len(lines) == len(rows) + 1 and lines[0].split(",")[:6] == [
-        "robot",
-        "task",
-        "algorithm",
-        "policy",
-        "seed",
-        "d_min",
-    ]
+    assert pq.read_table(path).to_pylist() == table
 
 
 def test_cli_sweep_writes_every_output_and_resumes(local, tmp_path, capsys):
     _, out, rows = local
     folder = tmp_path / "cli"
     shutil.copytree(out, folder)
-    toml = tmp_path / "small.toml"
-    toml.write_text(
-        'robots = ["unicycle"]\ntasks = ["crossing", "head_on"]\nalgorithms = ["sea", "none"]\n'
-        "seeds = 3\n[grid]\nd_min = [1.5, 3.0]\n"
-    )
+    toml = _small_toml(tmp_path)
     assert main(["sweep", str(toml), "--out", str(folder), "--workers", "1"]) == 0
     assert f"{len(rows)} episodes" in capsys.readouterr().out
     table = "episodes.parquet" if importlib.util.find_spec("pyarrow") else "episodes.csv"
@@ -199,6 +195,7 @@ def test_cli_sweep_writes_every_output_and_resumes(local, tmp_path, capsys):
         assert (folder / name).stat().st_size > 0, name
     summary = json.loads((folder / "summary.json").read_text())
     assert summary["episodes"] == len(rows) and len(summary["cells"]) == 8
+    assert len(summary["runs"]) == 1 and summary["wall_s"] == summary["runs"][0]["wall_s"] > 0
 
 
 @pytest.mark.parametrize(
@@ -247,3 +244,39 @@ def test_bench_reports_the_sweep_rates():
     result = bench_sweep(Config(), episodes=2, repeats=1)
     assert set(result) == {"sweep_episodes_per_s_1_worker", "sweep_speedup_2_workers"}
     assert all(math.isfinite(v) and v > 0 for v in result.values())
+
+
+def _small_toml(tmp_path):
+    toml = tmp_path / "small.toml"
+    toml.write_text(
+        'robots = ["unicycle"]\ntasks = ["crossing", "head_on"]\nalgorithms = ["sea", "none"]\n'
+        "seeds = 3\n[grid]\nd_min = [1.5, 3.0]\n"
+    )
+    return toml
+
+
+def test_cli_ray_local_finishes_a_sweep_with_the_same_episodes(local, tmp_path, monkeypatch):
+    """`--ray local` (a private cluster on 127.0.0.1) runs the 2 episodes the record lacks."""
+    pytest.importorskip("ray", reason="ray is not installed (pip install 'sea_mujoco[ray]')")
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    _, out, rows = local
+    folder = tmp_path / "ray_local"
+    shutil.copytree(out, folder)
+    record = folder / sweep.RECORD_FILE
+    lines = record.read_text().splitlines()
+    record.write_text("\n".join(lines[:-2]) + "\n")
+    argv = ["sweep", str(_small_toml(tmp_path)), "--out", str(folder), "--ray", "local"]
+    assert main([*argv, "--workers", "2"]) == 0
+    again = list(sweep.read_records(record).values())
+    assert _results(again) == _results(rows)
+    ray_workers = {r["worker"] for r in again} - {r["worker"] for r in rows}
+    assert 1 <= len(ray_workers) <= 2
+
+
+def test_cli_ray_without_ray_names_the_extra(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # as if it were not installed
+    argv = ["sweep", str(_small_toml(tmp_path)), "--out", str(tmp_path / "o"), "--ray", "local"]
+    assert main(argv) == 2
+    line = capsys.readouterr().err.strip()
+    assert "optional package 'ray'" in line and 'pip install "sea_mujoco[ray]"' in line
+    assert not (tmp_path / "o" / sweep.RECORD_FILE).exists()
