@@ -44,8 +44,8 @@ EXAMPLES = {
     "suite": "example: sea-mujoco suite list\n"
     "example: sea-mujoco suite run --domain unicycle --task crossing --filter sea "
     "--policy goal --episodes 5 --seed 0 --out out/suite.json",
-    "sweep": "example: sea-mujoco sweep examples/sweep_small.toml --out out/sweep --workers 2\n"
-    "example: sea-mujoco sweep examples/sweep_small.toml --out out/sweep_ray --ray local\n"
+    "sweep": "example: sea-mujoco sweep examples/sweeps/small.toml --out out/sweep --workers 2\n"
+    "example: sea-mujoco sweep examples/sweeps/small.toml --out out/sweep_ray --ray local\n"
     "Run again on the same --out to resume: finished episodes are skipped.",
 }
 

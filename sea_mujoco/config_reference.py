@@ -54,6 +54,13 @@ UNITS = {
     "velocity_smoothing": "-",
     "sensor_range": "m",
     "sensor_half_fov": "rad",
+    "pf_gain": "m^3/s^2",
+    "pf_range": "m",
+    "sm_rate": "m^2/s",
+    "sm_layer": "m^2",
+    "zbf_horizon": "s",
+    "zbf_gamma": "1/s",
+    "sss_gamma": "1/s",
 }
 
 

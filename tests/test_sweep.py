@@ -280,3 +280,12 @@ def test_cli_ray_without_ray_names_the_extra(tmp_path, capsys, monkeypatch):
     line = capsys.readouterr().err.strip()
     assert "optional package 'ray'" in line and 'pip install "sea_mujoco[ray]"' in line
     assert not (tmp_path / "o" / sweep.RECORD_FILE).exists()
+
+
+@pytest.mark.parametrize(
+    "path", sorted((Path(__file__).resolve().parent.parent / "examples" / "sweeps").glob("*.toml"))
+)
+def test_every_example_sweep_parses(path):
+    """The shipped sweep files (examples/sweeps/) plan a non-empty product of cells."""
+    experiment = sweep.load_experiment(path)
+    assert list(sweep.plan(experiment))
