@@ -162,6 +162,9 @@ class Config:
     # Range (m) and half field of view (rad) of the range-bearing sensor.
     sensor_range: float = 20.0
     sensor_half_fov: float = math.pi
+    # Std (m) of the noise on each human's measured position, for a robot model
+    # that declares none (the shipped robots declare 0.01 m; the world warns).
+    human_sensor_noise: float = 0.01
 
     def __post_init__(self) -> None:
         _positive(self, "ts", "a_max", "omega_max", "k_v", "k_theta", "d_min", "k_phi")
@@ -181,6 +184,7 @@ class Config:
             "sea_margin_o",
             "human_accel_max",
             "accel_after",
+            "human_sensor_noise",
         )
         if self.index not in INDICES:
             raise ConfigError(f"index must be one of {INDICES}, got {self.index!r}")

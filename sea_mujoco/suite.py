@@ -1,10 +1,15 @@
-"""A dm_control-style suite: `load(domain_name, task_name)`, domain = robot, task = scenario."""
+"""A dm_control-style suite: `load(domain_name, task_name)`, domain = robot, task = scenario.
+
+A domain is a shipped robot, or any robot `robots.base.resolve_robot` finds: a path
+to an MJCF, `module:Class`, or an entry point of the group `sea_mujoco.robots`.
+"""
 
 from __future__ import annotations
 
-from sea_mujoco.tasks import diff_drive, unicycle
+from sea_mujoco.errors import ConfigError
+from sea_mujoco.tasks import car, diff_drive, holonomic, unicycle
 
-_DOMAINS = {"unicycle": unicycle, "diff_drive": diff_drive}
+_DOMAINS = {"unicycle": unicycle, "diff_drive": diff_drive, "holonomic": holonomic, "car": car}
 
 #: Every (domain, task) pair.
 ALL_TASKS = tuple((d, t) for d, module in _DOMAINS.items() for t in module.SUITE)
@@ -31,10 +36,22 @@ def load(
 
     Raises:
         ValueError: an unknown domain or task, listing the valid ones.
+        ModelError: the domain is a broken robot model.
     """
-    if domain_name not in _DOMAINS:
-        raise ValueError(f"unknown domain {domain_name!r}; valid domains are {sorted(_DOMAINS)}")
-    suite = _DOMAINS[domain_name].SUITE
+    if domain_name in _DOMAINS:
+        suite = _DOMAINS[domain_name].SUITE
+    else:
+        from sea_mujoco.robots.base import resolve_robot
+        from sea_mujoco.tasks.hri import make_suite
+
+        try:
+            robot = resolve_robot(domain_name)
+        except ConfigError:
+            raise ValueError(
+                f"unknown domain {domain_name!r}; valid domains are {sorted(_DOMAINS)}, "
+                "a path to a robot's MJCF (.xml) or module:Class"
+            ) from None
+        suite = make_suite(robot)
     if task_name not in suite:
         raise ValueError(
             f"unknown task {task_name!r} for domain {domain_name!r}; "

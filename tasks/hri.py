@@ -20,9 +20,16 @@ from dm_env import specs
 
 from sea_mujoco.config import CONTACT_DISTANCE, Config
 from sea_mujoco.experiments.metrics import GOAL_TOLERANCE  # the episode ends there as a success
-from sea_mujoco.robots.base import robot_class
+from sea_mujoco.robots.base import ResolvedRobot, resolve_robot
+from sea_mujoco.robots.description import RobotDescription
 from sea_mujoco.world.scenarios import N_HUMANS, SCENARIOS
-from sea_mujoco.world.scene import ContactMonitor, MocapHumans, RangeBearingSensors, build_model
+from sea_mujoco.world.scene import (
+    ContactMonitor,
+    MocapHumans,
+    RangeBearingSensors,
+    build_world,
+    decimation_for,
+)
 
 
 class Physics(mujoco.Physics):
@@ -41,28 +48,35 @@ class Physics(mujoco.Physics):
         return np.linalg.norm(self.human_xy() - self.robot_xy(), axis=1)
 
 
-def get_model_and_assets(robot: str, n_humans: int) -> Physics:
-    """The compiled world of `robot` with `n_humans` humans, as a Physics."""
-    return Physics.from_model(wrapper.MjModel(build_model(robot, n_humans)))
+def get_model_and_assets(
+    robot, n_humans: int, cfg: Config | None = None
+) -> tuple[Physics, RobotDescription]:
+    """The compiled world of `robot` (a name, class or MJCF path) with `n_humans` humans,
+    as a Physics, and the robot's description (root body named)."""
+    model, desc = build_world(robot, n_humans, cfg)
+    return Physics.from_model(wrapper.MjModel(model)), desc
 
 
 class HriTask(base.Task):
     """Reach the goal among humans.
 
-    Action: u = [v_dot, theta_dot], bounded by the config's a_max, omega_max,
-    the same for every robot. Observations (fixed shapes, new arrays each step):
-    `robot_state` [x, y, v, theta]; `goal_relative` (goal in the robot frame);
+    Action: the robot class's u (unicycle and diff_drive [v_dot, theta_dot]),
+    bounded by the robot's own limits. Observations (fixed shapes, new arrays
+    each step): `robot_state` (the class's x_R, unicycle [x, y, v, theta]);
+    `goal_relative` (goal in the robot frame);
     `human_range_bearing` (K, 2) noisy (d_rel, theta_rel), zero where unseen;
     `human_visible` (K,) 1/0; `collision` (1,) 1 once the robot touched a human.
     Reward: progress toward the goal in the step (m). A collision ends the
     episode (discount 0); reaching the goal ends it with discount 1.
     """
 
-    def __init__(self, robot: str, scenario: str, cfg: Config | None = None, random=None):
+    def __init__(self, robot, scenario: str, cfg: Config | None = None, random=None):
         if scenario not in SCENARIOS:
             raise ValueError(f"unknown task {scenario!r}; valid tasks are {sorted(SCENARIOS)}")
         self.cfg = cfg or Config()
-        self.robot_cls = robot_class(robot)
+        resolved = resolve_robot(robot)
+        self.robot_cls = resolved.cls
+        self.description = resolved.description  # its root is named once the world is built
         self.scenario_name = scenario
         self.n_humans = N_HUMANS[scenario]
         self.robot = None  # the adapter, bound to the physics at the first episode
@@ -71,9 +85,9 @@ class HriTask(base.Task):
     def _bind(self, physics: Physics) -> None:
         model = physics.model.ptr
         if self.robot is None or self.robot.model is not model:
-            self.robot = self.robot_cls(model)
+            self.robot = self.robot_cls(model, self.description, self.cfg)
             self.sensors = RangeBearingSensors(model, self.n_humans, self.cfg)
-            self.contacts = ContactMonitor(model, self.n_humans)
+            self.contacts = ContactMonitor(model, self.n_humans, self.description.root)
             self.mocap = MocapHumans(model, self.n_humans)
 
     def initialize_episode(self, physics: Physics) -> None:
@@ -94,16 +108,18 @@ class HriTask(base.Task):
         return float(np.linalg.norm(self.scenario.goal - physics.robot_xy()))
 
     def action_spec(self, physics: Physics) -> specs.BoundedArray:
-        """u = [v_dot (m/s^2), theta_dot (rad/s)] within the saturation bounds."""
-        return specs.BoundedArray(
-            (2,), np.float64, self.cfg.u_min, self.cfg.u_max, name="u_v_dot_theta_dot"
-        )
+        """The robot's u within its bounds (unicycle: [v_dot (m/s^2), theta_dot (rad/s)])."""
+        self._bind(physics)
+        r = self.robot
+        name = "u_v_dot_theta_dot" if r.kind in ("unicycle", "diff_drive") else f"u_{r.kind}"
+        return specs.BoundedArray((r.n_u,), np.float64, r.u_min, r.u_max, name=name)
 
     def observation_spec(self, physics: Physics) -> collections.OrderedDict:
         """Shapes of the observations (see the class docstring)."""
         k = self.n_humans
         spec = collections.OrderedDict()
-        spec["robot_state"] = specs.Array((4,), np.float64, name="robot_state")
+        self._bind(physics)
+        spec["robot_state"] = specs.Array((self.robot.n_x,), np.float64, name="robot_state")
         spec["goal_relative"] = specs.Array((2,), np.float64, name="goal_relative")
         spec["human_range_bearing"] = specs.Array((k, 2), np.float64, name="human_range_bearing")
         spec["human_visible"] = specs.Array((k,), np.float64, name="human_visible")
@@ -113,9 +129,10 @@ class HriTask(base.Task):
     def before_step(self, action, physics: Physics) -> None:
         """Move the humans to the current time and turn u into ctrl."""
         u = np.asarray(action, dtype=float)
-        if u.shape != (2,) or not np.all(np.isfinite(u)):
-            raise ValueError(f"action must be 2 finite numbers [v_dot, theta_dot], got {action!r}")
-        u = np.clip(u, self.cfg.u_min, self.cfg.u_max)
+        n = self.robot.n_u
+        if u.shape != (n,) or not np.all(np.isfinite(u)):
+            raise ValueError(f"action must be {n} finite numbers (the robot's u), got {action!r}")
+        u = np.clip(u, self.robot.u_min, self.robot.u_max)
         data = physics.data.ptr
         x_r = self.robot.state(data)
         t = float(data.time)
@@ -135,7 +152,8 @@ class HriTask(base.Task):
         """The robot's own state and its noisy measurements (see the class docstring)."""
         data = physics.data.ptr
         x_r = self.robot.state(data)
-        c, s = math.cos(x_r[3]), math.sin(x_r[3])
+        yaw = self.robot.pose(x_r)[2]
+        c, s = math.cos(yaw), math.sin(yaw)
         dg = self.scenario.goal - x_r[:2]
         readings = self.sensors.measure(data, self.random)
         rb = np.zeros((self.n_humans, 2))
@@ -172,10 +190,12 @@ def make_environment(
     environment_kwargs: dict | None = None,
     cfg: Config | None = None,
 ) -> control.Environment:
-    """A control.Environment of `scenario` for `robot`; control period cfg.ts."""
-    task = HriTask(robot, scenario, cfg, random=random)
-    physics = get_model_and_assets(robot, task.n_humans)
-    decimation = task.robot_cls.default_decimation
+    """A control.Environment of `scenario` for `robot`; control period cfg.ts, and
+    physics steps per control step from the model's own timestep."""
+    resolved = robot if isinstance(robot, ResolvedRobot) else resolve_robot(robot)
+    task = HriTask(resolved, scenario, cfg, random=random)
+    physics, task.description = get_model_and_assets(resolved, task.n_humans, task.cfg)
+    decimation = decimation_for(physics.model.ptr, task.cfg.ts, task.description.name)
     physics.model.opt.timestep = task.cfg.ts / decimation
     if time_limit is None:
         time_limit = SCENARIOS[scenario](np.random.RandomState(0)).time_limit
@@ -184,7 +204,7 @@ def make_environment(
     return control.Environment(physics, task, time_limit=time_limit, **kwargs)
 
 
-def make_suite(robot: str) -> containers.TaggedTasks:
+def make_suite(robot) -> containers.TaggedTasks:
     """The suite of one domain: a factory per scenario, tagged like dm_control."""
     suite = containers.TaggedTasks()
     for name in SCENARIOS:

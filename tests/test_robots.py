@@ -75,7 +75,7 @@ def test_a_malformed_or_missing_robot_model_is_a_model_error(tmp_path):
         build_model(Missing, 1)
 
 
-def test_a_robot_without_the_sensors_is_rejected(tmp_path):
+def test_the_world_adds_the_sensors_and_a_robot_without_its_drive_is_a_model_error(tmp_path):
     xml = tmp_path / "plain.xml"
     xml.write_text(
         "<mujoco><worldbody><body name='base' pos='0 0 0.2'><joint name='slide_x' type='slide'/>"
@@ -86,8 +86,11 @@ def test_a_robot_without_the_sensors_is_rejected(tmp_path):
         name = "plain"
         xml = tmp_path / "plain.xml"
 
-    model = build_model(Plain, 1)
-    with pytest.raises(ModelError, match="no sensor named 'base_pos'"):
+    with pytest.warns(UserWarning, match="declares no human sensor noise"):
+        model = build_model(Plain, 1)
+    for name in ("base_pos", "base_heading", "base_vel", "base_linvel"):
+        assert model.sensor(name).id >= 0
+    with pytest.raises(ModelError, match="no actuator named 'forward' for its drive"):
         Plain(model)
 
 

@@ -23,7 +23,7 @@ def _actions(env, n, seed=0):
 def test_every_domain_runs_every_task():
     domains = {d for d, _ in ALL}
     tasks = {t for _, t in ALL}
-    assert domains == {"unicycle", "diff_drive"}
+    assert domains == {"unicycle", "diff_drive", "holonomic", "car"}
     assert tasks == {"crossing", "head_on", "overtaking", "crowd", "random"}
     assert len(ALL) == len(domains) * len(tasks)
     assert set(suite.BENCHMARKING) < set(ALL)
@@ -52,7 +52,7 @@ def test_timesteps_conform_to_the_specs(domain, task):
         assert 0.0 <= ts.discount <= 1.0
         if ts.last():
             break
-    assert env.action_spec().shape == (2,)
+    assert env.action_spec().shape == ({"holonomic": 3}.get(domain, 2),)
 
 
 @pytest.mark.parametrize(("domain", "task"), ALL)
@@ -99,12 +99,12 @@ def test_reset_after_termination(domain, task):
     ts = env.reset()
     steps = 0
     while not ts.last():
-        ts = env.step(np.zeros(2))
+        ts = env.step(np.zeros(env.action_spec().shape))
         steps += 1
     assert steps <= 11
     ts = env.reset()
     assert ts.step_type == StepType.FIRST
-    assert env.step(np.zeros(2)).step_type == StepType.MID
+    assert env.step(np.zeros(env.action_spec().shape)).step_type == StepType.MID
 
 
 def test_collision_ends_the_episode_with_a_cost():

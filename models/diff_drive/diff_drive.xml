@@ -53,11 +53,6 @@
     <velocity name="right_wheel" joint="right_wheel" kv="20" forcerange="-20 20"/>
   </actuator>
 
-  <sensor>
-    <framepos name="base_pos" objtype="site" objname="sensor_site"/>
-    <framexaxis name="base_heading" objtype="site" objname="sensor_site"/>
-    <velocimeter name="base_vel" site="sensor_site"/>
-  </sensor>
 
   <custom>
     <numeric name="human_sensor_noise" data="0.01"/>

@@ -4,7 +4,8 @@
        (site transmission), hold the lateral speed at zero (no side slip), and the
        yaw rate. The adapter turns v_dot into a speed target v + v_dot * T_s. -->
   <compiler angle="radian" autolimits="true"/>
-  <option integrator="implicitfast"/>
+  <!-- 0.1 s: one physics step per control period (the stiff servos are implicit). -->
+  <option integrator="implicitfast" timestep="0.1"/>
 
   <default>
     <default class="unicycle">
@@ -38,11 +39,6 @@
     <velocity name="turn" joint="yaw" kv="2000"/>
   </actuator>
 
-  <sensor>
-    <framepos name="base_pos" objtype="site" objname="sensor_site"/>
-    <framexaxis name="base_heading" objtype="site" objname="sensor_site"/>
-    <velocimeter name="base_vel" site="sensor_site"/>
-  </sensor>
 
   <custom>
     <!-- Std (m) of the noise on each human's position in the robot frame: the

@@ -1,35 +1,70 @@
 """Robot adapters: what the controller and the world need of a robot model.
 
-Each robot gives its planar state x_R = [x, y, v, theta] read from its MuJoCo
-sensors, its control-affine dynamics f, g (2), its bounds (from the config),
-and `apply(data, x_r, u)`, which turns u = [v_dot, theta_dot] into ctrl. Both
-robots here are kinematically the paper's unicycle (42), so they share f and
-g; the controller code is the same for both.
+A robot is an MJCF plus a short description (`sea_mujoco.robots.description`).
+Its kinematic class gives the planar state x_R read from sensors the world adds
+(`ROBOT_SENSORS` on the site `sensor_site` at the reference point), the
+control-affine dynamics f, g (2), the input bounds, the extra QP rows of its own
+limits, and `apply(data, x_r, u, ts)`, called once per control step, which turns
+u into ctrl (the servo gains live in the MJCF). Four classes:
 
-A robot model must provide a site `sensor_site` at its reference point with the
-sensors `base_pos` (framepos), `base_heading` (framexaxis) and `base_vel`
-(velocimeter) on it. New robots register with `register_robot`.
+- unicycle: x = [x, y, v, theta], u = [v_dot, theta_dot] (42); actuators
+  `forward` (velocity along the heading), `turn` (yaw rate), optional `lateral`.
+- diff_drive: the same x, u and f, g; actuators `left`, `right` (wheel velocity
+  servos); wheel radius and track are read from the wheel bodies.
+- holonomic: x = [x, y, vx, vy, psi], u = [ax, ay, psi_dot] in the world frame;
+  actuators `vx`, `vy` (world-frame velocity servos) and `yaw` (yaw rate).
+- bicycle: x = [x, y, v, theta, delta] at the rear axle, u = [v_dot, delta_dot];
+  actuators `drive` (driven wheel velocity servos) and `steer` (steering position
+  servos). Its rows keep |delta| <= steer_max, which is the turn-rate limit
+  |theta_dot| <= |v| tan(steer_max) / L; the box bounds the steering rate.
+
+Speed limits belong to each robot (description [limits], else the config's).
+Robots are found by `resolve_robot`: a registered name, an entry point of the
+group `sea_mujoco.robots`, `module:Class`, or a path to an MJCF.
 """
 
 from __future__ import annotations
 
-import abc
+import importlib
 import math
+import warnings
+from importlib import metadata
 from pathlib import Path
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import mujoco
 import numpy as np
 
+from sea_mujoco.config import Config
 from sea_mujoco.errors import ConfigError, ModelError
-from sea_mujoco.robots.dynamics import unicycle_f, unicycle_g, unicycle_reference
+from sea_mujoco.robots.description import RobotDescription, describe
+from sea_mujoco.robots.dynamics import (
+    bicycle_f,
+    bicycle_g,
+    bicycle_reference,
+    holonomic_f,
+    holonomic_g,
+    holonomic_reference,
+    unicycle_f,
+    unicycle_g,
+    unicycle_reference,
+)
 
 _PACKAGE = Path(__file__).resolve().parent.parent
 MODELS_DIR = _PACKAGE / "models"
 if not MODELS_DIR.is_dir():  # running from a source checkout without installing
     MODELS_DIR = _PACKAGE.parent / "models"
 
-ROBOT_SENSORS = ("base_pos", "base_heading", "base_vel")
+#: The sensors the world adds on `sensor_site` (name, type): position, heading
+#: (the site's x axis), velocity in the site frame, and in the world frame.
+ROBOT_SENSORS = (
+    ("base_pos", mujoco.mjtSensor.mjSENS_FRAMEPOS),
+    ("base_heading", mujoco.mjtSensor.mjSENS_FRAMEXAXIS),
+    ("base_vel", mujoco.mjtSensor.mjSENS_VELOCIMETER),
+    ("base_linvel", mujoco.mjtSensor.mjSENS_FRAMELINVEL),
+)
+#: The entry-point group third-party packages register robots in.
+ENTRY_POINT_GROUP = "sea_mujoco.robots"
 
 
 def _sensor_adr(model: mujoco.MjModel, name: str) -> int:
@@ -39,34 +74,100 @@ def _sensor_adr(model: mujoco.MjModel, name: str) -> int:
         raise ModelError(f"the model has no sensor named {name!r}") from None
 
 
-class Robot(abc.ABC):
-    """A robot in a compiled model. Subclasses set `name`, `xml` and implement `apply`."""
+def _actuator(model: mujoco.MjModel, name: str, robot: str) -> int:
+    try:
+        return int(model.actuator(name).id)
+    except KeyError:
+        names = sorted(model.actuator(i).name for i in range(model.nu))
+        raise ModelError(
+            f"robot {robot!r} has no actuator named {name!r} for its drive; its actuators are "
+            f"{names} (name them in the [drive] table of its description)"
+        ) from None
 
-    name: ClassVar[str]
-    xml: ClassVar[Path]
-    #: Physics steps per control step by default (1 = control every physics step).
-    default_decimation: ClassVar[int] = 1
 
-    def __init__(self, model: mujoco.MjModel) -> None:
+def _joint_qpos(model: mujoco.MjModel, name: str) -> int:
+    try:
+        return int(model.jnt_qposadr[model.joint(name).id])
+    except KeyError:
+        raise ModelError(f"the model has no joint named {name!r}") from None
+
+
+class Robot:
+    """A robot in a compiled model; subclasses are the kinematic classes.
+
+    Args:
+        model: the compiled world (`world.scene.build_model`).
+        description: the robot's description (default: the class's `xml`, described).
+        cfg: the config whose a_max, omega_max, v_max apply where the description
+            names no limit of its own.
+    """
+
+    name: ClassVar[str] = ""
+    xml: ClassVar[Path | None] = None
+    kind: ClassVar[str]
+    n_x: ClassVar[int] = 4
+    n_u: ClassVar[int] = 2
+    #: Drive roles: required, then optional.
+    roles: ClassVar[tuple[str, ...]] = ()
+    optional_roles: ClassVar[tuple[str, ...]] = ()
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        description: RobotDescription | None = None,
+        cfg: Config | None = None,
+    ) -> None:
         self.model = model
-        self._pos, self._heading, self._vel = (_sensor_adr(model, n) for n in ROBOT_SENSORS)
+        self.description = description or describe_class(type(self))
+        cfg = cfg or Config()
+        limits = self.description.limits
+        self.v_max = float(limits.get("v_max", cfg.v_max))
+        self.a_max = float(limits.get("a_max", cfg.a_max))
+        self.omega_max = float(limits.get("omega_max", cfg.omega_max))
+        self._cfg_q = cfg.Q
+        self._pos, self._heading, self._vel, self._linvel = (
+            _sensor_adr(model, n) for n, _ in ROBOT_SENSORS
+        )
         self._theta: float | None = None
+        drive = self.description.drive
+        who = self.description.name
+        self.actuators: dict[str, int | list[int]] = {}
+        for role in (*self.roles, *self.optional_roles):
+            names = drive.get(role, role)
+            if role in self.optional_roles and role not in drive and not _has_actuator(model, role):
+                continue
+            if isinstance(names, list):
+                self.actuators[role] = [_actuator(model, n, who) for n in names]
+            else:
+                self.actuators[role] = _actuator(model, names, who)
 
+    # --- state ---------------------------------------------------------------
     def reset(self) -> None:
         """Forget the heading history (the heading is unwrapped across steps)."""
         self._theta = None
 
+    def _yaw(self, data: mujoco.MjData) -> float:
+        s = data.sensordata
+        raw = math.atan2(s[self._heading + 1], s[self._heading])
+        theta = (
+            raw
+            if self._theta is None
+            else self._theta + math.remainder(raw - self._theta, 2 * math.pi)
+        )
+        self._theta = theta
+        return theta
+
     def state(self, data: mujoco.MjData) -> np.ndarray:
         """x_R = [x, y, v, theta] (m, m, m/s, rad) from the sensors; theta is unwrapped."""
         s = data.sensordata
-        raw = math.atan2(s[self._heading + 1], s[self._heading])
-        if self._theta is None:
-            theta = raw
-        else:
-            theta = self._theta + math.remainder(raw - self._theta, 2.0 * math.pi)
-        self._theta = theta
-        return np.array([s[self._pos], s[self._pos + 1], s[self._vel], theta])
+        return np.array([s[self._pos], s[self._pos + 1], s[self._vel], self._yaw(data)])
 
+    @staticmethod
+    def pose(x: np.ndarray) -> np.ndarray:
+        """[x, y, yaw] of the sensor frame for state x (what sensing needs)."""
+        return np.array([x[0], x[1], x[3]])
+
+    # --- dynamics and limits --------------------------------------------------
     @staticmethod
     def f(x: np.ndarray) -> np.ndarray:
         """Drift of (42)."""
@@ -79,94 +180,333 @@ class Robot(abc.ABC):
 
     reference = staticmethod(unicycle_reference)
 
-    @abc.abstractmethod
-    def set_pose(self, data: mujoco.MjData, x: float, y: float, theta: float) -> None:
-        """Place the robot at rest at (x, y) with heading theta."""
+    @property
+    def u_min(self) -> np.ndarray:
+        """Lower bound of u = [v_dot, theta_dot]."""
+        return -np.array([self.a_max, self.omega_max])
 
-    @abc.abstractmethod
-    def apply(self, data: mujoco.MjData, x_r: np.ndarray, u: np.ndarray, ts: float) -> None:
-        """Write ctrl for u = [v_dot, theta_dot] held over one control period ts."""
+    @property
+    def u_max(self) -> np.ndarray:
+        """Upper bound of u."""
+        return np.array([self.a_max, self.omega_max])
 
+    @property
+    def weight(self) -> np.ndarray:
+        """Q of the QP (16): the config's."""
+        return self._cfg_q
 
-def _joint_qpos(model: mujoco.MjModel, name: str) -> int:
-    try:
-        return int(model.jnt_qposadr[model.joint(name).id])
-    except KeyError:
-        raise ModelError(f"the model has no joint named {name!r}") from None
+    #: Rows of `limit_rows`.
+    n_limit_rows: ClassVar[int] = 2
 
-
-def _actuator(model: mujoco.MjModel, name: str) -> int:
-    try:
-        return int(model.actuator(name).id)
-    except KeyError:
-        raise ModelError(f"the model has no actuator named {name!r}") from None
-
-
-class Unicycle(Robot):
-    """The paper's vehicle: planar joints and stiff velocity servos (models/unicycle)."""
-
-    name = "unicycle"
-    xml = MODELS_DIR / "unicycle" / "unicycle.xml"
-
-    def __init__(self, model: mujoco.MjModel) -> None:
-        super().__init__(model)
-        self._q = [_joint_qpos(model, n) for n in ("slide_x", "slide_y", "yaw")]
-        self._forward, self._lateral, self._turn = (
-            _actuator(model, n) for n in ("forward", "lateral", "turn")
+    def limit_rows(self, x: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
+        """The robot's own state-dependent rows L u <= S: |v + v_dot ts| <= v_max."""
+        v = float(x[2])
+        return np.array([[1.0, 0.0], [-1.0, 0.0]]), np.array(
+            [(self.v_max - v) / ts, (self.v_max + v) / ts]
         )
 
+    # --- MuJoCo --------------------------------------------------------------
+    @classmethod
+    def extra_sensors(cls, spec: mujoco.MjSpec, description: RobotDescription) -> list:
+        """Sensors beyond ROBOT_SENSORS the world adds: (name, type, objtype, objname)."""
+        return []
+
     def set_pose(self, data: mujoco.MjData, x: float, y: float, theta: float) -> None:
-        data.qpos[self._q] = (x, y, theta)
+        """Place the robot at rest with its reference point at (x, y) and heading theta."""
+        model = self.model
+        root = model.body(self.description.root).id
+        off = np.array(self.description.reference[:2])
+        c, s = math.cos(theta), math.sin(theta)
+        bx, by = x - (c * off[0] - s * off[1]), y - (s * off[0] + c * off[1])
+        adr, n = int(model.body_jntadr[root]), int(model.body_jntnum[root])
+        joints = range(adr, adr + n) if adr >= 0 else range(0)
+        types = [int(model.jnt_type[j]) for j in joints]
+        if types and types[0] == mujoco.mjtJoint.mjJNT_FREE:
+            q = int(model.jnt_qposadr[adr])
+            z = float(model.body_pos[root][2])
+            data.qpos[q : q + 7] = (bx, by, z, math.cos(theta / 2), 0.0, 0.0, math.sin(theta / 2))
+        else:
+            for j in joints:
+                q, axis = int(model.jnt_qposadr[j]), model.jnt_axis[j]
+                if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE:
+                    data.qpos[q] = bx if abs(axis[0]) > 0.5 else by
+                elif model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE and abs(axis[2]) > 0.5:
+                    data.qpos[q] = theta
         data.qvel[:] = 0.0
         self.reset()
 
     def apply(self, data: mujoco.MjData, x_r: np.ndarray, u: np.ndarray, ts: float) -> None:
-        data.ctrl[self._forward] = x_r[2] + u[0] * ts  # speed target after one period
-        data.ctrl[self._lateral] = 0.0  # no side slip
-        data.ctrl[self._turn] = u[1]
+        """Write ctrl for u held over one control period ts (called once per control step)."""
+        raise NotImplementedError
+
+
+def _has_actuator(model: mujoco.MjModel, name: str) -> bool:
+    return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name) >= 0
+
+
+class Unicycle(Robot):
+    """The paper's vehicle: velocity servos on the forward speed and the yaw rate.
+
+    The shipped model (models/unicycle) has planar joints and a `lateral` servo
+    that holds the side slip at zero; a menagerie base with `forward` / `turn`
+    actuators (Stretch's tendons) is driven the same way.
+    """
+
+    name = "unicycle"
+    xml = MODELS_DIR / "unicycle" / "unicycle.xml"
+    kind = "unicycle"
+    roles = ("forward", "turn")
+    optional_roles = ("lateral",)
+
+    def apply(self, data: mujoco.MjData, x_r: np.ndarray, u: np.ndarray, ts: float) -> None:
+        a = self.actuators
+        data.ctrl[a["forward"]] = x_r[2] + u[0] * ts  # speed target after one period
+        if "lateral" in a:
+            data.ctrl[a["lateral"]] = 0.0  # no side slip
+        data.ctrl[a["turn"]] = u[1]
+
+
+def _wheel(model: mujoco.MjModel, actuator: int) -> tuple[int, float]:
+    """(body, radius) of the wheel an actuator drives (its joint's body, largest geom)."""
+    joint = int(model.actuator_trnid[actuator][0])
+    body = int(model.jnt_bodyid[joint])
+    sizes = [
+        float(model.geom_size[g][0])
+        for g in range(model.ngeom)
+        if model.geom_bodyid[g] == body and model.geom_contype[g] | model.geom_conaffinity[g]
+    ]
+    if not sizes:
+        raise ModelError(f"the wheel body {model.body(body).name!r} has no collision geom")
+    return body, max(sizes)
 
 
 class DiffDrive(Robot):
-    """Two velocity-servoed wheels and a caster on floor contacts (models/diff_drive).
+    """Two velocity-servoed wheels (and casters) on floor contacts (models/diff_drive).
 
-    Wheel radius r and half track b/2 are read from the model. The speed target
-    v + v_dot T_s and the yaw rate theta_dot map to wheel speeds
-    (v -+ theta_dot b/2) / r.
+    Wheel radius r and half track b/2 are read from the wheel bodies (or the
+    description's [limits] wheel_radius). The speed target v + v_dot T_s and the
+    yaw rate theta_dot map to wheel speeds (v -+ theta_dot b/2) / r.
     """
 
     name = "diff_drive"
     xml = MODELS_DIR / "diff_drive" / "diff_drive.xml"
-    default_decimation = 25  # 4 ms physics for the contacts, 0.1 s control
+    kind = "diff_drive"
+    roles = ("left", "right")
 
-    def __init__(self, model: mujoco.MjModel) -> None:
-        super().__init__(model)
-        self._left, self._right = _actuator(model, "left_wheel"), _actuator(model, "right_wheel")
-        self._root = _joint_qpos(model, "root")
-        try:
-            wheel = model.geom("left_wheel_collision")
-            left, right = model.body("left_wheel"), model.body("right_wheel")
-        except KeyError:
-            raise ModelError(
-                "diff_drive needs bodies left_wheel, right_wheel and their geoms"
-            ) from None
-        self.radius = float(model.geom_size[wheel.id][0])
-        self.half_track = 0.5 * float(abs(model.body_pos[left.id][1] - model.body_pos[right.id][1]))
-        self._z0 = float(model.body_pos[model.body("base").id][2])
-
-    def set_pose(self, data: mujoco.MjData, x: float, y: float, theta: float) -> None:
-        q = self._root
-        data.qpos[q : q + 7] = (x, y, self._z0, math.cos(theta / 2), 0.0, 0.0, math.sin(theta / 2))
-        data.qvel[:] = 0.0
-        self.reset()
+    def __init__(self, model, description=None, cfg=None) -> None:
+        desc = description or describe_class(type(self))
+        if not desc.drive:  # the shipped model's actuator names
+            desc = _with_drive(desc, {"left": "left_wheel", "right": "right_wheel"})
+        super().__init__(model, desc, cfg)
+        (lb, lr), (rb, rr) = (_wheel(model, self.actuators[s]) for s in ("left", "right"))
+        self.radius = float(desc.limits.get("wheel_radius", lr))
+        left, right = model.body_pos[lb], model.body_pos[rb]
+        self.half_track = 0.5 * float(abs(left[1] - right[1]))
+        if self.half_track <= 0.0:
+            raise ModelError(f"robot {desc.name!r}: its wheels have no track (same y)")
 
     def apply(self, data: mujoco.MjData, x_r: np.ndarray, u: np.ndarray, ts: float) -> None:
         v = x_r[2] + u[0] * ts
         spin = u[1] * self.half_track
-        data.ctrl[self._left] = (v - spin) / self.radius
-        data.ctrl[self._right] = (v + spin) / self.radius
+        data.ctrl[self.actuators["left"]] = (v - spin) / self.radius
+        data.ctrl[self.actuators["right"]] = (v + spin) / self.radius
 
 
-ROBOTS: dict[str, type[Robot]] = {"unicycle": Unicycle, "diff_drive": DiffDrive}
+class Holonomic(Robot):
+    """An omnidirectional base: world-frame velocity servos `vx`, `vy` and a yaw-rate servo."""
+
+    name = "holonomic"
+    xml = MODELS_DIR / "holonomic" / "holonomic.xml"
+    kind = "holonomic"
+    n_x, n_u = 5, 3
+    roles = ("vx", "vy", "yaw")
+    n_limit_rows = 4
+
+    def state(self, data: mujoco.MjData) -> np.ndarray:
+        """x_R = [x, y, vx, vy, psi] (m, m/s world frame, rad unwrapped)."""
+        s = data.sensordata
+        p, w = self._pos, self._linvel
+        return np.array([s[p], s[p + 1], s[w], s[w + 1], self._yaw(data)])
+
+    @staticmethod
+    def pose(x: np.ndarray) -> np.ndarray:
+        return np.array([x[0], x[1], x[4]])
+
+    f = staticmethod(holonomic_f)
+    g = staticmethod(holonomic_g)
+    reference = staticmethod(holonomic_reference)
+
+    @property
+    def u_min(self) -> np.ndarray:
+        """[-a_max, -a_max, -omega_max]: each planar axis and the yaw rate."""
+        return -self.u_max
+
+    @property
+    def u_max(self) -> np.ndarray:
+        return np.array([self.a_max, self.a_max, self.omega_max])
+
+    @property
+    def weight(self) -> np.ndarray:
+        """diag(q_a, q_a, q_w) from the config's Q: both planar axes weigh like v_dot."""
+        q = self._cfg_q
+        return np.diag([q[0, 0], q[0, 0], q[1, 1]])
+
+    def limit_rows(self, x: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
+        """|vx + ax ts| <= v_max and |vy + ay ts| <= v_max (four rows)."""
+        L = np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 1.0, 0], [0, -1.0, 0]])
+        vx, vy = float(x[2]), float(x[3])
+        m = self.v_max
+        return L, np.array([(m - vx) / ts, (m + vx) / ts, (m - vy) / ts, (m + vy) / ts])
+
+    def apply(self, data: mujoco.MjData, x_r: np.ndarray, u: np.ndarray, ts: float) -> None:
+        a = self.actuators
+        data.ctrl[a["vx"]] = x_r[2] + u[0] * ts
+        data.ctrl[a["vy"]] = x_r[3] + u[1] * ts
+        data.ctrl[a["yaw"]] = u[2]
+
+
+class Bicycle(Robot):
+    """A car-like robot (kinematic bicycle at the rear axle) on wheel contacts.
+
+    Driven wheels (`drive`, velocity servos) and steering hinges (`steer`, position
+    servos). The wheelbase L and the wheel radius come from the description's
+    [limits] or from the model (the distance from the driven to the steered wheels).
+    Limits: steer_max (rad) and steer_rate_max (rad/s), in [limits].
+    """
+
+    name = "car"
+    xml = MODELS_DIR / "car" / "car.xml"
+    kind = "bicycle"
+    n_x, n_u = 5, 2
+    roles = ("drive", "steer")
+    n_limit_rows = 4
+
+    def __init__(self, model, description=None, cfg=None) -> None:
+        super().__init__(model, description, cfg)
+        desc = self.description
+        drive, steer = (_as_list(self.actuators[r]) for r in ("drive", "steer"))
+        self.actuators["drive"], self.actuators["steer"] = drive, steer
+        wheel, radius = _wheel(model, drive[0])
+        self.radius = float(desc.limits.get("wheel_radius", radius))
+        steer_body = int(model.jnt_bodyid[int(model.actuator_trnid[steer[0]][0])])
+        base = float(abs(_x_in_root(model, steer_body) - _x_in_root(model, wheel)))
+        self.wheelbase = float(desc.limits.get("wheelbase", base))
+        if self.wheelbase <= 0.0:
+            raise ModelError(f"robot {desc.name!r}: its wheelbase is 0 (name it in [limits])")
+        missing = [k for k in ("steer_max", "steer_rate_max") if k not in desc.limits]
+        if missing:
+            raise ModelError(f"robot {desc.name!r} (bicycle) needs {missing} in its [limits]")
+        self.steer_max = float(desc.limits["steer_max"])
+        self.steer_rate_max = float(desc.limits["steer_rate_max"])
+        self._steer = [_sensor_adr(model, f"steer{i}_angle") for i in range(len(steer))]
+
+    @classmethod
+    def extra_sensors(cls, spec: mujoco.MjSpec, description: RobotDescription) -> list:
+        """One jointpos per steering actuator's joint: `steer{i}_angle`."""
+        steer = _as_list(description.drive.get("steer", "steer"))
+        out = []
+        for i, name in enumerate(steer):
+            act = spec.actuator(name)
+            if act is None:
+                raise ModelError(
+                    f"robot {description.name!r} has no actuator named {name!r} for its drive"
+                )
+            out.append(
+                (
+                    f"steer{i}_angle",
+                    mujoco.mjtSensor.mjSENS_JOINTPOS,
+                    mujoco.mjtObj.mjOBJ_JOINT,
+                    act.target,
+                )
+            )
+        return out
+
+    def state(self, data: mujoco.MjData) -> np.ndarray:
+        """x_R = [x, y, v, theta, delta] (delta: mean steering angle, rad)."""
+        s = data.sensordata
+        delta = float(np.mean([s[a] for a in self._steer]))
+        return np.array([s[self._pos], s[self._pos + 1], s[self._vel], self._yaw(data), delta])
+
+    def f(self, x: np.ndarray) -> np.ndarray:
+        return bicycle_f(x, self.wheelbase)
+
+    g = staticmethod(bicycle_g)
+
+    def reference(self, x: np.ndarray, lookahead: float) -> tuple[np.ndarray, ...]:
+        return bicycle_reference(x, lookahead, self.wheelbase)
+
+    @property
+    def u_min(self) -> np.ndarray:
+        return -self.u_max
+
+    @property
+    def u_max(self) -> np.ndarray:
+        """[a_max, steer_rate_max]."""
+        return np.array([self.a_max, self.steer_rate_max])
+
+    def limit_rows(self, x: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
+        """Speed |v + v_dot ts| <= v_max and steering |delta + delta_dot ts| <= steer_max.
+
+        The second pair is the turn-rate limit |theta_dot| <= |v| tan(steer_max) / L.
+        """
+        v, d = float(x[2]), float(x[4])
+        L = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+        m, s = self.v_max, self.steer_max
+        return L, np.array([(m - v) / ts, (m + v) / ts, (s - d) / ts, (s + d) / ts])
+
+    def apply(self, data: mujoco.MjData, x_r: np.ndarray, u: np.ndarray, ts: float) -> None:
+        a = self.actuators
+        data.ctrl[a["drive"]] = (x_r[2] + u[0] * ts) / self.radius
+        target = float(np.clip(x_r[4] + u[1] * ts, -self.steer_max, self.steer_max))
+        data.ctrl[a["steer"]] = target
+
+
+def _as_list(value) -> list:
+    return list(value) if isinstance(value, (list, tuple)) else [value]
+
+
+def _x_in_root(model: mujoco.MjModel, body: int) -> float:
+    """x (m) of a body in its root body's frame at qpos0, through the body tree."""
+    x = 0.0
+    while model.body_parentid[body] != 0:
+        x += float(model.body_pos[body][0])
+        body = int(model.body_parentid[body])
+    return x
+
+
+def _with_drive(desc: RobotDescription, drive: dict) -> RobotDescription:
+    import dataclasses
+
+    return dataclasses.replace(desc, drive=drive)
+
+
+#: The class of each kind, for robots loaded from a path.
+KIND_CLASSES: dict[str, type[Robot]] = {
+    "unicycle": Unicycle,
+    "diff_drive": DiffDrive,
+    "holonomic": Holonomic,
+    "bicycle": Bicycle,
+}
+ROBOTS: dict[str, type[Robot]] = {
+    "unicycle": Unicycle,
+    "diff_drive": DiffDrive,
+    "holonomic": Holonomic,
+    "car": Bicycle,
+}
+
+
+class ResolvedRobot(NamedTuple):
+    """A robot class and its description."""
+
+    cls: type[Robot]
+    description: RobotDescription
+
+
+def describe_class(cls: type[Robot]) -> RobotDescription:
+    """The description of a Robot class's `xml`."""
+    if cls.xml is None:
+        raise ConfigError(f"robot class {cls.__name__} has no xml (give a model path instead)")
+    return describe(cls.xml, cls.kind, cls.name)
 
 
 def register_robot(cls: type[Robot]) -> type[Robot]:
@@ -177,11 +517,62 @@ def register_robot(cls: type[Robot]) -> type[Robot]:
     return cls
 
 
+def _entry_points() -> dict[str, metadata.EntryPoint]:
+    return {ep.name: ep for ep in metadata.entry_points(group=ENTRY_POINT_GROUP)}
+
+
 def robot_class(name: str | type[Robot]) -> type[Robot]:
     """The Robot class for a registered name (or the class itself)."""
-    if isinstance(name, type) and issubclass(name, Robot):
-        return name
-    try:
-        return ROBOTS[name]
-    except KeyError:
-        raise ConfigError(f"unknown robot {name!r}; valid robots are {sorted(ROBOTS)}") from None
+    return resolve_robot(name).cls
+
+
+def resolve_robot(robot: str | Path | type[Robot] | ResolvedRobot) -> ResolvedRobot:
+    """Find a robot: a Robot subclass, a registered name, an entry point of the group
+    `sea_mujoco.robots` (a Robot subclass or a path to an MJCF), `module:Class`, or a
+    path to an MJCF (`.xml`) with its description (`describe`).
+
+    Raises:
+        ConfigError: an unknown name, listing the valid ones.
+        ModelError: the model or its description is broken.
+    """
+    if isinstance(robot, ResolvedRobot):
+        return robot
+    if isinstance(robot, type):
+        if not issubclass(robot, Robot):
+            raise ConfigError(f"{robot!r} is not a Robot subclass")
+        return ResolvedRobot(robot, describe_class(robot))
+    text = str(robot)
+    if text in ROBOTS:
+        return resolve_robot(ROBOTS[text])
+    if text.endswith(".xml") or isinstance(robot, Path):
+        desc = describe(text)
+        return ResolvedRobot(KIND_CLASSES[desc.kind], desc)
+    points = _entry_points()
+    if text in points:
+        target = points[text].load()
+        if isinstance(target, (str, Path)):
+            desc = describe(target, name=text)
+            return ResolvedRobot(KIND_CLASSES[desc.kind], desc)
+        return resolve_robot(target)
+    if ":" in text:
+        module, _, attr = text.partition(":")
+        try:
+            target = getattr(importlib.import_module(module), attr)
+        except (ImportError, AttributeError) as exc:
+            raise ConfigError(f"cannot import robot {text!r}: {exc}") from None
+        return resolve_robot(target)
+    valid = sorted({*ROBOTS, *points})
+    raise ConfigError(
+        f"unknown robot {text!r}; valid robots are {valid}, a path to an MJCF (.xml) "
+        "or module:Class"
+    )
+
+
+def warn_noise(description: RobotDescription, noise: float) -> None:
+    """Warn that a model declares no human sensor noise and the config's is used."""
+    warnings.warn(
+        f"robot {description.name!r} declares no human sensor noise (sensor_noise in its "
+        f"description or custom numeric human_sensor_noise); using the config's "
+        f"human_sensor_noise = {noise} m",
+        stacklevel=3,
+    )

@@ -71,3 +71,95 @@ def unicycle_reference(
     J_v[:, 0, 2], J_v[:, 1, 2] = c, s
     J_v[:, 0, 3], J_v[:, 1, 3] = -v * s, v * c
     return p_ref, v_ref, J_p, J_v
+
+
+def _rows(x: np.ndarray) -> np.ndarray:
+    return np.atleast_2d(np.asarray(x, dtype=float))
+
+
+def _shaped(x: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """out for N states, or its single row when x was one state."""
+    return out[0] if np.asarray(x).ndim == 1 else out
+
+
+#: Holonomic base: x = [x, y, vx, vy, psi] (world-frame velocity, yaw psi),
+#: u = [ax, ay, psi_dot] (world-frame planar acceleration, yaw rate).
+B_HOLONOMIC = np.array(
+    [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+)
+
+
+def holonomic_f(x: np.ndarray) -> np.ndarray:
+    """Drift of the holonomic base: [vx, vy, 0, 0, 0]; (5,) or (N, 5)."""
+    X = _rows(x)
+    out = np.zeros_like(X)
+    out[:, :2] = X[:, 2:4]
+    return _shaped(x, out)
+
+
+def holonomic_g(x: np.ndarray) -> np.ndarray:
+    """Input matrix of the holonomic base, (5, 3); constant in x."""
+    return B_HOLONOMIC
+
+
+def holonomic_reference(
+    x: np.ndarray, lookahead: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The holonomic base's reference point: the base itself (it has authority in every
+    planar direction, so no look-ahead is needed; `lookahead` is ignored).
+
+    Returns p_ref (N, 2), v_ref (N, 2), J_p (N, 2, 5), J_v (N, 2, 5) as in `unicycle_reference`.
+    """
+    X = _rows(x)
+    N = X.shape[0]
+    J_p = np.zeros((N, 2, 5))
+    J_p[:, 0, 0] = J_p[:, 1, 1] = 1.0
+    J_v = np.zeros((N, 2, 5))
+    J_v[:, 0, 2] = J_v[:, 1, 3] = 1.0
+    return X[:, :2].copy(), X[:, 2:4].copy(), J_p, J_v
+
+
+#: Bicycle (kinematic single-track) model: x = [x, y, v, theta, delta] at the rear
+#: axle, u = [v_dot, delta_dot]; theta_dot = v tan(delta) / L.
+B_BICYCLE = np.array([[0.0, 0.0], [0.0, 0.0], [1.0, 0.0], [0.0, 0.0], [0.0, 1.0]])
+
+
+def bicycle_f(x: np.ndarray, wheelbase: float) -> np.ndarray:
+    """Drift [v cos theta, v sin theta, 0, v tan(delta) / L, 0]; (5,) or (N, 5)."""
+    X = _rows(x)
+    v, th, de = X[:, 2], X[:, 3], X[:, 4]
+    out = np.zeros_like(X)
+    out[:, 0], out[:, 1] = v * np.cos(th), v * np.sin(th)
+    out[:, 3] = v * np.tan(de) / wheelbase
+    return _shaped(x, out)
+
+
+def bicycle_g(x: np.ndarray) -> np.ndarray:
+    """Input matrix of the bicycle model, (5, 2); constant in x."""
+    return B_BICYCLE
+
+
+def bicycle_reference(
+    x: np.ndarray, lookahead: float, wheelbase: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The look-ahead point l ahead of the rear axle and its Jacobians, for N states.
+
+    p_ref = [x, y] + l e_theta; v_ref = J_p f = v e_theta + l (v tan(delta) / L) e_perp.
+    Returns p_ref (N, 2), v_ref (N, 2), J_p (N, 2, 5), J_v (N, 2, 5).
+    """
+    X = _rows(x)
+    N = X.shape[0]
+    v, th, de = X[:, 2], X[:, 3], X[:, 4]
+    c, s = np.cos(th), np.sin(th)
+    e, perp = np.column_stack([c, s]), np.column_stack([-s, c])
+    rate = v * np.tan(de) / wheelbase  # theta_dot
+    p_ref = X[:, :2] + lookahead * e
+    v_ref = v[:, None] * e + (lookahead * rate)[:, None] * perp
+    J_p = np.zeros((N, 2, 5))
+    J_p[:, 0, 0] = J_p[:, 1, 1] = 1.0
+    J_p[:, :, 3] = lookahead * perp
+    J_v = np.zeros((N, 2, 5))
+    J_v[:, :, 2] = e + (lookahead * np.tan(de) / wheelbase)[:, None] * perp
+    J_v[:, :, 3] = v[:, None] * perp - (lookahead * rate)[:, None] * e
+    J_v[:, :, 4] = (lookahead * v / (wheelbase * np.cos(de) ** 2))[:, None] * perp
+    return p_ref, v_ref, J_p, J_v

@@ -1,0 +1,175 @@
+"""A robot as data: its MJCF plus, at most, a few lines of description.
+
+The description is TOML, either in a file beside the model (`<stem>.toml` next to
+`<stem>.xml`) or in the MJCF itself as `<custom><text name="sea_robot" data="..."/>`.
+Every key is optional where the model lets it be inferred::
+
+    kind = "diff_drive"      # unicycle | diff_drive | holonomic | bicycle
+    root = "base"            # the robot's root body (default: the first body of the worldbody)
+    reference = [0, 0, 0]    # the reference point (m) in the root body's frame
+    sensor_noise = 0.01      # std (m) of each human's measured position (else the config's)
+    collision_group = 3      # the geom group of the robot's collision geoms
+
+    [drive]                  # actuators by role (see each kind in `sea_mujoco.robots.base`)
+    left = "left_wheel"
+    right = "right_wheel"
+
+    [limits]                 # this robot's own limits (else the config's a_max, omega_max, v_max)
+    v_max = 0.3              # m/s
+
+A model without a description gets its kind from its actuator names (`infer_kind`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from pathlib import Path
+from typing import Any
+
+import mujoco
+
+from sea_mujoco.errors import ModelError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - python 3.10
+    import tomli as tomllib
+
+KINDS = ("unicycle", "diff_drive", "holonomic", "bicycle")
+#: Keys of [limits], all > 0: speeds m/s, accelerations m/s^2, angles rad, rates rad/s, lengths m.
+LIMITS = ("v_max", "a_max", "omega_max", "steer_max", "steer_rate_max", "wheelbase", "wheel_radius")
+_KEYS = ("kind", "root", "reference", "sensor_noise", "collision_group", "drive", "limits", "name")
+#: Name of the MJCF custom text that may hold the description.
+CUSTOM_TEXT = "sea_robot"
+
+
+@dataclasses.dataclass(frozen=True)
+class RobotDescription:
+    """What the world and the robot adapter need to know beyond the MJCF.
+
+    Attributes:
+        name: the robot's name (default: the file's stem, or the model's name).
+        xml: path of the robot's MJCF.
+        kind: kinematic class, one of KINDS.
+        root: root body name, or None for the first body of the worldbody.
+        reference: reference point in the root body's frame (m).
+        sensor_noise: std (m) of the human measurements, or None (the config's, with a warning).
+        collision_group: geom group of the robot's collision geoms (menagerie: 3).
+        drive: actuator (or joint) names by role.
+        limits: this robot's limits (keys of LIMITS).
+        source: where the description came from (for messages).
+    """
+
+    name: str
+    xml: Path
+    kind: str
+    root: str | None = None
+    reference: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    sensor_noise: float | None = None
+    collision_group: int = 3
+    drive: dict[str, Any] = dataclasses.field(default_factory=dict)
+    limits: dict[str, float] = dataclasses.field(default_factory=dict)
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        where = f" ({self.source})" if self.source else ""
+        if self.kind not in KINDS:
+            raise ModelError(f"robot kind must be one of {KINDS}, got {self.kind!r}{where}")
+        ref = tuple(float(v) for v in self.reference)
+        if len(ref) != 3:
+            raise ModelError(f"reference must be 3 numbers (m), got {self.reference!r}{where}")
+        object.__setattr__(self, "reference", ref)
+        if self.sensor_noise is not None and not float(self.sensor_noise) >= 0.0:
+            raise ModelError(f"sensor_noise must be >= 0 m, got {self.sensor_noise!r}{where}")
+        for key, value in self.limits.items():
+            if key not in LIMITS:
+                raise ModelError(f"unknown limit {key!r}{where}; valid limits are {LIMITS}")
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+                raise ModelError(f"limit {key} must be a number > 0, got {value!r}{where}")
+
+
+def _parse(text: str, source: str) -> dict[str, Any]:
+    try:
+        values = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelError(f"the robot description {source} is not valid TOML: {exc}") from None
+    unknown = sorted(set(values) - set(_KEYS))
+    if unknown:
+        raise ModelError(
+            f"unknown key(s) {unknown} in the robot description {source}; valid keys are "
+            f"{sorted(_KEYS)}"
+        )
+    return values
+
+
+def read_spec(xml: Path, name: str | None = None) -> mujoco.MjSpec:
+    """The robot's MJCF as an MjSpec (relative assets resolve from its own folder).
+
+    Raises:
+        ModelError: the file is missing or malformed (the message keeps MuJoCo's line).
+    """
+    if not xml.is_file():
+        raise ModelError(f"model file {str(xml)!r} does not exist")
+    try:
+        return mujoco.MjSpec.from_file(str(xml))
+    except ValueError as exc:
+        raise ModelError(
+            f"could not build the {name or xml.stem} world: could not read {xml}: {exc}"
+        ) from None
+
+
+def infer_kind(spec: mujoco.MjSpec) -> str | None:
+    """The kind named by the actuators, or None.
+
+    `forward` + `turn`: unicycle; `left_wheel` + `right_wheel`: diff_drive; `vx`, `vy`,
+    `yaw`: holonomic; `steer` + `drive`: bicycle.
+    """
+    names = {a.name for a in spec.actuators}
+    if {"vx", "vy", "yaw"} <= names:
+        return "holonomic"
+    if {"left_wheel", "right_wheel"} <= names:
+        return "diff_drive"
+    if {"forward", "turn"} <= names:
+        return "unicycle"
+    if any(n.startswith("steer") for n in names) and any(n.startswith("drive") for n in names):
+        return "bicycle"
+    return None
+
+
+def describe(xml: str | Path, kind: str | None = None, name: str | None = None) -> RobotDescription:
+    """The description of the robot in `xml`: `<stem>.toml` beside it, else the MJCF's
+    custom text `sea_robot`, else inferred (`infer_kind`).
+
+    Args:
+        kind: the kind to use when the description names none (a registered class's).
+        name: the robot's name when the description names none.
+    Raises:
+        ModelError: the model or its description is missing, malformed, or names no kind.
+    """
+    xml = Path(xml).expanduser().resolve()
+    spec = read_spec(xml, name)
+    beside = xml.with_suffix(".toml")
+    values: dict[str, Any] = {}
+    source = f"inferred from {xml.name}"
+    if beside.is_file():
+        source = str(beside)
+        values = _parse(beside.read_text(), source)
+    else:
+        texts = [t for t in spec.texts if t.name == CUSTOM_TEXT]
+        if texts:
+            source = f"<custom><text name={CUSTOM_TEXT!r}> of {xml}"
+            values = _parse(texts[0].data, source)
+    kind = values.pop("kind", None) or kind or infer_kind(spec)
+    if kind is None:
+        raise ModelError(
+            f"cannot tell the kind of robot in {xml}: write {beside.name} beside it with "
+            f"kind = one of {KINDS} (and its [drive] actuators)"
+        )
+    values.setdefault("name", name or xml.stem)
+    if "sensor_noise" not in values:
+        try:
+            values["sensor_noise"] = float(spec.numeric("human_sensor_noise").data[0])
+        except (AttributeError, TypeError, IndexError):
+            pass
+    return RobotDescription(xml=xml, kind=kind, source=source, **values)
