@@ -70,6 +70,12 @@
     </body>
   </worldbody>
 
+  <contact>
+    <!-- The steered wheels sweep close to the chassis: they touch only the floor and humans. -->
+    <exclude name="base_front_left_wheel" body1="base" body2="front_left_wheel"/>
+    <exclude name="base_front_right_wheel" body1="base" body2="front_right_wheel"/>
+  </contact>
+
   <actuator>
     <velocity name="drive_left" joint="rear_left_wheel" kv="20" forcerange="-20 20"/>
     <velocity name="drive_right" joint="rear_right_wheel" kv="20" forcerange="-20 20"/>

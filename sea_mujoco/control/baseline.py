@@ -36,3 +36,52 @@ def baseline_control(
     bearing = np.arctan2(-dy, -dx)
     theta_dot = k_theta * wrap_angle(bearing - x_r[3])  # (44), with atan2
     return np.array([v_dot, theta_dot])
+
+
+def holonomic_baseline(x_r: np.ndarray, goal: np.ndarray, k_v: float, k_theta: float) -> np.ndarray:
+    """u_ref = [ax, ay, psi_dot] for x = [x, y, vx, vy, psi]: (43) per planar axis.
+
+    a = -(p - G) - k_v v (43 on each axis: V = |p - G|^2 + |v|^2 has V_dot =
+    -2 k_v |v|^2 <= 0); the yaw turns to face the goal by (44) and is held within
+    0.25 m of it.
+    """
+    dp = x_r[:2] - goal
+    a = -dp - k_v * x_r[2:4]
+    if np.hypot(*dp) < 0.25:
+        return np.array([a[0], a[1], 0.0])
+    bearing = np.arctan2(-dp[1], -dp[0])
+    return np.array([a[0], a[1], k_theta * wrap_angle(bearing - x_r[4])])
+
+
+def bicycle_baseline(
+    x_r: np.ndarray,
+    goal: np.ndarray,
+    k_v: float,
+    k_theta: float,
+    wheelbase: float,
+    steer_max: float,
+) -> np.ndarray:
+    """u_ref = [v_dot, delta_dot] for x = [x, y, v, theta, delta].
+
+    v_dot is (43). The heading rate (44) becomes a steering angle
+    delta* = atan(theta_dot* L / |v|) (sign of v; full lock when nearly at rest),
+    clipped to steer_max, which the steering reaches at rate k_theta (delta* - delta).
+    """
+    u = baseline_control(x_r[:4], goal, k_v, k_theta)
+    v = x_r[2]
+    speed = max(abs(v), 0.1)
+    target = np.arctan(u[1] * wheelbase / speed) * (1.0 if v >= 0 else -1.0)
+    target = float(np.clip(target, -steer_max, steer_max))
+    return np.array([u[0], 2.0 * k_theta * (target - x_r[4])])
+
+
+def robot_baseline(robot, x_r: np.ndarray, goal: np.ndarray, k_v: float, k_theta: float):
+    """The baseline of the robot's kinematic class (`robot.kind`; the paper's law for
+    unicycle and diff_drive, and for a robot that names no kind)."""
+    kind = getattr(robot, "kind", "unicycle")
+    goal = np.asarray(goal, dtype=float)
+    if kind == "holonomic":
+        return holonomic_baseline(x_r, goal, k_v, k_theta)
+    if kind == "bicycle":
+        return bicycle_baseline(x_r, goal, k_v, k_theta, robot.wheelbase, robot.steer_max)
+    return baseline_control(x_r, goal, k_v, k_theta)

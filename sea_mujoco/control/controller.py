@@ -23,7 +23,13 @@ UNFILTERED = "unfiltered"
 
 class ControlAffine(Protocol):
     """What the controller needs of a robot: x_dot = f(x) + g(x) u (2), and its
-    reference point (see `dynamics.unicycle_reference`) for the approach index."""
+    reference point (see `dynamics.unicycle_reference`) for the approach index.
+
+    A robot may also give `u_min`, `u_max`, `weight` (Q), `n_x` and
+    `limit_rows(x, ts)` (its own rows, `n_limit_rows` of them); without them the
+    controller takes the paper's vehicle: the config's box and Q, 4 states and the
+    speed rows |v + v_dot T_s| <= v_max.
+    """
 
     def f(self, x: np.ndarray) -> np.ndarray: ...
 
@@ -35,8 +41,8 @@ class ControlAffine(Protocol):
 class ControlStep(NamedTuple):
     """Everything one controller step decided, for logs and diagnostics."""
 
-    u: np.ndarray  # safe control [v_dot, theta_dot], (2,)
-    u_ref: np.ndarray  # reference control, (2,)
+    u: np.ndarray  # safe control, (n_u,) (the paper's vehicle: [v_dot, theta_dot])
+    u_ref: np.ndarray  # reference control, (n_u,)
     status: str  # qp.SOLVED, qp.INFEASIBLE or UNFILTERED
     violation: float  # max row violation of u (0 when feasible)
     intervention: float  # |u - clip(u_ref)|: the filter's own change (saturation excluded)
@@ -89,7 +95,58 @@ class SafetyController:
         # The approach index adds the present-distance rows and the speed limit.
         n_rows = 2 * self.n_humans + 2 if cfg.index == "approach" else self.n_humans
         self.qp = SafeSetQP(cfg.Q, cfg.u_min, cfg.u_max, n_rows)
+        self._robot = None
+        self._lo, self._hi, self._n_x = cfg.u_min, cfg.u_max, 4
         self.reset()
+
+    def _bind(self, robot: ControlAffine) -> None:
+        """Take the robot's bounds, Q and own rows (default: the paper's vehicle's)."""
+        cfg = self.cfg
+        self._robot = robot
+        lo = np.asarray(getattr(robot, "u_min", cfg.u_min), dtype=float)
+        hi = np.asarray(getattr(robot, "u_max", cfg.u_max), dtype=float)
+        Q = np.asarray(getattr(robot, "weight", cfg.Q), dtype=float)  # noqa: N806
+        self._n_x = int(getattr(robot, "n_x", 4))
+        n_limit = int(getattr(robot, "n_limit_rows", 2))
+        n_rows = 2 * self.n_humans + n_limit if cfg.index == "approach" else self.n_humans
+        qp = self.qp
+        same = (
+            qp.n_rows == n_rows
+            and qp.u_min.shape == lo.shape
+            and np.array_equal(qp.u_min, lo)
+            and np.array_equal(qp.u_max, hi)
+            and np.array_equal(qp.Q, Q)
+        )
+        if not same:
+            self.qp = SafeSetQP(Q, lo, hi, n_rows)
+        self._lo, self._hi = lo, hi
+
+    def _limit_rows(self, x_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The robot's own rows; the paper's vehicle: |v + v_dot T_s| <= v_max."""
+        rows = getattr(self._robot, "limit_rows", None)
+        if rows is not None:
+            return rows(x_r, self.cfg.ts)
+        v, ts, cfg = float(x_r[2]), self.cfg.ts, self.cfg
+        return np.array([[1.0, 0.0], [-1.0, 0.0]]), np.array(
+            [(cfg.v_max - v) / ts, (cfg.v_max + v) / ts]
+        )
+
+    def _feasible(self, L: np.ndarray, S: np.ndarray) -> bool:  # noqa: N803
+        """{u : L u <= S} meets the box: exactly in 2-D, by an LP (HiGHS) otherwise."""
+        if self._lo.size == 2:
+            return is_feasible_2d(L, S, self._lo, self._hi)
+        from scipy.optimize import linprog
+
+        n = self._lo.size
+        norm = np.maximum(np.linalg.norm(L, axis=1), 1e-300)
+        res = linprog(
+            np.r_[np.zeros(n), 1.0],
+            A_ub=np.hstack([L / norm[:, None], -np.ones((L.shape[0], 1))]),
+            b_ub=S / norm,
+            bounds=[*zip(self._lo, self._hi, strict=True), (None, None)],
+            method="highs",
+        )
+        return bool(res.status == 0 and res.x[-1] <= 1e-9)
 
     def reset(self) -> None:
         """Forget everything learnt: a new episode."""
@@ -111,27 +168,33 @@ class SafetyController:
         self._u_cl = np.zeros((self.n_humans, 6))  # u_H^cl = [x_R, G_H] (10) per human
         self._u_cl[:, 4:] = self.human_goals
 
-    def _approach_rows(self, rows: SafeSet, v: float) -> tuple[np.ndarray, np.ndarray]:
+    def _approach_rows(
+        self,
+        rows: SafeSet,
+        L_lim: np.ndarray,
+        S_lim: np.ndarray,  # noqa: N803
+    ) -> tuple[np.ndarray, np.ndarray]:
         """L, S for the approach index: its certified rows, the present-distance rows
-        and the speed limit, with the tightest right-hand sides that still fit.
+        and the robot's own rows, with the tightest right-hand sides that still fit.
 
-        Rows: K window rows, K present-distance rows, 2 speed rows (|v| <= v_max).
+        Rows: K window rows, K present-distance rows, the robot's rows (speed
+        |v| <= v_max; the car's steering angle).
         Tried in order, the first feasible wins: S_resolve with the present rows,
         S with them, S_resolve alone, then S alone (the certified safe set (6),
         which the QP gets whatever happens, feasible or not). Rows left out are
         0 u <= INACTIVE_S.
         """
-        ts, cfg = self.cfg.ts, self.cfg
-        speed = np.array([(cfg.v_max - v) / ts, (cfg.v_max + v) / ts])
+        cfg = self.cfg
+        speed = S_lim
         off = np.full(self.n_humans, INACTIVE_S)
-        L = np.vstack([rows.L, rows.L_now, [[1.0, 0.0], [-1.0, 0.0]]])
+        L = np.vstack([rows.L, rows.L_now, L_lim])
         certified = np.concatenate([rows.S, off, speed])
         if rows.active.any() or rows.active_now.any():
             window = [rows.S_resolve, rows.S] if cfg.approach_resolve else [rows.S]
             present = [rows.S_now, off] if rows.active_now.any() else [off]
             for sw, sp in [(sw, sp) for sp in present for sw in window][:-1]:
                 S = np.concatenate([sw, sp, speed])
-                if is_feasible_2d(L, S, cfg.u_min, cfg.u_max):
+                if self._feasible(L, S):
                     return L, S
         return L, certified
 
@@ -141,22 +204,24 @@ class SafetyController:
         """One control step.
 
         Args:
-            x_r: robot state [x, y, v, theta] (m, m, m/s, rad), world frame.
-            robot: gives f(x_r), g(x_r).
+            x_r: robot state, world frame (the paper's vehicle: [x, y, v, theta]).
+            robot: gives f(x_r), g(x_r) and, optionally, its bounds (`ControlAffine`).
             y_h: rebuilt human states, (K, 4); a row with NaN is "not measured".
-            u_ref: reference control [v_dot, theta_dot] (baseline or a policy).
+            u_ref: reference control (the paper's vehicle: [v_dot, theta_dot]).
         Returns:
             A `ControlStep`; its u is finite and within the saturation bounds.
         Raises:
             MeasurementError: x_r or u_ref not finite, or wrong shapes.
         """
+        if robot is not self._robot:
+            self._bind(robot)
         x_r = np.asarray(x_r, dtype=float)
         u_ref = np.asarray(u_ref, dtype=float)
         y_h = np.asarray(y_h, dtype=float)
-        if x_r.shape != (4,) or not np.isfinite(x_r.sum()):
-            raise MeasurementError(f"robot state must be 4 finite numbers, got {x_r}")
-        if u_ref.shape != (2,) or not np.isfinite(u_ref.sum()):
-            raise MeasurementError(f"u_ref must be 2 finite numbers, got {u_ref}")
+        if x_r.shape != (self._n_x,) or not np.isfinite(x_r.sum()):
+            raise MeasurementError(f"robot state must be {self._n_x} finite numbers, got {x_r}")
+        if u_ref.shape != self._lo.shape or not np.isfinite(u_ref.sum()):
+            raise MeasurementError(f"u_ref must be {self._lo.size} finite numbers, got {u_ref}")
         if y_h.shape != (self.n_humans, 4):
             raise MeasurementError(f"y_h must have shape ({self.n_humans}, 4), got {y_h.shape}")
         seen = np.isfinite(y_h.sum(axis=1))
@@ -164,7 +229,7 @@ class SafetyController:
         for j in np.flatnonzero(self._unseen > self._forget_steps):  # unseen too long
             self.beliefs.reset(j)  # forget the human: its belief restarts from the prior
             self._age[j] = 0
-        self._u_cl[:, :4] = x_r
+        self._u_cl[:, :4] = x_r[:4]  # (10): the first 4 states (paper: all of x_R)
         b = self.beliefs.update(y_h, self._u_cl)
         x_post, x_pred, X_pred, error, accepted = (
             b.posterior,
@@ -173,7 +238,7 @@ class SafetyController:
             b.error,
             b.accepted,
         )
-        u_box = np.clip(u_ref, self.cfg.u_min, self.cfg.u_max)
+        u_box = np.clip(u_ref, self._lo, self._hi)
         if self.algorithm == "none":
             return ControlStep(
                 u_box, u_ref, UNFILTERED, 0.0, 0.0, None, x_post, x_pred, X_pred, error, accepted
@@ -182,7 +247,7 @@ class SafetyController:
         learnt = self._age * self.cfg.ts > self.cfg.accel_after
         rows = safe_set(x_r, robot, x_post, x_pred, X_pred, self.cfg, self.algorithm, learnt)
         if self.cfg.index == "approach":
-            L, S = self._approach_rows(rows, float(x_r[2]))
+            L, S = self._approach_rows(rows, *self._limit_rows(x_r))
         else:
             L, S = rows.L, rows.S
         result: QPResult = self.qp.solve(u_ref, L, S)

@@ -9,9 +9,12 @@
 - "paper": the paper's phi = D* - d^2 - k_phi d_dot with margins in m^2/s,
   kept to reproduce the paper; its safe set is empty on most active steps.
 
-The rest of this module is the paper's index. Robot state
-x_R = [R_x, R_y, v_R, theta_R] (42); human state x_H = [H_x, H_y, H_x_dot, H_y_dot]
-(Sec. VI), both in the world frame (m, m/s, rad).
+The rest of this module is the paper's index. It acts on the robot's reference
+point at zero look-ahead (`robot.reference(x_R, 0)`: its planar position p_R,
+velocity v_R and their Jacobians), so any kinematic class fits; for the paper's
+vehicle x_R = [R_x, R_y, v_R, theta_R] (42) that is the base, moving at
+v_R e_theta. Human state x_H = [H_x, H_y, H_x_dot, H_y_dot] (Sec. VI), both in
+the world frame (m, m/s, rad).
 The safety index is phi = D* - d^2 - k_phi d_dot with d the robot-human distance.
 Every function here is pure and vectorised over humans: human arrays have a
 leading axis of length K (one row of the safe set per human).
@@ -31,21 +34,31 @@ from sea_mujoco.control.approach import approach_rows
 INACTIVE_S = 1.0
 
 
-def _geometry(x_r: np.ndarray, x_h: np.ndarray, k_phi: float) -> tuple[np.ndarray, ...]:
-    """d, d_dot, d phi / d x_R and d phi / d x_H in one pass (see `safety_gradients`)."""
-    c, s = math.cos(x_r[3]), math.sin(x_r[3])
-    v = x_r[2]
-    dp = x_r[:2] - x_h[:, :2]
-    dv = np.array([v * c, v * s]) - x_h[:, 2:]
+def _vehicle_point(x: np.ndarray, lookahead: float) -> tuple[np.ndarray, ...]:
+    """The paper's vehicle's base (42): p = [x, y], v = v e_theta, and their Jacobians."""
+    c, s, v = math.cos(x[0, 3]), math.sin(x[0, 3]), x[0, 2]
+    J_p = np.array([[[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]]])  # noqa: N806
+    J_v = np.array([[[0.0, 0.0, c, -v * s], [0.0, 0.0, s, v * c]]])  # noqa: N806
+    return x[:, :2], np.array([[v * c, v * s]]), J_p, J_v
+
+
+def _geometry(x_r: np.ndarray, x_h: np.ndarray, k_phi: float, robot=None) -> tuple[np.ndarray, ...]:
+    """d, d_dot, d phi / d x_R and d phi / d x_H in one pass (see `safety_gradients`).
+
+    The robot's planar position and velocity are its reference point's at zero
+    look-ahead; `robot` None is the paper's vehicle (42).
+    """
+    reference = _vehicle_point if robot is None else robot.reference
+    p, v_ref, J_p, J_v = reference(x_r[None], 0.0)  # noqa: N806
+    dp = p[0] - x_h[:, :2]
+    dv = v_ref[0] - x_h[:, 2:]
     d = np.sqrt((dp * dp).sum(axis=1))
     d_dot = (dp * dv).sum(axis=1) / d
     inv_d = (1.0 / d)[:, None]
     ddot_dp = (dv - d_dot[:, None] * dp * inv_d) * inv_d  # d d_dot / d p_R
     grad_pos = 2.0 * dp + k_phi * ddot_dp  # = -d phi / d p_R = d phi / d p_H
-    grad_r = np.empty((x_h.shape[0], 4))
-    grad_r[:, :2] = -grad_pos
-    grad_r[:, 2] = -k_phi * (dp[:, 0] * c + dp[:, 1] * s) / d
-    grad_r[:, 3] = -k_phi * v * (dp[:, 1] * c - dp[:, 0] * s) / d
+    # chain rule through the reference point: d d_dot / d v_R = dp / d
+    grad_r = -grad_pos @ J_p[0] - (k_phi * dp * inv_d) @ J_v[0]
     grad_h = np.empty((x_h.shape[0], 4))
     grad_h[:, :2] = grad_pos
     grad_h[:, 2:] = k_phi * dp * inv_d
@@ -56,7 +69,7 @@ def relative_distance(x_r: np.ndarray, x_h: np.ndarray) -> tuple[np.ndarray, np.
     """Distance d (m) and its rate d_dot (m/s) between the robot and each human.
 
     Args:
-        x_r: robot state, shape (4,).
+        x_r: robot state, shape (4,) (the paper's vehicle).
         x_h: human states, shape (K, 4).
     """
     d, d_dot, _, _ = _geometry(x_r, x_h, 0.0)
@@ -185,7 +198,7 @@ def safe_set(
         raise ValueError(f"algorithm must be 'ssa' or 'sea', got {algorithm!r}")
     f_r, g_r = robot.f(x_r), robot.g(x_r)
     if cfg.index == "paper":
-        return paper_safe_set(x_r, f_r, g_r, x_post, x_pred, X_pred, cfg, algorithm)
+        return paper_safe_set(x_r, f_r, g_r, x_post, x_pred, X_pred, cfg, algorithm, robot)
     known, x_post, x_pred, X_pred = _stand_in_unknown(x_r, x_post, x_pred, X_pred)
     K = x_post.shape[0]
     robot_side = (*robot.reference(x_r[None], cfg.lookahead), f_r[None], g_r[None])
@@ -269,12 +282,14 @@ def paper_safe_set(
     X_pred: np.ndarray,  # noqa: N803
     cfg: Config,
     algorithm: str,
+    robot=None,
 ) -> SafeSet:
     """Build L u <= S for every human with the paper's index (6-9, 28-29, 45).
 
     Args:
-        x_r: robot state x_R (4,).
-        f_r, g_r: the robot's control-affine dynamics at x_R, shapes (4,) and (4, 2) (2).
+        x_r: robot state x_R (n,).
+        f_r, g_r: the robot's control-affine dynamics at x_R, shapes (n,) and (n, m) (2).
+        robot: gives `reference` (see `_geometry`); None is the paper's vehicle.
         x_post: x_hat_j(k|k), shape (K, 4); a row of NaN marks an unknown human.
         x_pred: x_hat_j(k+1|k), shape (K, 4).
         X_pred: X_j(k+1|k), shape (K, 4, 4).
@@ -285,7 +300,7 @@ def paper_safe_set(
     if algorithm not in ("ssa", "sea"):
         raise ValueError(f"algorithm must be 'ssa' or 'sea', got {algorithm!r}")
     known, x_post, x_pred, X_pred = _stand_in_unknown(x_r, x_post, x_pred, X_pred)
-    d, d_dot, grad_r, grad_h = _geometry(x_r, x_post, cfg.k_phi)
+    d, d_dot, grad_r, grad_h = _geometry(x_r, x_post, cfg.k_phi, robot)
     if algorithm == "sea":
         lam = sea_margin(grad_h, X_pred, cfg)
     else:

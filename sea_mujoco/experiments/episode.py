@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from sea_mujoco.config import CONTACT_DISTANCE, Config
-from sea_mujoco.control.baseline import baseline_control
+from sea_mujoco.control.baseline import robot_baseline
 from sea_mujoco.control.controller import ControlStep, SafetyController
 from sea_mujoco.control.qp import INFEASIBLE
 from sea_mujoco.experiments.metrics import collision_events, feasibility, goal_reached
@@ -272,6 +272,11 @@ class NumericPlant:
     g = staticmethod(unicycle_g)
     reference = staticmethod(unicycle_reference)
 
+    @staticmethod
+    def pose(x: np.ndarray) -> np.ndarray:
+        """[x, y, theta] of x_R."""
+        return np.array([x[0], x[1], x[3]])
+
     def reset(self, start: Sequence[float], humans: np.ndarray, seed: int | None = None) -> None:
         """Robot at rest at start = [x, y, theta]."""
         if seed is not None:
@@ -352,8 +357,8 @@ def run_episode(
         x_r = plant.robot_state()
         truth = np.array([h.state(t, x_r[:2]) for h in humans])
         plant.set_humans(truth)
-        measured = rebuild_states(rebuild, x_r, plant.measure())
-        u_ref = baseline_control(x_r, goal, cfg.k_v, cfg.k_theta)
+        measured = rebuild_states(rebuild, plant.robot.pose(x_r), plant.measure())
+        u_ref = robot_baseline(plant.robot, x_r, goal, cfg.k_v, cfg.k_theta)
         t0 = time.perf_counter()
         step = ctrl.step(x_r, plant.robot, measured, u_ref)
         rec.add(t, x_r, truth, measured, step, (time.perf_counter() - t0) * 1e6)

@@ -15,7 +15,7 @@ import dm_env
 import numpy as np
 
 from sea_mujoco.config import ALGORITHMS, Config
-from sea_mujoco.control.baseline import baseline_control
+from sea_mujoco.control.baseline import robot_baseline
 from sea_mujoco.control.controller import UNFILTERED, SafetyController
 from sea_mujoco.control.qp import INFEASIBLE
 from sea_mujoco.errors import ConfigError
@@ -70,7 +70,7 @@ class SafetyFilter(dm_env.Environment):
             tuple(rb) if seen else None
             for rb, seen in zip(obs["human_range_bearing"], obs["human_visible"], strict=True)
         ]
-        measured = rebuild_states(self._rebuild, x_r, readings)
+        measured = rebuild_states(self._rebuild, self.env.task.robot.pose(x_r), readings)
         t0 = time.perf_counter()
         step = self._ctrl.step(x_r, self.env.task.robot, measured, np.asarray(action, float))
         controller_us = (time.perf_counter() - t0) * 1e6
@@ -123,18 +123,24 @@ class SafetyFilter(dm_env.Environment):
         self.env.close()
 
 
-def goal_policy(observation, cfg: Config) -> np.ndarray:
-    """The baseline law (43-44) from an observation: drives to the goal, ignoring humans."""
+def goal_policy(observation, cfg: Config, robot=None) -> np.ndarray:
+    """The baseline law (43-44) from an observation: drives to the goal, ignoring humans.
+
+    robot: the task's robot (its class's baseline and pose); None: the paper's vehicle.
+    """
     x_r = observation["robot_state"]
-    c, s = math.cos(x_r[3]), math.sin(x_r[3])
+    yaw = x_r[3] if robot is None else robot.pose(x_r)[2]
+    c, s = math.cos(yaw), math.sin(yaw)
     g = observation["goal_relative"]
     goal = x_r[:2] + np.array([c * g[0] - s * g[1], s * g[0] + c * g[1]])
-    return baseline_control(x_r, goal, cfg.k_v, cfg.k_theta)
+    return robot_baseline(robot, x_r, goal, cfg.k_v, cfg.k_theta)
 
 
-def random_policy(rng: np.random.Generator, cfg: Config) -> np.ndarray:
-    """A uniform random u within the bounds."""
-    return rng.uniform(cfg.u_min, cfg.u_max)
+def random_policy(rng: np.random.Generator, cfg: Config, robot=None) -> np.ndarray:
+    """A uniform random u within the robot's bounds (None: the config's)."""
+    if robot is None:
+        return rng.uniform(cfg.u_min, cfg.u_max)
+    return rng.uniform(robot.u_min, robot.u_max)
 
 
 def run_filtered_episode(
@@ -164,7 +170,11 @@ def run_filtered_episode(
     obs = ts.observation
     while not ts.last():
         x_r = obs["robot_state"]
-        action = goal_policy(obs, cfg) if policy == "goal" else random_policy(rng, cfg)
+        robot = env.task.robot
+        if policy == "goal":
+            action = goal_policy(obs, cfg, robot)
+        else:
+            action = random_policy(rng, cfg, robot)
         ts = env.step(action)
         d = env.diagnostics
         total += ts.reward or 0.0

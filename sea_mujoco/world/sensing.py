@@ -4,6 +4,10 @@ The robot measures the distance d_rel (m) and the bearing theta_rel (rad,
 counter-clockwise from its heading) of each human. The human's state
 [H_x, H_y, H_x_dot, H_y_dot] is rebuilt from these and the robot's own state:
 position by polar-to-world, velocity by differencing positions over T_s.
+
+The robot enters only through its pose [x, y, yaw] (`Robot.pose(x_R)`): the
+heading is not assumed to be any entry of the state. A 4-vector is read as the
+paper's x_R = [x, y, v, theta] (42).
 """
 
 from __future__ import annotations
@@ -16,17 +20,35 @@ import numpy as np
 from sea_mujoco.errors import MeasurementError
 
 
-def range_bearing(x_r: np.ndarray, p_h: np.ndarray) -> tuple[float, float]:
-    """Exact (d_rel, theta_rel) of a human at world position p_h from robot state x_r."""
-    delta = np.asarray(p_h, dtype=float) - x_r[:2]
-    bearing = np.arctan2(delta[1], delta[0]) - x_r[3]
+def as_pose(pose: np.ndarray) -> np.ndarray:
+    """[x, y, yaw] from a pose (3,) or the paper's x_R = [x, y, v, theta] (4,).
+
+    Raises:
+        MeasurementError: any other shape (pass `robot.pose(x_R)` for other classes).
+    """
+    pose = np.asarray(pose, dtype=float)
+    if pose.shape == (3,):
+        return pose
+    if pose.shape == (4,):
+        return pose[[0, 1, 3]]
+    raise MeasurementError(
+        f"the robot pose must be [x, y, yaw] (robot.pose(x_R)), got shape {pose.shape}"
+    )
+
+
+def range_bearing(pose: np.ndarray, p_h: np.ndarray) -> tuple[float, float]:
+    """Exact (d_rel, theta_rel) of a human at world position p_h from the robot's pose."""
+    pose = as_pose(pose)
+    delta = np.asarray(p_h, dtype=float) - pose[:2]
+    bearing = np.arctan2(delta[1], delta[0]) - pose[2]
     return float(np.hypot(*delta)), float(np.arctan2(np.sin(bearing), np.cos(bearing)))
 
 
-def human_position(x_r: np.ndarray, d_rel: float, theta_rel: float) -> np.ndarray:
-    """World position (m) of a human seen at range d_rel and bearing theta_rel."""
-    a = x_r[3] + theta_rel
-    return x_r[:2] + d_rel * np.array([np.cos(a), np.sin(a)])
+def human_position(pose: np.ndarray, d_rel: float, theta_rel: float) -> np.ndarray:
+    """World position (m) of a human seen at range d_rel and bearing theta_rel from `pose`."""
+    pose = as_pose(pose)
+    a = pose[2] + theta_rel
+    return pose[:2] + d_rel * np.array([np.cos(a), np.sin(a)])
 
 
 def in_view(d_rel: float, theta_rel: float, max_range: float, half_fov: float) -> bool:
@@ -53,7 +75,10 @@ def rebuild_states(
     x_r: np.ndarray,
     readings: Sequence[tuple[float, float] | None],
 ) -> np.ndarray:
-    """(K, 4) human states from one reading per human (None: not seen, a NaN row)."""
+    """(K, 4) human states from one reading per human (None: not seen, a NaN row).
+
+    x_r: the robot's pose [x, y, yaw] (or the paper's 4-state, see `as_pose`).
+    """
     return np.array(
         [
             r.update(x_r, *(m if m is not None else (None, None)))
@@ -88,7 +113,7 @@ class HumanStateRebuilder:
         self._last = self._vel = None
 
     def update(self, x_r: np.ndarray, d_rel: float | None, theta_rel: float | None) -> np.ndarray:
-        """Take one measurement; return x_H or a row of NaN.
+        """Take one measurement from the robot's pose x_r (`as_pose`); return x_H or NaN.
 
         None or a non-finite value means "not seen" (a dropped or corrupt
         reading): the row is NaN and the belief only predicts.
