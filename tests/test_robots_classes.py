@@ -1,0 +1,146 @@
+"""Each kinematic class's f and g against MuJoCo on its shipped model.
+
+g: the input Jacobian of one control period, composed from MuJoCo's own
+finite-difference transition Jacobians (`mjd_transitionFD`) of every physics
+step, through the class's `apply` (d ctrl / d u) and its sensors (d x_R / d
+MuJoCo state), against the exact discretisation of g over T_s on the rows g
+drives. f: the drift of one period from a cruising state against f T_s.
+"""
+
+import mujoco
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from sea_mujoco.config import Config
+from sea_mujoco.world.scene import World
+
+ROBOTS = ["unicycle", "diff_drive", "holonomic", "car"]
+#: Cruise inputs (the robot's u) held for 1.5 s before the checks.
+CRUISE = {
+    "unicycle": [0.8, 0.3],
+    "diff_drive": [0.8, 0.3],
+    "holonomic": [0.6, -0.4, 0.3],
+    "car": [0.8, 0.1],
+}
+HUMAN = np.array([[20.0, 20.0, 0.0, 0.0]])
+
+
+def _cruising(robot):
+    w = World(robot, 1, Config())
+    w.reset(np.array([0.0, 0.0, 0.3]), HUMAN)
+    u = np.array(CRUISE[robot])
+    for _ in range(15):
+        w.step(u, HUMAN)
+    return w
+
+
+def _state_of(w, qpos, qvel):
+    """x_R read from the sensors at a MuJoCo state (heading unwrapped near the current one)."""
+    data = mujoco.MjData(w.model)
+    data.qpos[:], data.qvel[:] = qpos, qvel
+    data.mocap_pos[:] = w.data.mocap_pos
+    mujoco.mj_forward(w.model, data)
+    theta = w.robot._theta
+    x = w.robot.state(data)
+    w.robot._theta = theta
+    return x
+
+
+def _sensor_jacobian(w, eps=1e-6):
+    """d x_R / d (dq, dv): MuJoCo's tangent state (nv + nv), by central differences."""
+    m = w.model
+    qpos, qvel = w.data.qpos.copy(), w.data.qvel.copy()
+    cols = []
+    for i in range(2 * m.nv):
+        out = []
+        for sign in (1.0, -1.0):
+            dq, dv = np.zeros(m.nv), np.zeros(m.nv)
+            (dq if i < m.nv else dv)[i % m.nv] = sign * eps
+            q = qpos.copy()
+            mujoco.mj_integratePos(m, q, dq, 1.0)
+            out.append(_state_of(w, q, qvel + dv))
+        cols.append((out[0] - out[1]) / (2 * eps))
+    return np.column_stack(cols)
+
+
+def _period_input_jacobian(w, u):
+    """d x_R(k+1) / d u over one control period, from mjd_transitionFD per physics step."""
+    m, d, r = w.model, w.data, w.robot
+    x_r = r.state(d)
+    C = np.zeros((m.nu, r.n_u))  # d ctrl / d u, through apply
+    for i in range(r.n_u):
+        e = np.zeros(r.n_u)
+        e[i] = 1e-4
+        r.apply(d, x_r, u + e, w.ts)
+        hi = d.ctrl.copy()
+        r.apply(d, x_r, u - e, w.ts)
+        C[:, i] = (hi - d.ctrl) / 2e-4
+    r.apply(d, x_r, u, w.ts)
+    n = 2 * m.nv + m.na
+    A_tot, B_tot = np.eye(n), np.zeros((n, m.nu))
+    A, B = np.zeros((n, n)), np.zeros((n, m.nu))
+    for _ in range(w.decimation):
+        mujoco.mjd_transitionFD(m, d, 1e-6, True, A, B, None, None)
+        A_tot, B_tot = A @ A_tot, A @ B_tot + B
+        mujoco.mj_step(m, d)
+    H = _sensor_jacobian(w)
+    return x_r, H @ B_tot[: 2 * m.nv] @ C
+
+
+def _discrete_g(robot, x, ts, eps=1e-6):
+    """int_0^ts expm(A s) ds g(x) with A = d f / d x (central differences)."""
+    n = x.size
+    A = np.column_stack(
+        [
+            (robot.f(x + eps * np.eye(n)[i]) - robot.f(x - eps * np.eye(n)[i])) / (2 * eps)
+            for i in range(n)
+        ]
+    )
+    g = robot.g(x)
+    M = np.zeros((n + g.shape[1], n + g.shape[1]))
+    M[:n, :n], M[:n, n:] = A, g
+    return expm(M * ts)[:n, n:]
+
+
+#: Measured on the contact robots (d x / d u over T_s, linearised at cruise, u = 0):
+#: diff_drive 0.27 T_s on v and 1.43 T_s on theta; car 1.18 T_s on v and 0.45 T_s
+#: on delta. Their wheel and steering servos do not yet realise g within 15%.
+CONTACT_GAP = pytest.mark.xfail(
+    strict=True, reason="wheel/steering servos miss g by more than 15% (see CONTACT_GAP)"
+)
+
+
+@pytest.mark.parametrize(
+    "robot",
+    [
+        "unicycle",
+        "holonomic",
+        pytest.param("diff_drive", marks=CONTACT_GAP),
+        pytest.param("car", marks=CONTACT_GAP),
+    ],
+)
+def test_g_matches_mujocos_transition_jacobians(robot):
+    w = _cruising(robot)
+    x, B = _period_input_jacobian(w, np.zeros(w.robot.n_u))  # at u = 0: no servo saturated
+    B_model = _discrete_g(w.robot, x, w.ts)
+    driven = np.abs(w.robot.g(x)).sum(axis=1) > 0  # the rows u enters directly
+    # each input moves its own state by about T_s (servo lag and tyres: within 15%)
+    np.testing.assert_allclose(B[driven], B_model[driven], atol=0.15 * w.ts)
+    assert np.abs(B[driven]).max() > 0.5 * w.ts
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_f_is_the_drift_of_one_control_period(robot):
+    w = _cruising(robot)
+    x0 = w.robot_state()
+    u = np.zeros(w.robot.n_u)
+    w.step(u, HUMAN)
+    x1 = w.robot_state()
+    predicted = x0 + w.robot.f(x0) * w.ts
+    assert np.linalg.norm(x0[:2] - w.robot.pose(x0)[:2]) == 0.0
+    # positions within 2 cm and the heading within 0.02 rad of the drift over 0.1 s
+    np.testing.assert_allclose(x1[:2], predicted[:2], atol=0.02)
+    yaw = [w.robot.pose(x)[2] for x in (x1, predicted)]
+    assert abs(yaw[0] - yaw[1]) < 0.02
+    assert np.linalg.norm(x1[:2] - x0[:2]) > 0.03  # it was moving
