@@ -1,0 +1,96 @@
+"""A robot from an MJCF path, outside the package: loading, entry points, broken models."""
+
+import shutil
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sea_mujoco import suite
+from sea_mujoco.config import Config
+from sea_mujoco.errors import ModelError
+from sea_mujoco.experiments.filter import SafetyFilter, goal_policy
+from sea_mujoco.robots import base
+from sea_mujoco.robots.base import Holonomic, resolve_robot
+from sea_mujoco.world.scene import World
+
+FIXTURE = Path(__file__).parent / "fixtures" / "omni_bot"
+HUMAN = np.array([[5.0, 0.0, 0.0, 0.0]])
+
+
+@pytest.fixture
+def bot(tmp_path):
+    """A copy of the fixture robot in a folder of its own (relative assets travel with it)."""
+    folder = tmp_path / "omni_bot"
+    shutil.copytree(FIXTURE, folder)
+    return folder / "omni_bot.xml"
+
+
+def test_a_robot_outside_the_package_loads_from_its_path(bot):
+    w = World(str(bot), 1, Config())
+    assert isinstance(w.robot, Holonomic) and w.robot.description.root == "chassis"
+    assert w.decimation == 10  # 0.1 s control period / the model's own 0.01 s
+    assert w.robot.v_max == 1.5  # its own limit, not the config's 2.0
+    assert w.model.camera("chase").id >= 0  # added: the model has none
+    assert w.model.sensor_noise[w.model.sensor("human0_rel").id] == pytest.approx(0.01)
+    # its collision geom is on contype bit 0 (menagerie), and still touches humans
+    w.reset(np.array([0.0, 0.0, 0.0]), np.array([[0.5, 0.0, 0.0, 0.0]]))
+    w.step(np.zeros(3), np.array([[0.5, 0.0, 0.0, 0.0]]))
+    assert w.in_contact().all()
+
+
+def test_suite_load_takes_a_path_and_sea_runs_the_crossing(bot):
+    env = SafetyFilter(suite.load(str(bot), "crossing", task_kwargs={"random": 3}), "sea")
+    ts = env.reset()
+    for _ in range(30):
+        ts = env.step(goal_policy(ts.observation, env.cfg, env.task.robot))
+    assert env.action_spec().shape == (3,)
+    assert ts.observation["robot_state"].shape == (5,)
+    assert np.linalg.norm(ts.observation["robot_state"][2:4]) > 0.1  # it drives
+    assert ts.observation["collision"][0] == 0.0
+
+
+def test_entry_points_register_robots(monkeypatch, bot):
+    points = {
+        "ext_omni": metadata.EntryPoint("ext_omni", "sea_mujoco.robots.base:Holonomic", "x"),
+    }
+    monkeypatch.setattr(base, "_entry_points", lambda: points)
+    assert resolve_robot("ext_omni").cls is Holonomic
+    assert resolve_robot("sea_mujoco.robots.base:Holonomic").cls is Holonomic
+    with pytest.raises(ValueError, match=r"unknown robot 'nope'.*ext_omni"):
+        resolve_robot("nope")
+
+
+def test_the_model_declaring_no_noise_warns_and_takes_the_configs(bot):
+    toml = bot.with_suffix(".toml")
+    toml.write_text(toml.read_text().replace("sensor_noise = 0.01\n", ""))
+    with pytest.warns(UserWarning, match="declares no human sensor noise"):
+        w = World(str(bot), 1, Config(human_sensor_noise=0.02))
+    assert w.model.sensor_noise[w.model.sensor("human0_rel").id] == pytest.approx(0.02)
+
+
+def _edit(path: Path, old: str, new: str) -> None:
+    text = path.read_text()
+    assert old in text
+    path.write_text(text.replace(old, new))
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (("toml", 'kind = "holonomic"', 'kind = "holonomic"\nroot = "base"'), "root body 'base'"),
+        (("xml", 'file="hull.obj"', 'file="gone.obj"'), "gone.obj"),
+        (("toml", 'yaw = "spin"', 'yaw = "twist"'), "no actuator named 'twist'"),
+        (("xml", 'timestep="0.01"', 'timestep="0.5"'), r"decimation < 1"),
+        (("toml", 'kind = "holonomic"\n', ""), "cannot tell the kind"),
+        (("toml", "[limits]", "[limits]\ntop_speed = 2"), "unknown limit 'top_speed'"),
+        (("xml", 'contype="1" conaffinity="1"', 'contype="0" conaffinity="0"'), "no collision"),
+        (("xml", '<geom name="hull_visual"', "<geom typo='1' name=\"hull_visual\""), "line 15"),
+    ],
+)
+def test_each_broken_model_is_a_model_error_naming_the_problem(bot, change, message):
+    which, old, new = change
+    _edit(bot if which == "xml" else bot.with_suffix(".toml"), old, new)
+    with pytest.raises(ModelError, match=message):
+        World(str(bot), 1, Config())
