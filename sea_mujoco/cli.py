@@ -288,12 +288,12 @@ def suite_total(rows: list[dict]) -> dict:
 
 def cmd_synthesize(args: argparse.Namespace) -> int:
     from sea_mujoco.control.synthesis import Envelope, feasibility_map, synthesize
-    from sea_mujoco.robots.base import robot_class
+    from sea_mujoco.world.scene import World
 
     if args.samples < 1000:
         raise SeaMujocoError(f"--samples must be >= 1000, got {args.samples}")
     cfg = _config(args)
-    robot = robot_class(args.robot)
+    robot = World(args.robot, 1, cfg).robot  # its own box, limit rows and speed limit
     a_h_max = cfg.human_accel_max if args.a_h_max is None else args.a_h_max
     envelope = Envelope(v_h_max=args.v_h_max, a_h_max=a_h_max)
     out = Path(args.out)
@@ -310,6 +310,10 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
     print(json.dumps({**summary, "adversarial": result["adversarial"]}, indent=2))
     print(f"wrote {out} and {png}")
     return 0
+
+
+#: What --robot (and suite --domain) accept.
+ROBOT_HELP = "unicycle, diff_drive, holonomic, car, a path to a robot's MJCF (.xml) or module:Class"
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -347,7 +351,11 @@ def build_parser() -> argparse.ArgumentParser:
         return p
 
     def scenario_options(p: argparse.ArgumentParser, algo: bool = True) -> None:
-        p.add_argument("--robot", default="unicycle", help="unicycle or diff_drive")
+        p.add_argument(
+            "--robot",
+            default="unicycle",
+            help=ROBOT_HELP,
+        )
         p.add_argument("--scenario", default="crossing", help="crossing, head_on, overtaking, ...")
         if algo:
             p.add_argument("--algo", default="sea", choices=("sea", "ssa", "none"))
@@ -392,7 +400,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--robot",
         default="unicycle",
-        help="robot of the MuJoCo world (unicycle, diff_drive), or 'numeric' for no physics",
+        help="robot of the MuJoCo world (unicycle, diff_drive, holonomic, car, a path to "
+        "an MJCF, module:Class), or 'numeric' for no physics",
     )
     p = add("bench", "Benchmark the QP and the controller step; print medians (us).", cmd_bench)
     p.add_argument("--out", help="also write the results as JSON to this file")
@@ -402,7 +411,11 @@ def build_parser() -> argparse.ArgumentParser:
         "Choose the approach index's parameters for a robot and certify them on sampled states.",
         cmd_synthesize,
     )
-    p.add_argument("--robot", default="unicycle", help="unicycle or diff_drive")
+    p.add_argument(
+        "--robot",
+        default="unicycle",
+        help=ROBOT_HELP,
+    )
     p.add_argument("--samples", type=int, default=100_000, help="sampled states (>= 1000)")
     p.add_argument("--seed", type=int, default=0, help="seed of the sampled states")
     p.add_argument("--v-h-max", type=float, default=3.0, help="envelope: human speed (m/s)")
@@ -414,7 +427,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="the JSON certificate (a PNG map beside it)")
     p = add("suite", "List or run the dm_control tasks, with a safety filter.", cmd_suite)
     p.add_argument("action", choices=("list", "run"), help="list the tasks, or run episodes")
-    p.add_argument("--domain", default="unicycle", help="robot: unicycle or diff_drive")
+    p.add_argument(
+        "--domain",
+        default="unicycle",
+        help=ROBOT_HELP,
+    )
     p.add_argument("--task", default="crossing", help="scenario (see `suite list`)")
     p.add_argument("--filter", default="sea", choices=("sea", "ssa", "none"))
     p.add_argument("--policy", default="goal", choices=("goal", "random"))

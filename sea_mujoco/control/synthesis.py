@@ -28,7 +28,10 @@ stage runs each kept candidate in closed loop on the physics-free paper
 scenario (`episode.run_numeric`, SSA and SEA, two noise seeds) and keeps those
 that hold d_min there; the fastest to the goal wins, ties going to the least
 active. The robot enters through its vectorised f, g and reference point (see
-`dynamics.unicycle_reference`).
+`dynamics.unicycle_reference`); a Robot instance also brings its own input box,
+limit rows and speed limit. The closed-loop stage runs the paper's vehicle (42),
+so it is made for the unicycle and the differential drive only: for the other
+classes the certificate alone chooses (the least active of the most feasible).
 """
 
 from __future__ import annotations
@@ -92,15 +95,33 @@ def _human(d, bearing, speed, heading, accel, accel_dir) -> tuple[np.ndarray, np
     return x_h, rate
 
 
-def sample_states(cfg: Config, envelope: Envelope, n: int, seed: int) -> States:
+def _is_instance(robot) -> bool:
+    """A robot object with its own limits (a Robot instance), not a class or bare dynamics."""
+    return not isinstance(robot, type) and hasattr(robot, "limit_box")
+
+
+def _robot_states(robot, speed, heading, rng=None) -> np.ndarray:
+    """(N, n_x) robot states at the origin (`Robot.planar_states`; the paper's vehicle
+    for a class or bare dynamics)."""
+    if _is_instance(robot):
+        return robot.planar_states(speed, heading, rng)
+    x = np.zeros((np.size(speed), 4))
+    x[:, 2], x[:, 3] = speed, heading
+    return x
+
+
+def sample_states(cfg: Config, envelope: Envelope, n: int, seed: int, robot=None) -> States:
     """n states drawn uniformly from the envelope (robot at the origin), seeded.
 
     Human speed and acceleration are uniform over discs (speed ~ sqrt(U) v_h_max).
+    The robot moves at up to its own v_max (a Robot instance; else the config's)
+    along a uniform heading; its class draws its other states last
+    (`Robot.planar_states`).
     """
     rng = np.random.default_rng(seed)
-    x_r = np.zeros((n, 4))
-    x_r[:, 2] = rng.uniform(-cfg.v_max, cfg.v_max, n)
-    x_r[:, 3] = rng.uniform(-np.pi, np.pi, n)
+    v_max = robot.v_max if _is_instance(robot) else cfg.v_max
+    speed = rng.uniform(-v_max, v_max, n)
+    heading = rng.uniform(-np.pi, np.pi, n)
     x_h, rate = _human(
         rng.uniform(CONTACT_DISTANCE, envelope.d_max, n),
         rng.uniform(-np.pi, np.pi, n),
@@ -109,10 +130,11 @@ def sample_states(cfg: Config, envelope: Envelope, n: int, seed: int) -> States:
         envelope.a_h_max * np.sqrt(rng.uniform(0, 1, n)),
         rng.uniform(-np.pi, np.pi, n),
     )
-    return States(x_r, x_h, rate, rng.uniform(0.0, envelope.margin_max, n))
+    margin = rng.uniform(0.0, envelope.margin_max, n)
+    return States(_robot_states(robot, speed, heading, rng), x_h, rate, margin)
 
 
-def adversarial_states(cfg: Config, envelope: Envelope) -> dict[str, States]:
+def adversarial_states(cfg: Config, envelope: Envelope, robot=None) -> dict[str, States]:
     """The stress families, on grids (no acceleration; margin 0.3 m).
 
     - "abeam_at_rest": v = 0, the human at +-90 deg bearing, 0.6-15 m away,
@@ -126,13 +148,13 @@ def adversarial_states(cfg: Config, envelope: Envelope) -> dict[str, States]:
     side, tilt, dist = np.meshgrid([-1.0, 1.0], np.radians(np.arange(-30, 31, 15)), d)
     side, tilt, dist = side.ravel(), tilt.ravel(), dist.ravel()
     bearing = side * np.pi / 2 + tilt  # heading 0, human abeam (+- tilt)
-    x_r = np.zeros((dist.size, 4))
+    x_r = _robot_states(robot, np.zeros(dist.size), np.zeros(dist.size))
     x_h, rate = _human(dist, bearing, envelope.v_h_max, bearing + np.pi, 0.0, 0.0)
     out["abeam_at_rest"] = States(x_r, x_h, rate, np.full(dist.size, 0.3))
     offset, dist = np.meshgrid(np.linspace(-2.0, 2.0, 21), d)
     offset, dist = offset.ravel(), dist.ravel()
-    x_r = np.zeros((dist.size, 4))
-    x_r[:, 2] = cfg.v_max
+    v_max = robot.v_max if _is_instance(robot) else cfg.v_max
+    x_r = _robot_states(robot, np.full(dist.size, v_max), np.zeros(dist.size))
     x_h = np.column_stack(
         [dist, offset, np.full(dist.size, -envelope.v_h_max), np.zeros(dist.size)]
     )
@@ -144,14 +166,17 @@ def adversarial_states(cfg: Config, envelope: Envelope) -> dict[str, States]:
 def certify(cfg: Config, states: States, robot) -> tuple[np.ndarray, np.ndarray]:
     """(active, feasible), each (N,) bool, of the approach index of `cfg` on `states`.
 
-    `robot` gives vectorised f(x) (N, 4), g(x) and reference(x, l). feasible is
+    `robot` gives vectorised f(x) (N, n), g(x) and reference(x, l); a Robot
+    instance also its input box and limit rows (`Robot.limit_box`), else the
+    config's a_max, omega_max and v_max apply (the paper's vehicle). feasible is
     True where phi < 0 too (nothing to satisfy).
     """
     x = states.x_r
     n = len(states)
     p_ref, v_ref, J_p, J_v = robot.reference(x, cfg.lookahead)
     f = robot.f(x)
-    g = np.broadcast_to(robot.g(x), (n, x.shape[1], 2))
+    g0 = np.asarray(robot.g(x))
+    g = np.broadcast_to(g0, (n, x.shape[1], g0.shape[-1]))
     rows = approach_rows(
         p_ref,
         v_ref,
@@ -169,11 +194,15 @@ def certify(cfg: Config, states: States, robot) -> tuple[np.ndarray, np.ndarray]
         cfg.approach_eta,
     )
     active = rows.phi >= 0.0
-    v = x[:, 2]
-    a_lo = np.maximum(-cfg.a_max, -(cfg.v_max + v) / cfg.ts)  # the speed-limit rows
-    a_hi = np.minimum(cfg.a_max, (cfg.v_max - v) / cfg.ts)
     L = rows.L
-    best = np.minimum(L[:, 0] * a_lo, L[:, 0] * a_hi) - np.abs(L[:, 1]) * cfg.omega_max
+    if _is_instance(robot):  # min over the box met with the robot's rows of L u
+        lo, hi = robot.limit_box(x, cfg.ts)
+        best = np.minimum(L * lo, L * hi).sum(axis=1)
+    else:
+        v = x[:, 2]
+        a_lo = np.maximum(-cfg.a_max, -(cfg.v_max + v) / cfg.ts)  # the speed-limit rows
+        a_hi = np.minimum(cfg.a_max, (cfg.v_max - v) / cfg.ts)
+        best = np.minimum(L[:, 0] * a_lo, L[:, 0] * a_hi) - np.abs(L[:, 1]) * cfg.omega_max
     feasible = ~active | (best <= rows.S + 1e-9)
     return active, feasible
 
@@ -255,7 +284,9 @@ def synthesize(
     """
     envelope = envelope or Envelope()
     grid = grid or GRID
-    states = sample_states(cfg, envelope, samples, seed)
+    states = sample_states(cfg, envelope, samples, seed, robot)
+    # the closed-loop stage runs the paper's vehicle (42): only for its kinds
+    paper_vehicle = getattr(robot, "kind", "unicycle") in ("unicycle", "diff_drive")
     candidates = []
     for values in itertools.product(*grid.values()):
         params = dict(zip(grid, values, strict=True))
@@ -276,17 +307,22 @@ def synthesize(
         trial = dataclasses.replace(cfg, **c["parameters"])
         fractions = [
             _fraction(*certify(trial, f, robot))
-            for f in adversarial_states(trial, envelope).values()
+            for f in adversarial_states(trial, envelope, robot).values()
         ]
         c["adversarial_feasible_fraction"] = min(fractions)
     best_adversarial = max(c["adversarial_feasible_fraction"] for c in near)
     near = [c for c in near if c["adversarial_feasible_fraction"] >= best_adversarial]
     for i, c in enumerate(near):
+        if not paper_vehicle:
+            c["closed_loop"] = None
+            continue
         c["closed_loop"] = closed_loop_check(dataclasses.replace(cfg, **c["parameters"]))
         if progress is not None:
             progress(i + 1, len(near))
-    sound = [c for c in near if c["closed_loop"]["holds_d_min"]]
-    if sound:
+    sound = [c for c in near if paper_vehicle and c["closed_loop"]["holds_d_min"]]
+    if not paper_vehicle:  # certificate only: the least active of the most feasible
+        best = min(near, key=lambda c: c["active_fraction"])
+    elif sound:
         best = min(
             sound, key=lambda c: (c["closed_loop"]["mean_time_to_goal"], c["active_fraction"])
         )
@@ -295,7 +331,7 @@ def synthesize(
     chosen = dataclasses.replace(cfg, **best["parameters"])
     active, feasible = certify(chosen, states, robot)
     adversarial = {}
-    for name, family in adversarial_states(chosen, envelope).items():
+    for name, family in adversarial_states(chosen, envelope, robot).items():
         a, f = certify(chosen, family, robot)
         adversarial[name] = {
             "states": len(family),
@@ -309,17 +345,31 @@ def synthesize(
         "active_fraction": float(active.mean()),
         "parameters": {**best["parameters"], "approach_eta": cfg.approach_eta},
         "envelope": dataclasses.asdict(envelope),
-        "bounds": {
-            "a_max": cfg.a_max,
-            "omega_max": cfg.omega_max,
-            "v_max": cfg.v_max,
-            "ts": cfg.ts,
-            "d_min": cfg.d_min,
-        },
+        "bounds": _bounds(cfg, robot),
         "breakdown": breakdown(states, active, feasible),
         "adversarial": adversarial,
         "closed_loop": best["closed_loop"],
         "candidates": candidates,
+    }
+
+
+def _bounds(cfg: Config, robot) -> dict[str, Any]:
+    """The bounds the certificate used: the robot's own (an instance), else the config's."""
+    if _is_instance(robot):
+        return {
+            "u_min": robot.u_min.tolist(),
+            "u_max": robot.u_max.tolist(),
+            "v_max": robot.v_max,
+            "ts": cfg.ts,
+            "d_min": cfg.d_min,
+            **{k: getattr(robot, k) for k in ("steer_max", "wheelbase") if hasattr(robot, k)},
+        }
+    return {
+        "a_max": cfg.a_max,
+        "omega_max": cfg.omega_max,
+        "v_max": cfg.v_max,
+        "ts": cfg.ts,
+        "d_min": cfg.d_min,
     }
 
 
@@ -344,8 +394,7 @@ def feasibility_map(cfg: Config, robot, envelope: Envelope, path: str | Path) ->
     for (i, v), (j, v_h) in itertools.product(
         enumerate((0.0, cfg.v_max)), enumerate((envelope.v_h_max / 2, envelope.v_h_max))
     ):
-        x_r = np.zeros((gx.size, 4))
-        x_r[:, 2] = v
+        x_r = _robot_states(robot, np.full(gx.size, v), np.zeros(gx.size))
         toward = np.arctan2(-gy, -gx)
         x_h, rate = _human(np.hypot(gx, gy), np.arctan2(gy, gx), v_h, toward, 0.0, 0.0)
         states = States(x_r, x_h, rate, np.full(gx.size, 0.3))

@@ -199,11 +199,42 @@ class Robot:
     n_limit_rows: ClassVar[int] = 2
 
     def limit_rows(self, x: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
-        """The robot's own state-dependent rows L u <= S: |v + v_dot ts| <= v_max."""
-        v = float(x[2])
-        return np.array([[1.0, 0.0], [-1.0, 0.0]]), np.array(
-            [(self.v_max - v) / ts, (self.v_max + v) / ts]
-        )
+        """The robot's own state-dependent rows L u <= S: |v + v_dot ts| <= v_max.
+
+        Every class's rows bound one input each (L is constant, rows +-e_i); x may be
+        one state (S: (r,)) or N states (S: (N, r)).
+        """
+        v = np.asarray(x, dtype=float)[..., 2]
+        S = np.stack([(self.v_max - v) / ts, (self.v_max + v) / ts], axis=-1)
+        return np.array([[1.0, 0.0], [-1.0, 0.0]]), S
+
+    def limit_box(self, x: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
+        """The input box met with `limit_rows`, per state: (lo, hi), each (N, n_u)."""
+        L, S = self.limit_rows(np.atleast_2d(x), ts)  # noqa: N806
+        n = S.shape[0]
+        lo = np.tile(self.u_min, (n, 1))
+        hi = np.tile(self.u_max, (n, 1))
+        for j, row in enumerate(L):
+            i = int(np.flatnonzero(row)[0])
+            bound = S[:, j] / row[i]
+            if row[i] > 0:
+                hi[:, i] = np.minimum(hi[:, i], bound)
+            else:
+                lo[:, i] = np.maximum(lo[:, i], bound)
+        return lo, hi
+
+    def planar_states(
+        self, speed: np.ndarray, heading: np.ndarray, rng: np.random.Generator | None = None
+    ) -> np.ndarray:
+        """(N, n_x) states at the origin moving at `speed` along `heading` (m/s, rad).
+
+        The states' other entries (a holonomic base's yaw, a car's steering angle)
+        are drawn from `rng` over their range, or set to rest values (yaw = heading,
+        straight wheels) when rng is None. The unicycle draws nothing.
+        """
+        x = np.zeros((np.size(speed), 4))
+        x[:, 2], x[:, 3] = speed, heading
+        return x
 
     # --- MuJoCo --------------------------------------------------------------
     @classmethod
@@ -353,10 +384,18 @@ class Holonomic(Robot):
 
     def limit_rows(self, x: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
         """|vx + ax ts| <= v_max and |vy + ay ts| <= v_max (four rows)."""
-        L = np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 1.0, 0], [0, -1.0, 0]])
-        vx, vy = float(x[2]), float(x[3])
-        m = self.v_max
-        return L, np.array([(m - vx) / ts, (m + vx) / ts, (m - vy) / ts, (m + vy) / ts])
+        L = np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 1.0, 0], [0, -1.0, 0]])  # noqa: N806
+        x = np.asarray(x, dtype=float)
+        vx, vy, m = x[..., 2], x[..., 3], self.v_max
+        S = np.stack([(m - vx) / ts, (m + vx) / ts, (m - vy) / ts, (m + vy) / ts], axis=-1)
+        return L, S
+
+    def planar_states(self, speed, heading, rng=None) -> np.ndarray:
+        """[0, 0, speed e_heading, psi]; psi uniform (rng) or = heading."""
+        x = np.zeros((np.size(speed), 5))
+        x[:, 2], x[:, 3] = speed * np.cos(heading), speed * np.sin(heading)
+        x[:, 4] = heading if rng is None else rng.uniform(-np.pi, np.pi, np.size(speed))
+        return x
 
     def apply(self, data: mujoco.MjData, x_r: np.ndarray, u: np.ndarray, ts: float) -> None:
         a = self.actuators
@@ -449,10 +488,20 @@ class Bicycle(Robot):
 
         The second pair is the turn-rate limit |theta_dot| <= |v| tan(steer_max) / L.
         """
-        v, d = float(x[2]), float(x[4])
-        L = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+        x = np.asarray(x, dtype=float)
+        v, d = x[..., 2], x[..., 4]
+        L = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])  # noqa: N806
         m, s = self.v_max, self.steer_max
-        return L, np.array([(m - v) / ts, (m + v) / ts, (s - d) / ts, (s + d) / ts])
+        S = np.stack([(m - v) / ts, (m + v) / ts, (s - d) / ts, (s + d) / ts], axis=-1)
+        return L, S
+
+    def planar_states(self, speed, heading, rng=None) -> np.ndarray:
+        """[0, 0, speed, heading, delta]; delta uniform in +-steer_max (rng) or 0."""
+        x = np.zeros((np.size(speed), 5))
+        x[:, 2], x[:, 3] = speed, heading
+        if rng is not None:
+            x[:, 4] = rng.uniform(-self.steer_max, self.steer_max, np.size(speed))
+        return x
 
     def apply(self, data: mujoco.MjData, x_r: np.ndarray, u: np.ndarray, ts: float) -> None:
         a = self.actuators
