@@ -29,9 +29,8 @@ scenario (`episode.run_numeric`, SSA and SEA, two noise seeds) and keeps those
 that hold d_min there; the fastest to the goal wins, ties going to the least
 active. The robot enters through its vectorised f, g and reference point (see
 `dynamics.unicycle_reference`); a Robot instance also brings its own input box,
-limit rows and speed limit. The closed-loop stage runs the paper's vehicle (42),
-so it is made for the unicycle and the differential drive only: for the other
-classes the certificate alone chooses (the least active of the most feasible).
+limit rows and speed limit, and the closed-loop stage of a holonomic base or a
+car runs in its own MuJoCo world (the paper's vehicle runs physics-free).
 """
 
 from __future__ import annotations
@@ -240,18 +239,31 @@ GRID = {
 }
 
 
-def closed_loop_check(cfg: Config, seeds: tuple[int, ...] = (0, 1)) -> dict[str, Any]:
-    """The physics-free paper scenario under SSA and SEA: min distance and time to goal.
+def closed_loop_check(cfg: Config, seeds: tuple[int, ...] = (0, 1), robot=None) -> dict[str, Any]:
+    """The paper scenario under SSA and SEA: min distance and time to goal.
+
+    The paper's vehicle runs physics-free (`episode.run_numeric`); a Robot instance
+    of another class runs in its MuJoCo world (`world.scene.World`).
 
     Returns:
         {"min_distance": m over all runs, "holds_d_min": bool, "mean_time_to_goal": s
         (a run that misses the goal counts as its full 30 s)}.
     """
-    from sea_mujoco.experiments.episode import metrics, run_numeric
+    from sea_mujoco.experiments.episode import metrics, run_episode, run_numeric
+
+    def run(algorithm: str, seed: int):
+        if robot is None or getattr(robot, "kind", "unicycle") in ("unicycle", "diff_drive"):
+            return run_numeric(cfg, algorithm, seed=seed)
+        from sea_mujoco.robots.base import ResolvedRobot
+        from sea_mujoco.world.humans import paper_human
+        from sea_mujoco.world.scene import World
+
+        world = World(ResolvedRobot(type(robot), robot.description), 1, cfg)
+        return run_episode(world, cfg, algorithm, [paper_human()], seed=seed)
 
     dist, times = [], []
     for algorithm, seed in itertools.product(("ssa", "sea"), seeds):
-        m = metrics(run_numeric(cfg, algorithm, seed=seed), cfg)
+        m = metrics(run(algorithm, seed), cfg)
         dist.append(m["min_distance"])
         times.append(m["time_to_goal"] if m["reached_goal"] else m["steps"] * cfg.ts)
     return {
@@ -285,8 +297,6 @@ def synthesize(
     envelope = envelope or Envelope()
     grid = grid or GRID
     states = sample_states(cfg, envelope, samples, seed, robot)
-    # the closed-loop stage runs the paper's vehicle (42): only for its kinds
-    paper_vehicle = getattr(robot, "kind", "unicycle") in ("unicycle", "diff_drive")
     candidates = []
     for values in itertools.product(*grid.values()):
         params = dict(zip(grid, values, strict=True))
@@ -312,17 +322,14 @@ def synthesize(
         c["adversarial_feasible_fraction"] = min(fractions)
     best_adversarial = max(c["adversarial_feasible_fraction"] for c in near)
     near = [c for c in near if c["adversarial_feasible_fraction"] >= best_adversarial]
+    instance = robot if _is_instance(robot) else None
     for i, c in enumerate(near):
-        if not paper_vehicle:
-            c["closed_loop"] = None
-            continue
-        c["closed_loop"] = closed_loop_check(dataclasses.replace(cfg, **c["parameters"]))
+        trial = dataclasses.replace(cfg, **c["parameters"])
+        c["closed_loop"] = closed_loop_check(trial, robot=instance)
         if progress is not None:
             progress(i + 1, len(near))
-    sound = [c for c in near if paper_vehicle and c["closed_loop"]["holds_d_min"]]
-    if not paper_vehicle:  # certificate only: the least active of the most feasible
-        best = min(near, key=lambda c: c["active_fraction"])
-    elif sound:
+    sound = [c for c in near if c["closed_loop"]["holds_d_min"]]
+    if sound:
         best = min(
             sound, key=lambda c: (c["closed_loop"]["mean_time_to_goal"], c["active_fraction"])
         )
