@@ -144,3 +144,14 @@ def test_f_is_the_drift_of_one_control_period(robot):
     yaw = [w.robot.pose(x)[2] for x in (x1, predicted)]
     assert abs(yaw[0] - yaw[1]) < 0.02
     assert np.linalg.norm(x1[:2] - x0[:2]) > 0.03  # it was moving
+
+
+@pytest.mark.parametrize("domain", ["holonomic", "car"])
+@pytest.mark.parametrize("task", ["crossing", "head_on"])
+def test_sea_keeps_the_new_classes_clear_on_a_seeded_sample(domain, task):
+    """A seeded sample of scripts/robots_table.py (its 20-seed table is in the README)."""
+    from sea_mujoco.experiments.filter import run_filtered_episode
+
+    r = run_filtered_episode(domain, task, "sea", "goal", 0, Config())
+    assert r["collision_events"] == 0 and r["min_distance"] > 3.0
+    assert r["feasible_fraction"] >= 0.98

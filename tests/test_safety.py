@@ -162,3 +162,28 @@ def test_relative_distance_rate_matches_motion():
     x_h = np.array([[5.0, 0.0, -1.0, 0.0]])
     d, d_dot = relative_distance(x_r, x_h)
     assert d[0] == pytest.approx(5.0) and d_dot[0] == pytest.approx(-2.0)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_paper_index_acts_on_the_reference_point_of_any_class(seed):
+    """Holonomic x = [x, y, vx, vy, psi]: phi and its gradient from the base's own velocity."""
+    from sea_mujoco.control.safety import _geometry
+    from sea_mujoco.robots.base import Holonomic
+
+    rng = np.random.default_rng(seed)
+    x_r = np.array([*rng.uniform(-3, 3, 2), *rng.uniform(-1.5, 1.5, 2), rng.uniform(-3, 3)])
+    x_h = np.hstack([rng.uniform(-6, 6, (3, 2)), rng.uniform(-1.5, 1.5, (3, 2))])
+    k_phi, h = 0.8, 1e-6
+
+    def phi(x):
+        dp = x[:2] - x_h[:, :2]
+        d = np.linalg.norm(dp, axis=1)
+        return -(d**2) - k_phi * (dp * (x[2:4] - x_h[:, 2:])).sum(axis=1) / d
+
+    d, d_dot, grad_r, _ = _geometry(x_r, x_h, k_phi, Holonomic)
+    np.testing.assert_allclose(-(d**2) - k_phi * d_dot, phi(x_r), rtol=1e-12)
+    fd = np.column_stack(
+        [(phi(x_r + h * np.eye(5)[i]) - phi(x_r - h * np.eye(5)[i])) / (2 * h) for i in range(5)]
+    )
+    np.testing.assert_allclose(grad_r, fd, rtol=1e-6, atol=1e-6)
+    assert np.all(grad_r[:, 4] == 0.0)  # the yaw does not move the base

@@ -82,3 +82,18 @@ def test_closed_loop_on_both_robots_with_the_same_controller(robot):
     assert log.u.shape == (120, 2) and np.all(np.isfinite(log.u))
     assert m["collisions"] == 0 and log.meta["contacts"] == 0
     assert np.all(np.abs(log.u) <= cfg.u_max + 1e-9)
+
+
+def test_sensing_takes_the_pose_not_the_fourth_state():
+    """A holonomic state [x, y, vx, vy, psi]: the bearing is measured from psi."""
+    from sea_mujoco.errors import MeasurementError
+    from sea_mujoco.robots.base import Holonomic
+
+    x = np.array([1.0, 2.0, 0.5, -0.3, np.pi / 2])
+    pose = Holonomic.pose(x)
+    d, b = range_bearing(pose, np.array([1.0, 5.0]))
+    assert d == pytest.approx(3.0) and b == pytest.approx(0.0)
+    r = HumanStateRebuilder(0.1)
+    np.testing.assert_allclose(r.update(pose, 3.0, 0.0)[:2], [1.0, 5.0], atol=1e-12)
+    with pytest.raises(MeasurementError, match="robot.pose"):
+        range_bearing(x, np.array([1.0, 5.0]))
