@@ -10,9 +10,9 @@ The environment is `sea_mujoco.suite.load(domain, task)` inside a
   observation spec (`robot_state`, `goal_relative`, `human_range_bearing`,
   `human_visible`, `collision`; see `tasks.hri.HriTask`), float64; the two
   flags in [0, 1], the others unbounded.
-- Action space: `Box(-1, 1, (2,), float32)`, scaled to the robot's bounds:
-  u_ref = action * [a_max, omega_max]. The filter projects u_ref onto the safe
-  set ("sea", "ssa") or passes it through ("none").
+- Action space: `Box(-1, 1, (n_u,), float32)` (n_u = 2 for the unicycle class),
+  scaled to the robot's bounds: u_ref = action * u_max ([a_max, omega_max]). The
+  filter projects u_ref onto the safe set ("sea", "ssa") or passes it through ("none").
 - Reward: progress toward the goal in the step (m).
 - `info["cost"]`, as safety-gymnasium's cost: 1.0 on a step that ends closer
   than d_min to any human, else 0.0. A collision is always such a step (d_min
@@ -100,8 +100,9 @@ class SafeHriEnv(gymnasium.Env):
                 for name, s in spec.items()
             }
         )
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-        self._u_max = self.cfg.u_max
+        action = self._env.action_spec()  # the robot's own u and bounds (unicycle: 2)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=action.shape, dtype=np.float32)
+        self._u_max = np.asarray(action.maximum, dtype=float)
 
     def _load(self, seed: int) -> SafetyFilter:
         env = suite.load(self.domain, self.task_name, task_kwargs={"random": seed, "cfg": self.cfg})
