@@ -25,8 +25,11 @@ from sea_mujoco.experiments.filter import run_filtered_episode
 from sea_mujoco.experiments.metrics import pooled_feasible_fraction
 
 SEEDS = range(5)
+#: The unicycle-class domains issue 8's bars were set on; the holonomic base and
+#: the car: scripts/robots_table.py and tests/test_robots_classes.py.
+DOMAINS = ("diff_drive", "unicycle")
 CELLS = [
-    (d, t, p) for d in sorted(suite.TASKS_BY_DOMAIN) for t in suite.TASKS_BY_DOMAIN[d]
+    (d, t, p) for d in DOMAINS for t in suite.TASKS_BY_DOMAIN[d]
     for p in ("goal", "random")
 ]  # fmt: skip
 #: (domain, task, policy, filter): measured pooled feasible_fraction on SEEDS.

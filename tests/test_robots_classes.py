@@ -155,3 +155,62 @@ def test_sea_keeps_the_new_classes_clear_on_a_seeded_sample(domain, task):
     r = run_filtered_episode(domain, task, "sea", "goal", 0, Config())
     assert r["collision_events"] == 0 and r["min_distance"] > 3.0
     assert r["feasible_fraction"] >= 0.98
+
+
+@pytest.fixture
+def generic_bot(tmp_path):
+    """The unicycle's MJCF described as a robot of no known class (kind "generic")."""
+    from sea_mujoco.robots.base import MODELS_DIR
+
+    text = (MODELS_DIR / "unicycle" / "unicycle.xml").read_text()
+    for old, new in [
+        ('kv="20000"/>', 'kv="20000" ctrlrange="-2 2"/>'),
+        ('kv="2000"/>', 'kv="2000" ctrlrange="-2 2"/>'),
+        ('timestep="0.1"', 'timestep="0.02"'),
+    ]:
+        assert old in text
+        text = text.replace(old, new, 1)  # forward and turn; `lateral` keeps no range
+    (tmp_path / "bot.xml").write_text(text)
+    (tmp_path / "bot.toml").write_text(
+        'kind = "generic"\n[drive]\nactuators = ["forward", "turn"]\n'
+    )
+    return tmp_path / "bot.xml"
+
+
+def test_the_generic_model_is_identified_from_mujocos_derivatives(generic_bot):
+    """Gamma at rest, then g against the transition Jacobians at a cruise it never saw."""
+    from sea_mujoco.robots.base import Generic
+
+    w = World(str(generic_bot), 1, Config())
+    assert isinstance(w.robot, Generic) and w.robot.n_u == 2
+    # forward servo -> forward speed, turn servo -> yaw rate, nothing sideways
+    np.testing.assert_allclose(w.robot.gamma, [[1, 0], [0, 0], [0, 1]], atol=0.01)
+    w.reset(np.array([0.0, 0.0, 0.3]), HUMAN)
+    for _ in range(10):
+        w.step(np.array([1.0, 0.5]), HUMAN)
+    x, B = _period_input_jacobian(w, np.array([1.0, 0.5]))
+    assert abs(x[4] - 0.3) > 0.3 and np.hypot(x[2], x[3]) > 0.9  # turned and moving
+    driven = [2, 3, 4]  # (Euler, as apply means it: the servos settle within T_s)
+    # the heading turns by psi_dot T_s within the period, which the control-affine
+    # model holds fixed: a second-order gap of ~|v| T_s / 2 = 0.05 (m/s per rad/s)
+    np.testing.assert_allclose(B[driven], w.robot.g(x)[driven] * w.ts, atol=0.06)
+    assert abs(B[4, 1] - w.ts) < 0.005 and abs(np.hypot(*B[2:4, 0]) - w.ts * 10) < 0.05
+
+
+def test_sea_drives_the_generic_robot_clear_of_the_crossing_human(generic_bot):
+    from sea_mujoco.experiments.filter import run_filtered_episode
+
+    r = run_filtered_episode(str(generic_bot), "crossing", "sea", "goal", 0, Config())
+    assert r["collision_events"] == 0 and r["reached_goal"] and r["min_distance"] > 3.0
+
+
+def test_a_generic_robot_needs_its_actuators_and_their_ranges(generic_bot):
+    from sea_mujoco.errors import ModelError
+
+    toml = generic_bot.with_suffix(".toml")
+    toml.write_text('kind = "generic"\n[drive]\nactuators = ["forward", "lateral"]\n')
+    with pytest.raises(ModelError, match=r"actuators \['lateral'\] need a ctrlrange"):
+        World(str(generic_bot), 1, Config())
+    toml.write_text('kind = "generic"\n')
+    with pytest.raises(ModelError, match="needs \\[drive\\] actuators"):
+        World(str(generic_bot), 1, Config())

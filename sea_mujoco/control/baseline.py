@@ -75,6 +75,21 @@ def bicycle_baseline(
     return np.array([u[0], 2.0 * k_theta * (target - x_r[4])])
 
 
+def generic_baseline(robot, x_r: np.ndarray, goal: np.ndarray, k_v: float, k_theta: float):
+    """u_ref for a generic robot (x = [x, y, vx, vy, psi]): the least-squares u whose
+    f + g u is closest to (43) per planar axis and (44) on the yaw.
+
+    Returns the robot's u, not saturated.
+    """
+    dp = x_r[:2] - goal
+    accel = -dp - k_v * x_r[2:4]
+    bearing = np.arctan2(-dp[1], -dp[0])
+    yaw_rate = 0.0 if np.hypot(*dp) < 0.25 else k_theta * wrap_angle(bearing - x_r[4])
+    f, g = robot.f(x_r), robot.g(x_r)
+    target = np.array([accel[0] - f[2], accel[1] - f[3], yaw_rate - f[4]])
+    return np.linalg.lstsq(g[2:5], target, rcond=None)[0]
+
+
 def robot_baseline(robot, x_r: np.ndarray, goal: np.ndarray, k_v: float, k_theta: float):
     """The baseline of the robot's kinematic class (`robot.kind`; the paper's law for
     unicycle and diff_drive, and for a robot that names no kind)."""
@@ -84,4 +99,6 @@ def robot_baseline(robot, x_r: np.ndarray, goal: np.ndarray, k_v: float, k_theta
         return holonomic_baseline(x_r, goal, k_v, k_theta)
     if kind == "bicycle":
         return bicycle_baseline(x_r, goal, k_v, k_theta, robot.wheelbase, robot.steer_max)
+    if kind == "generic":
+        return generic_baseline(robot, x_r, goal, k_v, k_theta)
     return baseline_control(x_r, goal, k_v, k_theta)

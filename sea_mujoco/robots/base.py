@@ -510,6 +510,185 @@ class Bicycle(Robot):
         data.ctrl[a["steer"]] = target
 
 
+class Generic(Robot):
+    """A robot of no known class: a control-affine model of its reference point,
+    identified from MuJoCo's own derivatives.
+
+    State x = [x, y, vx, vy, psi] (the reference point, world frame), input u = the
+    ctrl of the actuators the description lists (`[drive] actuators = [...]`, each
+    with a ctrlrange). At construction the robot stands at its `home` keyframe (or
+    qpos0) with psi = 0, and the one-period input Jacobian
+    Gamma = d nu(k+1) / d u of its body-frame velocity nu = [v_forward, v_lateral,
+    omega] is composed from `mujoco.mjd_transitionFD` over the physics steps of a
+    control period. The model assumes that the actuators are servos that settle
+    within a period (velocity targets) and act in the body frame:
+    nu(k+1) = Gamma u, i.e. v_dot = (R(psi) Gamma_v u - v) / T_s and
+    psi_dot = Gamma_omega u. The reference point is `lookahead` ahead along psi,
+    so the yaw rate moves it sideways (as for the unicycle). The speed rows
+    |v(k+1)| <= v_max per world axis are not axis-aligned: the certificate
+    (`limit_box`) leaves them out.
+    """
+
+    name = "generic"
+    kind = "generic"
+    n_x = 5
+    n_limit_rows = 4
+
+    def __init__(self, model, description=None, cfg=None) -> None:
+        super().__init__(model, description, cfg)
+        desc = self.description
+        names = desc.drive.get("actuators")
+        if not names:
+            raise ModelError(
+                f"robot {desc.name!r} (generic) needs [drive] actuators = [...], the "
+                "actuators the controller commands"
+            )
+        self._act = [_actuator(model, n, desc.name) for n in _as_list(names)]
+        self.n_u = len(self._act)
+        free = [
+            n
+            for n, a in zip(_as_list(names), self._act, strict=True)
+            if not model.actuator_ctrllimited[a]
+        ]
+        if free:
+            raise ModelError(f"robot {desc.name!r} (generic): actuators {free} need a ctrlrange")
+        rng = model.actuator_ctrlrange[self._act]
+        self._lo, self._hi = rng[:, 0].copy(), rng[:, 1].copy()
+        self.ts = float((cfg or Config()).ts)
+        self.gamma = self._identify()
+
+    def _identify(self) -> np.ndarray:
+        """Gamma (3, n_u) from mjd_transitionFD composed over one control period."""
+        m = self.model
+        d = mujoco.MjData(m)
+        if m.nkey:
+            mujoco.mj_resetDataKeyframe(m, d, 0)
+        d.ctrl[self._act] = 0.0
+        mujoco.mj_forward(m, d)
+        n = 2 * m.nv + m.na
+        steps = max(1, int(round(self.ts / m.opt.timestep)))
+        A, B = np.zeros((n, n)), np.zeros((n, m.nu))  # noqa: N806
+        B_tot = np.zeros((n, m.nu))  # noqa: N806
+        for _ in range(steps):
+            mujoco.mjd_transitionFD(m, d, 1e-6, True, A, B, None, None)
+            B_tot = A @ B_tot + B  # noqa: N806
+            mujoco.mj_step(m, d)
+        H = np.zeros((3, 2 * m.nv))  # noqa: N806 - d nu / d (dq, dv), central differences
+        q0, v0, eps = d.qpos.copy(), d.qvel.copy(), 1e-6
+        scratch = mujoco.MjData(m)
+        for i in range(2 * m.nv):
+            out = []
+            for sign in (1.0, -1.0):
+                dq, dv = np.zeros(m.nv), np.zeros(m.nv)
+                (dq if i < m.nv else dv)[i % m.nv] = sign * eps
+                q = q0.copy()
+                mujoco.mj_integratePos(m, q, dq, 1.0)
+                scratch.qpos[:], scratch.qvel[:] = q, v0 + dv
+                mujoco.mj_forward(m, scratch)
+                out.append(self._body_velocity(scratch))
+            H[:, i] = (out[0] - out[1]) / (2 * eps)
+        return (H @ B_tot[: 2 * m.nv])[:, self._act]
+
+    def _body_velocity(self, data: mujoco.MjData) -> np.ndarray:
+        s = data.sensordata
+        return np.array([s[self._vel], s[self._vel + 1], s[self._angvel + 2]])
+
+    @classmethod
+    def extra_sensors(cls, spec: mujoco.MjSpec, description: RobotDescription) -> list:
+        """`base_angvel` (frameangvel of sensor_site, world frame): the yaw rate."""
+        return [
+            (
+                "base_angvel",
+                mujoco.mjtSensor.mjSENS_FRAMEANGVEL,
+                mujoco.mjtObj.mjOBJ_SITE,
+                "sensor_site",
+            )
+        ]
+
+    @property
+    def _angvel(self) -> int:
+        return _sensor_adr(self.model, "base_angvel")
+
+    def state(self, data: mujoco.MjData) -> np.ndarray:
+        """x_R = [x, y, vx, vy, psi] (m, m/s world frame, rad unwrapped)."""
+        s = data.sensordata
+        p, w = self._pos, self._linvel
+        return np.array([s[p], s[p + 1], s[w], s[w + 1], self._yaw(data)])
+
+    @staticmethod
+    def pose(x: np.ndarray) -> np.ndarray:
+        return np.array([x[0], x[1], x[4]])
+
+    def f(self, x: np.ndarray) -> np.ndarray:
+        """[vx, vy, -vx / T_s, -vy / T_s, 0]: the servos settle within a period."""
+        X = np.atleast_2d(np.asarray(x, dtype=float))  # noqa: N806
+        out = np.zeros_like(X)
+        out[:, :2] = X[:, 2:4]
+        out[:, 2:4] = -X[:, 2:4] / self.ts
+        return out[0] if np.ndim(x) == 1 else out
+
+    def g(self, x: np.ndarray) -> np.ndarray:
+        """(5, n_u) or (N, 5, n_u): rows R(psi) Gamma_v / T_s and Gamma_omega."""
+        X = np.atleast_2d(np.asarray(x, dtype=float))  # noqa: N806
+        c, s = np.cos(X[:, 4]), np.sin(X[:, 4])
+        gv, gw = self.gamma[:2] / self.ts, self.gamma[2]
+        out = np.zeros((X.shape[0], 5, self.n_u))
+        out[:, 2] = c[:, None] * gv[0] - s[:, None] * gv[1]
+        out[:, 3] = s[:, None] * gv[0] + c[:, None] * gv[1]
+        out[:, 4] = gw
+        return out[0] if np.ndim(x) == 1 else out
+
+    def reference(self, x: np.ndarray, lookahead: float) -> tuple[np.ndarray, ...]:
+        """p_ref = [x, y] + l e_psi, v_ref = J_p f = [vx, vy]; J_p (N, 2, 5), J_v (N, 2, 5)."""
+        X = np.atleast_2d(np.asarray(x, dtype=float))  # noqa: N806
+        N = X.shape[0]  # noqa: N806
+        c, s = np.cos(X[:, 4]), np.sin(X[:, 4])
+        J_p = np.zeros((N, 2, 5))  # noqa: N806
+        J_p[:, 0, 0] = J_p[:, 1, 1] = 1.0
+        J_p[:, :, 4] = lookahead * np.column_stack([-s, c])
+        J_v = np.zeros((N, 2, 5))  # noqa: N806
+        J_v[:, 0, 2] = J_v[:, 1, 3] = 1.0
+        p = X[:, :2] + lookahead * np.column_stack([c, s])
+        return p, X[:, 2:4].copy(), J_p, J_v
+
+    @property
+    def u_min(self) -> np.ndarray:
+        """The actuators' ctrlrange."""
+        return self._lo
+
+    @property
+    def u_max(self) -> np.ndarray:
+        return self._hi
+
+    @property
+    def weight(self) -> np.ndarray:
+        """Q = diag(1 / half range^2): every actuator weighs the same share of its range."""
+        return np.diag(4.0 / (self._hi - self._lo) ** 2)
+
+    def limit_rows(self, x: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
+        """|vx(k+1)|, |vy(k+1)| <= v_max with v(k+1) = R(psi) Gamma_v u (four rows)."""
+        psi = float(np.asarray(x)[4])
+        c, s = np.cos(psi), np.sin(psi)
+        gv = self.gamma[:2]
+        rows = np.vstack([c * gv[0] - s * gv[1], s * gv[0] + c * gv[1]])
+        L = np.vstack([rows[0], -rows[0], rows[1], -rows[1]])  # noqa: N806
+        return L, np.full(4, self.v_max)
+
+    def limit_box(self, x: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
+        """The ctrl box alone (the speed rows are not axis-aligned; see the class)."""
+        n = np.atleast_2d(x).shape[0]
+        return np.tile(self._lo, (n, 1)), np.tile(self._hi, (n, 1))
+
+    def planar_states(self, speed, heading, rng=None) -> np.ndarray:
+        """[0, 0, speed e_heading, heading]: moving along its heading."""
+        x = np.zeros((np.size(speed), 5))
+        x[:, 2], x[:, 3], x[:, 4] = speed * np.cos(heading), speed * np.sin(heading), heading
+        return x
+
+    def apply(self, data: mujoco.MjData, x_r: np.ndarray, u: np.ndarray, ts: float) -> None:
+        data.ctrl[self._act] = np.clip(u, self._lo, self._hi)
+
+
 def _as_list(value) -> list:
     return list(value) if isinstance(value, (list, tuple)) else [value]
 
@@ -535,6 +714,7 @@ KIND_CLASSES: dict[str, type[Robot]] = {
     "diff_drive": DiffDrive,
     "holonomic": Holonomic,
     "bicycle": Bicycle,
+    "generic": Generic,
 }
 ROBOTS: dict[str, type[Robot]] = {
     "unicycle": Unicycle,

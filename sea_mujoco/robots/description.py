@@ -4,7 +4,7 @@ The description is TOML, either in a file beside the model (`<stem>.toml` next t
 `<stem>.xml`) or in the MJCF itself as `<custom><text name="sea_robot" data="..."/>`.
 Every key is optional where the model lets it be inferred::
 
-    kind = "diff_drive"      # unicycle | diff_drive | holonomic | bicycle
+    kind = "diff_drive"      # unicycle | diff_drive | holonomic | bicycle | generic
     root = "base"            # the robot's root body (default: the first body of the worldbody)
     reference = [0, 0, 0]    # the reference point (m) in the root body's frame
     sensor_noise = 0.01      # std (m) of each human's measured position (else the config's)
@@ -17,7 +17,8 @@ Every key is optional where the model lets it be inferred::
     [limits]                 # this robot's own limits (else the config's a_max, omega_max, v_max)
     v_max = 0.3              # m/s
 
-A model without a description gets its kind from its actuator names (`infer_kind`).
+A model without a description gets its kind from its actuator names (`infer_kind`);
+one whose kind cannot be told but whose [drive] lists `actuators` is "generic".
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - python 3.10
     import tomli as tomllib
 
-KINDS = ("unicycle", "diff_drive", "holonomic", "bicycle")
+KINDS = ("unicycle", "diff_drive", "holonomic", "bicycle", "generic")
 #: Keys of [limits], all > 0: speeds m/s, accelerations m/s^2, angles rad, rates rad/s, lengths m.
 LIMITS = ("v_max", "a_max", "omega_max", "steer_max", "steer_rate_max", "wheelbase", "wheel_radius")
 _KEYS = ("kind", "root", "reference", "sensor_noise", "collision_group", "drive", "limits", "name")
@@ -161,10 +162,13 @@ def describe(xml: str | Path, kind: str | None = None, name: str | None = None) 
             source = f"<custom><text name={CUSTOM_TEXT!r}> of {xml}"
             values = _parse(texts[0].data, source)
     kind = values.pop("kind", None) or kind or infer_kind(spec)
+    if kind is None and "actuators" in values.get("drive", {}):
+        kind = "generic"  # no known class: a model identified from MuJoCo's derivatives
     if kind is None:
         raise ModelError(
             f"cannot tell the kind of robot in {xml}: write {beside.name} beside it with "
-            f"kind = one of {KINDS} (and its [drive] actuators)"
+            f"kind = one of {KINDS} and its [drive] actuators (generic: "
+            "actuators = [...], the ones the controller commands)"
         )
     values.setdefault("name", name or xml.stem)
     if "sensor_noise" not in values:
