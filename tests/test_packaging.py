@@ -16,7 +16,7 @@ SCRIPT = textwrap.dedent(
         env = suite.load(domain, task, task_kwargs={"random": 0})
         env.reset()
         for _ in range(3):
-            ts = env.step(np.zeros(2))
+            ts = env.step(np.zeros(env.action_spec().shape))
         assert np.all(np.isfinite(ts.observation["robot_state"]))
     print("loaded", len(suite.ALL_TASKS))
     """
@@ -67,4 +67,4 @@ def test_wheel_installs_and_loads_every_task_from_outside_the_repo(tmp_path):
         text=True,
     )
     assert proc.returncode == 0, proc.stderr
-    assert "loaded 10" in proc.stdout
+    assert "loaded 20" in proc.stdout
