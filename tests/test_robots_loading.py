@@ -94,3 +94,17 @@ def test_each_broken_model_is_a_model_error_naming_the_problem(bot, change, mess
     _edit(bot if which == "xml" else bot.with_suffix(".toml"), old, new)
     with pytest.raises(ModelError, match=message):
         World(str(bot), 1, Config())
+
+
+def test_the_readme_steps_with_a_robot_not_in_models(bot, tmp_path, capsys):
+    """`Bring your own robot`: run, then a video with its added chase camera, by path."""
+    from sea_mujoco.cli import main
+
+    out = tmp_path / "run"
+    assert main(["run", "--robot", str(bot), "--scenario", "crossing", "--out", str(out)]) == 0
+    assert (out / "metrics_sea.json").is_file()
+    video = tmp_path / "bot.mp4"
+    args = ["video", "--robot", str(bot), "--scenario", "crossing", "--camera", "chase"]
+    args += ["--width", "160", "--height", "120", "--duration", "0.5", "--out", str(video)]
+    assert main(args) == 0
+    assert video.stat().st_size > 1000
