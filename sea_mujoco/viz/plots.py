@@ -103,7 +103,12 @@ def trajectories(logs: Mapping[str, EpisodeLog], cfg: Config, path: str | Path) 
             _label_steps(ax, log.humans[:, j, :2], ks, (7, 4))
         for i, k in enumerate(ks):
             shade = 1.0 - 0.7 * i / max(len(ks) - 1, 1)  # lightest (early) to darkest
-            x, y, _, th = log.robot[k]
+            x, y = log.robot[k, :2]
+            if log.robot.shape[1] == 4:  # the paper's x_R: the heading is its 4th entry
+                th = log.robot[k, 3]
+            else:  # another class: the marker points where the robot goes
+                step = log.robot[min(k + 1, log.steps - 1), :2] - log.robot[max(k - 1, 0), :2]
+                th = np.arctan2(step[1], step[0])
             ax.plot(x, y, marker=(3, 0, np.degrees(th) - 90), ms=10, color=(0, 0, shade))
             for j in range(log.humans.shape[1]):
                 hx, hy = log.humans[k, j, :2]
