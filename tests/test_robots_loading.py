@@ -1,7 +1,6 @@
 """A robot from an MJCF path, outside the package: loading, entry points, broken models."""
 
 import shutil
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +10,6 @@ from sea_mujoco import suite
 from sea_mujoco.config import Config
 from sea_mujoco.errors import ModelError
 from sea_mujoco.experiments.filter import SafetyFilter, goal_policy
-from sea_mujoco.robots import base
 from sea_mujoco.robots.base import Holonomic, resolve_robot
 from sea_mujoco.world.scene import World
 
@@ -51,14 +49,27 @@ def test_suite_load_takes_a_path_and_sea_runs_the_crossing(bot):
     assert ts.observation["collision"][0] == 0.0
 
 
-def test_entry_points_register_robots(monkeypatch, bot):
-    points = {
-        "ext_omni": metadata.EntryPoint("ext_omni", "sea_mujoco.robots.base:Holonomic", "x"),
-    }
-    monkeypatch.setattr(base, "_entry_points", lambda: points)
-    assert resolve_robot("ext_omni").cls is Holonomic
+def test_entry_points_register_robots(monkeypatch, bot, tmp_path):
+    """A third-party distribution's entry points (a path and a class), found by
+    importlib.metadata on sys.path like an installed package's."""
+    pkg = tmp_path / "site"
+    (pkg / "ext_robots").mkdir(parents=True)
+    (pkg / "ext_robots" / "__init__.py").write_text(f"MJCF = {str(bot)!r}\n")
+    info = pkg / "ext_robots-1.0.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: ext-robots\nVersion: 1.0\n")
+    (info / "entry_points.txt").write_text(
+        "[sea_mujoco.robots]\next_omni = ext_robots:MJCF\n"
+        "ext_class = sea_mujoco.robots.base:Holonomic\n"
+    )
+    monkeypatch.syspath_prepend(str(pkg))
+    found = resolve_robot("ext_omni")
+    assert found.cls is Holonomic and found.description.xml == bot.resolve()
+    assert found.description.name == "ext_omni"
+    assert resolve_robot("ext_class").cls is Holonomic
+    assert isinstance(World("ext_omni", 1, Config()).robot, Holonomic)
     assert resolve_robot("sea_mujoco.robots.base:Holonomic").cls is Holonomic
-    with pytest.raises(ValueError, match=r"unknown robot 'nope'.*ext_omni"):
+    with pytest.raises(ValueError, match=r"unknown robot 'nope'.*ext_class.*ext_omni"):
         resolve_robot("nope")
 
 

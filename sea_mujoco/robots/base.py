@@ -25,6 +25,7 @@ group `sea_mujoco.robots`, `module:Class`, or a path to an MJCF.
 
 from __future__ import annotations
 
+import abc
 import importlib
 import math
 import warnings
@@ -92,7 +93,7 @@ def _joint_qpos(model: mujoco.MjModel, name: str) -> int:
         raise ModelError(f"the model has no joint named {name!r}") from None
 
 
-class Robot:
+class Robot(abc.ABC):
     """A robot in a compiled model; subclasses are the kinematic classes.
 
     Args:
@@ -266,9 +267,9 @@ class Robot:
         data.qvel[:] = 0.0
         self.reset()
 
+    @abc.abstractmethod
     def apply(self, data: mujoco.MjData, x_r: np.ndarray, u: np.ndarray, ts: float) -> None:
         """Write ctrl for u held over one control period ts (called once per control step)."""
-        raise NotImplementedError
 
 
 def _has_actuator(model: mujoco.MjModel, name: str) -> bool:
