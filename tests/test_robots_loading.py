@@ -119,3 +119,39 @@ def test_the_readme_steps_with_a_robot_not_in_models(bot, tmp_path, capsys):
     args += ["--width", "160", "--height", "120", "--duration", "0.5", "--out", str(video)]
     assert main(args) == 0
     assert video.stat().st_size > 1000
+
+
+def test_a_base_on_position_servos_runs_unedited(bot):
+    """Menagerie's TidyBot pattern: world-frame slides on stiff position servos, named
+    x, y, yaw in the description; the targets move one period on per control step."""
+    _edit(
+        bot,
+        '<velocity name="move_x" joint="x" kv="3000"/>',
+        '<position name="move_x" joint="x" kp="1000000" kv="50000"/>',
+    )
+    _edit(
+        bot,
+        '<velocity name="move_y" joint="y" kv="3000"/>',
+        '<position name="move_y" joint="y" kp="1000000" kv="50000"/>',
+    )
+    _edit(
+        bot,
+        '<velocity name="spin" joint="heading" kv="300"/>',
+        '<position name="spin" joint="heading" kp="50000" kv="1000"/>',
+    )
+    toml = bot.with_suffix(".toml")
+    toml.write_text(
+        toml.read_text().replace('vx = "move_x"\nvy = "move_y"', 'x = "move_x"\ny = "move_y"')
+    )
+    w = World(str(bot), 1, Config())
+    assert w.robot.position_servos
+    w.reset(np.array([-5.0, -5.0, 0.0]), HUMAN)
+    rates = []
+    for _ in range(10):
+        x0 = w.robot_state()
+        w.step(np.array([1.0, -0.5, 0.4]), HUMAN)
+        x1 = w.robot_state()
+        rates.append([*(x1[2:4] - x0[2:4]) / w.ts, (x1[4] - x0[4]) / w.ts])
+    # the mean velocity over a period lags half a period: 0.87 of the acceleration
+    np.testing.assert_allclose(np.median(rates, axis=0), [1.0, -0.5, 0.4], rtol=0.15)
+    assert np.all(np.abs(w.data.ctrl[:2] - w.data.qpos[:2]) < 0.2)  # targets stay close

@@ -345,7 +345,14 @@ class DiffDrive(Robot):
 
 
 class Holonomic(Robot):
-    """An omnidirectional base: world-frame velocity servos `vx`, `vy` and a yaw-rate servo."""
+    """An omnidirectional base on world-frame planar joints.
+
+    Velocity servos `vx`, `vy`, `yaw` (the shipped model), or position servos named
+    in the description as `x`, `y`, `yaw` (menagerie's Stanford TidyBot base): then
+    each control step moves the targets one period on, by (v + a T_s) T_s and
+    psi_dot T_s, from the last targets (from the joint positions, read from
+    `jointpos` sensors, after a reset or when the joint lags by 0.2 or more).
+    """
 
     name = "holonomic"
     xml = MODELS_DIR / "holonomic" / "holonomic.xml"
@@ -354,11 +361,65 @@ class Holonomic(Robot):
     roles = ("vx", "vy", "yaw")
     n_limit_rows = 4
 
+    def __init__(self, model, description=None, cfg=None) -> None:
+        desc = description or describe_class(type(self))
+        self.position_servos = _position_drive(desc)
+        if self.position_servos:
+            self.roles = ("x", "y", "yaw")
+        super().__init__(model, desc, cfg)
+        if self.position_servos:
+            self._joint_pos = [_sensor_adr(model, f"drive_{r}_pos") for r in self.roles]
+        self._samples: list[tuple[float, np.ndarray]] = []  # (t, [x, y]) at the last two times
+
+    def reset(self) -> None:
+        super().reset()
+        self._samples = []
+
+    @classmethod
+    def extra_sensors(cls, spec: mujoco.MjSpec, description: RobotDescription) -> list:
+        """With position servos: one `jointpos` per driven joint (`drive_{x,y,yaw}_pos`)."""
+        if not _position_drive(description):
+            return []
+        out = []
+        for role in ("x", "y", "yaw"):
+            act = spec.actuator(description.drive.get(role, role))
+            if act is None:
+                raise ModelError(
+                    f"robot {description.name!r} has no actuator named "
+                    f"{description.drive.get(role, role)!r} for its drive"
+                )
+            out.append(
+                (
+                    f"drive_{role}_pos",
+                    mujoco.mjtSensor.mjSENS_JOINTPOS,
+                    mujoco.mjtObj.mjOBJ_JOINT,
+                    act.target,
+                )
+            )
+        return out
+
     def state(self, data: mujoco.MjData) -> np.ndarray:
-        """x_R = [x, y, vx, vy, psi] (m, m/s world frame, rad unwrapped)."""
+        """x_R = [x, y, vx, vy, psi] (m, m/s world frame, rad unwrapped).
+
+        With position servos the velocity is the mean over the last control period
+        (the difference of the positions at the last two times it was read): a
+        stiff position servo reaches each target early and waits, so the velocity
+        at the sampling instant is not the one it moves at.
+        """
         s = data.sensordata
         p, w = self._pos, self._linvel
-        return np.array([s[p], s[p + 1], s[w], s[w + 1], self._yaw(data)])
+        xy = np.array([s[p], s[p + 1]])
+        v = np.array([s[w], s[w + 1]])
+        if self.position_servos:
+            t = float(data.time)
+            if not self._samples or self._samples[-1][0] != t:
+                self._samples = [*self._samples[-1:], (t, xy)]
+            if len(self._samples) == 2:
+                (t0, p0), (t1, p1) = self._samples
+                v = (p1 - p0) / (t1 - t0)
+            else:
+                v = np.zeros(2)  # at rest after set_pose
+        return np.array([xy[0], xy[1], v[0], v[1], self._yaw(data)])
 
     @staticmethod
     def pose(x: np.ndarray) -> np.ndarray:
@@ -400,8 +461,17 @@ class Holonomic(Robot):
 
     def apply(self, data: mujoco.MjData, x_r: np.ndarray, u: np.ndarray, ts: float) -> None:
         a = self.actuators
-        data.ctrl[a["vx"]] = x_r[2] + u[0] * ts
-        data.ctrl[a["vy"]] = x_r[3] + u[1] * ts
+        vx, vy = x_r[2] + u[0] * ts, x_r[3] + u[1] * ts
+        if self.position_servos:  # targets one period ahead of the last ones
+            for role, step in zip(self.roles, (vx * ts, vy * ts, u[2] * ts), strict=True):
+                q = data.sensordata[self._joint_pos[self.roles.index(role)]]
+                last = data.ctrl[a[role]]
+                # from the last target while the joint follows it (no wind-up when blocked)
+                base = last if self._samples and abs(last - q) < 0.2 else q
+                data.ctrl[a[role]] = base + step
+            return
+        data.ctrl[a["vx"]] = vx
+        data.ctrl[a["vy"]] = vy
         data.ctrl[a["yaw"]] = u[2]
 
 
@@ -688,6 +758,11 @@ class Generic(Robot):
 
     def apply(self, data: mujoco.MjData, x_r: np.ndarray, u: np.ndarray, ts: float) -> None:
         data.ctrl[self._act] = np.clip(u, self._lo, self._hi)
+
+
+def _position_drive(desc: RobotDescription) -> bool:
+    """The description drives a holonomic base by position servos (`x`, `y` roles)."""
+    return {"x", "y"} <= set(desc.drive)
 
 
 def _as_list(value) -> list:
