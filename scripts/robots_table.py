@@ -20,6 +20,7 @@ import json
 import multiprocessing
 import os
 import time
+from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -69,8 +70,9 @@ def table(rows: list[dict], certificates: dict) -> str:
         c = f"{cert['sampled']:.4f} / {cert['abeam_at_rest']:.3f} / {cert['head_on_top_speed']:.3f}"
         events = sum(r["collision_events"] for r in sel)
         fault = sum(r["at_fault_collision_events"] for r in sel)
+        name = f"{Path(domain).stem} ({KINDS.get(domain, 'by path')})"
         lines.append(
-            f"| {domain} ({KINDS.get(domain, '?')}) | {c} | {task} | {events} ({fault}) | "
+            f"| {name} | {c} | {task} | {events} ({fault}) | "
             f"{pooled_feasible_fraction(sel):.4f} | {sum(r['reached_goal'] for r in sel)}/"
             f"{len(sel)} | {min(r['min_distance'] for r in sel):.2f} |"
         )
@@ -89,7 +91,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
-    parser.add_argument("--domains", default="unicycle,diff_drive,holonomic,car")
+    parser.add_argument(
+        "--domains",
+        default="unicycle,diff_drive,holonomic,car",
+        help="suite domains or paths to robots' MJCF, comma-separated",
+    )
     parser.add_argument("--samples", type=int, default=100_000)
     parser.add_argument("--out", help="also write every episode's row as JSON")
     parser.add_argument("--table-from", help="print the table of a JSON written by --out; no run")
@@ -101,7 +107,8 @@ def main() -> None:
         return
     domains = args.domains.split(",")
     certificates = {d: certificate(d, args.samples) for d in domains}
-    jobs = [(d, t, s) for d in domains for t in suite.TASKS_BY_DOMAIN[d] for s in range(args.seeds)]
+    tasks = suite.TASKS_BY_DOMAIN["unicycle"]  # every domain has every task
+    jobs = [(d, t, s) for d in domains for t in tasks for s in range(args.seeds)]
     start = time.time()
     rows = []
     with multiprocessing.Pool(args.workers) as pool:
