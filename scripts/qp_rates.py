@@ -47,7 +47,7 @@ def main() -> None:
                     env = suite.load(args.domain, task, task_kwargs={"random": seed, "cfg": cfg})
                     env = SafetyFilter(env, algo)
                     t0 = time.perf_counter()
-                    log = run_episode(env, make_policy("goal", cfg, seed))
+                    log = run_episode(env, make_policy("goal", cfg, seed, env))
                     wall += time.perf_counter() - t0
                     sim += log.steps * cfg.ts
                     solves.append(log.qp_solves.mean())

@@ -419,12 +419,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_synthesize(args: argparse.Namespace) -> int:
     from sea_mujoco.control.synthesis import Envelope, feasibility_map, synthesize
-    from sea_mujoco.robots.base import robot_class
+    from sea_mujoco.world.scene import World
 
     if args.samples < 1000:
         raise SeaMujocoError(f"--samples must be >= 1000, got {args.samples}")
     cfg = _config(args)
-    robot = robot_class(args.robot)
+    robot = World(args.robot, 1, cfg).robot  # its own box, limit rows and speed limit
     a_h_max = cfg.human_accel_max if args.a_h_max is None else args.a_h_max
     envelope = Envelope(v_h_max=args.v_h_max, a_h_max=a_h_max)
     out = Path(args.out)
@@ -441,6 +441,10 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
     print(json.dumps({**summary, "adversarial": result["adversarial"]}, indent=2))
     print(f"wrote {out} and {png}")
     return 0
+
+
+#: What --robot (and suite --domain) accept.
+ROBOT_HELP = "unicycle, diff_drive, holonomic, car, a path to a robot's MJCF (.xml) or module:Class"
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -482,7 +486,7 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument(
             "--experiment", help="TOML experiment file (examples/; the flags below override it)"
         )
-        p.add_argument("--robot", help="unicycle or diff_drive (default unicycle)")
+        p.add_argument("--robot", help=ROBOT_HELP + " (default unicycle)")
         p.add_argument(
             "--scenario",
             help="crossing (default), head_on, overtaking, crowd, random, or paper (the "
@@ -574,7 +578,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--robot",
         default="unicycle",
-        help="robot of the MuJoCo world (unicycle, diff_drive)",
+        help="robot of the MuJoCo world: " + ROBOT_HELP,
     )
     p = add("bench", "Benchmark the QP and the controller step; print medians (us).", cmd_bench)
     p.add_argument("--out", help="also write the results as JSON to this file")
@@ -584,7 +588,11 @@ def build_parser() -> argparse.ArgumentParser:
         "Choose the approach index's parameters for a robot and certify them on sampled states.",
         cmd_synthesize,
     )
-    p.add_argument("--robot", default="unicycle", help="unicycle or diff_drive")
+    p.add_argument(
+        "--robot",
+        default="unicycle",
+        help=ROBOT_HELP,
+    )
     p.add_argument("--samples", type=int, default=100_000, help="sampled states (>= 1000)")
     p.add_argument("--seed", type=int, default=0, help="seed of the sampled states")
     p.add_argument("--v-h-max", type=float, default=3.0, help="envelope: human speed (m/s)")
@@ -596,7 +604,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="the JSON certificate (a PNG map beside it)")
     p = add("suite", "List or run the dm_control tasks, with a safety filter.", cmd_suite)
     p.add_argument("action", choices=("list", "run"), help="list the tasks, or run episodes")
-    p.add_argument("--domain", default="unicycle", help="robot: unicycle or diff_drive")
+    p.add_argument(
+        "--domain",
+        default="unicycle",
+        help=ROBOT_HELP,
+    )
     p.add_argument("--task", default="crossing", help="scenario (see `suite list`)")
     p.add_argument("--filter", default="sea", choices=ALGORITHMS)
     p.add_argument("--policy", default="goal", choices=("goal", "random"))

@@ -54,6 +54,7 @@ UNITS = {
     "velocity_smoothing": "-",
     "sensor_range": "m",
     "sensor_half_fov": "rad",
+    "human_sensor_noise": "m",
     "pf_gain": "m^3/s^2",
     "pf_range": "m",
     "sm_rate": "m^2/s",

@@ -10,11 +10,15 @@ T_s (`cfg.ts`: observation, belief); inside it, every physics step the task move
 humans to the end of that physics step, asks `replan` (when set, the safety filter's QP
 at the robot's current state) for u, and calls the robot's `apply` with one contract:
 `apply(data, x_period, u_held, T_s)`, x_period the robot state at the start of the
-period and u_held the control held over the period from there: its theta_dot is the
-latest u's, its v_dot the one that gives the speed v(k) + (v_dot applied so far + the
-latest v_dot for the rest of the period) at the period's end (so an adapter's speed
-target, v(k) + v_dot T_s, means "the latest v_dot from now on" at any rate; with u
-held it is u). Contacts are checked after every physics step.
+period and u_held the control held over the period from there. An input the robot
+integrates onto a state (`Robot.integrated_inputs`: v_dot onto v, the car's
+delta_dot onto delta, the holonomic base's accelerations onto its velocity) is held
+as the rate that reaches, at the period's end, what "the rate applied so far, then
+the latest rate for the rest of the period" reaches (so an adapter's target
+x(k) + u T_s means "the latest u from now on" at any rate); any other input (a yaw
+rate) is the latest u's. With u held over the period, u_held is u. `apply` is a
+function of its arguments: called again with the same ones it writes the same ctrl.
+Contacts are checked after every physics step.
 """
 
 from __future__ import annotations
@@ -32,9 +36,16 @@ from dm_env import specs
 
 from sea_mujoco.config import CONTACT_DISTANCE, Config
 from sea_mujoco.experiments.metrics import GOAL_TOLERANCE  # the episode ends there as a success
-from sea_mujoco.robots.base import robot_class
+from sea_mujoco.robots.base import ResolvedRobot, resolve_robot
+from sea_mujoco.robots.description import RobotDescription
 from sea_mujoco.world.scenarios import ALL_SCENARIOS, N_HUMANS, SCENARIOS, Scenario
-from sea_mujoco.world.scene import ContactMonitor, MocapHumans, RangeBearingSensors, build_model
+from sea_mujoco.world.scene import (
+    ContactMonitor,
+    MocapHumans,
+    RangeBearingSensors,
+    build_world,
+    decimation_for,
+)
 
 
 class Physics(mujoco.Physics):
@@ -67,19 +78,24 @@ class Physics(mujoco.Physics):
             after(self)
 
 
-def get_model_and_assets(robot: str, n_humans: int) -> Physics:
-    """The compiled world of `robot` with `n_humans` humans, as a Physics."""
-    return Physics.from_model(wrapper.MjModel(build_model(robot, n_humans)))
+def get_model_and_assets(
+    robot, n_humans: int, cfg: Config | None = None
+) -> tuple[Physics, RobotDescription]:
+    """The compiled world of `robot` (a name, class or MJCF path) with `n_humans` humans,
+    as a Physics, and the robot's description (root body named)."""
+    model, desc = build_world(robot, n_humans, cfg)
+    return Physics.from_model(wrapper.MjModel(model)), desc
 
 
 class HriTask(base.Task):
     """Reach the goal among humans.
 
-    Action: u = [v_dot, theta_dot] at the start of the sensor period, bounded by
-    the config's a_max, omega_max, the same for every robot; `replan`, when set,
-    gives u at each later physics step of the period from the robot's current
-    state. Observations (fixed shapes, new arrays each step, sensed at T_s):
-    `robot_state` [x, y, v, theta]; `goal_relative` (goal in the robot frame);
+    Action: the robot class's u at the start of the sensor period (unicycle and
+    diff_drive [v_dot, theta_dot]), bounded by the robot's own limits; `replan`,
+    when set, gives u at each later physics step of the period from the robot's
+    current state. Observations (fixed shapes, new arrays each step, sensed at
+    T_s): `robot_state` (the class's x_R, unicycle [x, y, v, theta]);
+    `goal_relative` (goal in the robot frame);
     `human_range_bearing` (K, 2) noisy (d_rel, theta_rel), zero where unseen;
     `human_visible` (K,) 1/0; `collision` (1,) 1 once the robot touched a human.
     Reward: progress toward the goal in the step (m). With `terminate`, a
@@ -87,7 +103,8 @@ class HriTask(base.Task):
     discount 1; without, only the time limit ends it.
 
     Args:
-        robot: a registered robot name or Robot subclass.
+        robot: a registered robot name, a Robot subclass, an MJCF path, `module:Class`
+            or a `ResolvedRobot` (`robots.base.resolve_robot`).
         scenario: a scenario name (`world.scenarios.ALL_SCENARIOS`) or a function
             random -> `Scenario` (an experiment's); then `n_humans` is required.
         n_humans: the number of humans (default: the named scenario's).
@@ -100,7 +117,7 @@ class HriTask(base.Task):
 
     def __init__(
         self,
-        robot: str,
+        robot,
         scenario,
         cfg: Config | None = None,
         random=None,
@@ -119,7 +136,9 @@ class HriTask(base.Task):
                 raise ValueError("a scenario function needs n_humans")
             self.scenario_name, self._draw = getattr(scenario, "__name__", "custom"), scenario
         self.cfg = cfg or Config()
-        self.robot_cls = robot_class(robot)
+        resolved = resolve_robot(robot)
+        self.robot_cls = resolved.cls
+        self.description = resolved.description  # its root is named once the world is built
         self.n_humans = int(n_humans)
         self.terminate = bool(terminate)
         self.robot = None  # the adapter, bound to the physics at the first episode
@@ -137,9 +156,9 @@ class HriTask(base.Task):
     def _bind(self, physics: Physics) -> None:
         model = physics.model.ptr
         if self.robot is None or self.robot.model is not model:
-            self.robot = self.robot_cls(model)
+            self.robot = self.robot_cls(model, self.description, self.cfg)
             self.sensors = RangeBearingSensors(model, self.n_humans, self.cfg)
-            self.contacts = ContactMonitor(model, self.n_humans)
+            self.contacts = ContactMonitor(model, self.n_humans, self.description.root)
             self.mocap = MocapHumans(model, self.n_humans)
 
     def initialize_episode(self, physics: Physics) -> None:
@@ -165,25 +184,28 @@ class HriTask(base.Task):
         self.touching = np.zeros(self.n_humans, dtype=bool)
         self.period_min_distance = float(physics.human_distances().min())
         self.physics_steps = 0
-        self._u = np.zeros(2)
+        self._u = np.zeros(self.robot.n_u)
+        self._integrated = np.asarray(self.robot.integrated_inputs, dtype=bool)
         self._x_period = self.robot.state(data)
         self._substep = 0
-        self._accel_sum = 0.0
+        self._rate_sum = np.zeros(self.robot.n_u)
 
     def _distance_to_goal(self, physics: Physics) -> float:
         return float(np.linalg.norm(self.scenario.goal - physics.robot_xy()))
 
     def action_spec(self, physics: Physics) -> specs.BoundedArray:
-        """u = [v_dot (m/s^2), theta_dot (rad/s)] within the saturation bounds."""
-        return specs.BoundedArray(
-            (2,), np.float64, self.cfg.u_min, self.cfg.u_max, name="u_v_dot_theta_dot"
-        )
+        """The robot's u within its bounds (unicycle: [v_dot (m/s^2), theta_dot (rad/s)])."""
+        self._bind(physics)
+        r = self.robot
+        name = "u_v_dot_theta_dot" if r.kind in ("unicycle", "diff_drive") else f"u_{r.kind}"
+        return specs.BoundedArray((r.n_u,), np.float64, r.u_min, r.u_max, name=name)
 
     def observation_spec(self, physics: Physics) -> collections.OrderedDict:
         """Shapes of the observations (see the class docstring)."""
         k = self.n_humans
         spec = collections.OrderedDict()
-        spec["robot_state"] = specs.Array((4,), np.float64, name="robot_state")
+        self._bind(physics)
+        spec["robot_state"] = specs.Array((self.robot.n_x,), np.float64, name="robot_state")
         spec["goal_relative"] = specs.Array((2,), np.float64, name="goal_relative")
         spec["human_range_bearing"] = specs.Array((k, 2), np.float64, name="human_range_bearing")
         spec["human_visible"] = specs.Array((k,), np.float64, name="human_visible")
@@ -193,12 +215,13 @@ class HriTask(base.Task):
     def before_step(self, action, physics: Physics) -> None:
         """Hold u = action from the start of the period; the hooks do the rest."""
         u = np.asarray(action, dtype=float)
-        if u.shape != (2,) or not np.all(np.isfinite(u)):
-            raise ValueError(f"action must be 2 finite numbers [v_dot, theta_dot], got {action!r}")
-        self._u = np.clip(u, self.cfg.u_min, self.cfg.u_max)
+        n = self.robot.n_u
+        if u.shape != (n,) or not np.all(np.isfinite(u)):
+            raise ValueError(f"action must be {n} finite numbers (the robot's u), got {action!r}")
+        self._u = np.clip(u, self.robot.u_min, self.robot.u_max)
         self._x_period = self.robot.state(physics.data.ptr)
         self._substep = 0
-        self._accel_sum = 0.0  # integral of v_dot over the period so far (m/s)
+        self._rate_sum = np.zeros(n)  # integral of each input over the period so far
         self.touching = np.zeros(self.n_humans, dtype=bool)
         self.period_min_distance = np.inf
 
@@ -209,15 +232,16 @@ class HriTask(base.Task):
         dt = float(physics.model.opt.timestep)
         if self._substep > 0 and self.replan is not None:
             u = self.replan(x_r, self._substep * dt)
-            self._u = np.clip(u, self.cfg.u_min, self.cfg.u_max)
+            self._u = np.clip(u, self.robot.u_min, self.robot.u_max)
         t = float(data.time) + dt
         self.human_states = np.array([h.state(t, x_r[:2]) for h in self.scenario.humans])
         self.mocap.write(data, self.human_states)
-        # Held over the period from x_period: the v_dot applied so far, then u from now on.
+        # Held over the period from x_period: each integrated input as applied so far,
+        # then u from now on; the others as the latest u (module docstring).
         ts, elapsed = self.cfg.ts, self._substep * dt
-        v_dot = (self._accel_sum + self._u[0] * max(ts - elapsed, 0.0)) / ts
-        self.robot.apply(data, self._x_period, np.array([v_dot, self._u[1]]), ts)
-        self._accel_sum += self._u[0] * dt
+        held = (self._rate_sum + self._u * max(ts - elapsed, 0.0)) / ts
+        self.robot.apply(data, self._x_period, np.where(self._integrated, held, self._u), ts)
+        self._rate_sum += self._u * dt
         self._substep += 1
 
     def _after_physics_step(self, physics: Physics) -> None:
@@ -238,7 +262,8 @@ class HriTask(base.Task):
         """The robot's own state and its noisy measurements (see the class docstring)."""
         data = physics.data.ptr
         x_r = self.robot.state(data)
-        c, s = math.cos(x_r[3]), math.sin(x_r[3])
+        yaw = self.robot.pose(x_r)[2]
+        c, s = math.cos(yaw), math.sin(yaw)
         dg = self.scenario.goal - x_r[:2]
         readings = self.sensors.measure(data, self.noise_random)
         rb = np.zeros((self.n_humans, 2))
@@ -270,7 +295,7 @@ class HriTask(base.Task):
 
 
 def make_environment(
-    robot: str,
+    robot,
     scenario,
     time_limit: float | None = None,
     random=None,
@@ -280,12 +305,14 @@ def make_environment(
     terminate: bool = True,
 ) -> control.Environment:
     """A control.Environment of `scenario` (a name or a function, as `HriTask`) for
-    `robot`; one environment step is the sensor period cfg.ts, of the robot's
-    `default_decimation` physics steps. The episode lasts `time_limit` seconds
-    (default: the scenario's), rounded to whole periods."""
-    task = HriTask(robot, scenario, cfg, random=random, n_humans=n_humans, terminate=terminate)
-    physics = get_model_and_assets(robot, task.n_humans)
-    decimation = task.robot_cls.default_decimation
+    `robot`; one environment step is the sensor period cfg.ts, of the physics steps
+    the model's own timestep gives (`decimation_for`; the timestep is then set to
+    T_s / decimation exactly). The episode lasts `time_limit` seconds (default: the
+    scenario's), rounded to whole periods."""
+    resolved = robot if isinstance(robot, ResolvedRobot) else resolve_robot(robot)
+    task = HriTask(resolved, scenario, cfg, random=random, n_humans=n_humans, terminate=terminate)
+    physics, task.description = get_model_and_assets(resolved, task.n_humans, task.cfg)
+    decimation = decimation_for(physics.model.ptr, task.cfg.ts, task.description.name)
     physics.model.opt.timestep = task.cfg.ts / decimation
     if time_limit is None:
         time_limit = task._draw(np.random.RandomState(0)).time_limit
@@ -297,7 +324,7 @@ def make_environment(
     return control.Environment(physics, task, time_limit=limit, **kwargs)
 
 
-def make_suite(robot: str) -> containers.TaggedTasks:
+def make_suite(robot) -> containers.TaggedTasks:
     """The suite of one domain: a factory per scenario, tagged like dm_control."""
     suite = containers.TaggedTasks()
     for name in SCENARIOS:

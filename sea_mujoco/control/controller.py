@@ -24,7 +24,13 @@ UNFILTERED = "unfiltered"
 
 class ControlAffine(Protocol):
     """What the controller needs of a robot: x_dot = f(x) + g(x) u (2), and its
-    reference point (see `dynamics.unicycle_reference`) for the approach index."""
+    reference point (see `dynamics.unicycle_reference`) for the approach index.
+
+    A robot may also give `u_min`, `u_max`, `weight` (Q), `n_x` and
+    `limit_rows(x, ts)` (its own rows, `n_limit_rows` of them); without them the
+    controller takes the paper's vehicle: the config's box and Q, 4 states and the
+    speed rows |v + v_dot T_s| <= v_max.
+    """
 
     def f(self, x: np.ndarray) -> np.ndarray: ...
 
@@ -36,8 +42,8 @@ class ControlAffine(Protocol):
 class ControlStep(NamedTuple):
     """Everything one controller step decided, for logs and diagnostics."""
 
-    u: np.ndarray  # safe control [v_dot, theta_dot], (2,)
-    u_ref: np.ndarray  # reference control, (2,)
+    u: np.ndarray  # safe control, (n_u,) (the paper's vehicle: [v_dot, theta_dot])
+    u_ref: np.ndarray  # reference control, (n_u,)
     status: str  # qp.SOLVED, qp.INFEASIBLE or UNFILTERED
     violation: float  # max row violation of u (0 when feasible)
     intervention: float  # |u - clip(u_ref)|: the filter's own change (saturation excluded)
@@ -93,10 +99,48 @@ class SafetyController:
         # The approach index adds the present-distance rows and the speed limit.
         n_rows = 2 * self.n_humans + 2 if cfg.index == "approach" else self.n_humans
         self.qp = SafeSetQP(cfg.Q, cfg.u_min, cfg.u_max, n_rows)
-        self._L = np.zeros((n_rows, 2))  # the approach index's rows; the speed rows fixed
-        self._L[-2:, 0] = (1.0, -1.0) if cfg.index == "approach" else 0.0
-        self._tiers = np.full((4, n_rows), INACTIVE_S)
+        self._robot = None
+        self._lo, self._hi, self._n_x = cfg.u_min, cfg.u_max, 4
+        self._rows_for(n_rows, 2)
         self.reset()
+
+    def _bind(self, robot: ControlAffine) -> None:
+        """Take the robot's bounds, Q and own rows (default: the paper's vehicle's)."""
+        cfg = self.cfg
+        self._robot = robot
+        lo = np.asarray(getattr(robot, "u_min", cfg.u_min), dtype=float)
+        hi = np.asarray(getattr(robot, "u_max", cfg.u_max), dtype=float)
+        Q = np.asarray(getattr(robot, "weight", cfg.Q), dtype=float)  # noqa: N806
+        self._n_x = int(getattr(robot, "n_x", 4))
+        n_limit = int(getattr(robot, "n_limit_rows", 2))
+        n_rows = 2 * self.n_humans + n_limit if cfg.index == "approach" else self.n_humans
+        qp = self.qp
+        same = (
+            qp.n_rows == n_rows
+            and qp.u_min.shape == lo.shape
+            and np.array_equal(qp.u_min, lo)
+            and np.array_equal(qp.u_max, hi)
+            and np.array_equal(qp.Q, Q)
+        )
+        if not same:
+            self.qp = SafeSetQP(Q, lo, hi, n_rows)
+        self._lo, self._hi = lo, hi
+        self._rows_for(n_rows, lo.size)
+
+    def _rows_for(self, n_rows: int, n_u: int) -> None:
+        """Workspaces of the approach index's rows L (n_rows, n_u) and its tiers of S."""
+        self._L = np.zeros((n_rows, n_u))
+        self._tiers = np.full((4, n_rows), INACTIVE_S)
+
+    def _limit_rows(self, x_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The robot's own rows; the paper's vehicle: |v + v_dot T_s| <= v_max."""
+        rows = getattr(self._robot, "limit_rows", None)
+        if rows is not None:
+            return rows(x_r, self.cfg.ts)
+        v, ts, cfg = float(x_r[2]), self.cfg.ts, self.cfg
+        return np.array([[1.0, 0.0], [-1.0, 0.0]]), np.array(
+            [(cfg.v_max - v) / ts, (cfg.v_max + v) / ts]
+        )
 
     def reset(self) -> None:
         """Forget everything learnt: a new episode."""
@@ -117,24 +161,29 @@ class SafetyController:
         self._u_cl[:, 4:] = self.human_goals
         self._belief = None  # the latest BeliefBank update (prediction of every human)
 
-    def _approach_rows(self, rows: SafeSet, v: float) -> tuple[np.ndarray, np.ndarray]:
+    def _approach_rows(
+        self,
+        rows: SafeSet,
+        L_lim: np.ndarray,
+        S_lim: np.ndarray,  # noqa: N803
+    ) -> tuple[np.ndarray, np.ndarray]:
         """L, S for the approach index: its certified rows, the present-distance rows
-        and the speed limit, with the tightest right-hand sides that still fit.
+        and the robot's own rows, with the tightest right-hand sides that still fit.
 
-        Rows: K window rows, K present-distance rows, 2 speed rows (|v| <= v_max).
+        Rows: K window rows, K present-distance rows, the robot's rows (speed
+        |v| <= v_max; the car's steering angle).
         Tried in order, the first feasible wins: S_resolve with the present rows,
         S with them, S_resolve alone, then S alone (the certified safe set (6),
         which the QP gets whatever happens, feasible or not). Rows left out are
         0 u <= INACTIVE_S.
         """
-        K, cfg = self.n_humans, self.cfg  # noqa: N806
-        L, tiers = self._L, self._tiers  # noqa: N806 - tiers: (4, 2K + 2), the certified last
-        L[:K], L[K : 2 * K] = rows.L, rows.L_now
-        tiers[0::2, :K] = rows.S_resolve if cfg.approach_resolve else rows.S
+        K = self.n_humans  # noqa: N806
+        L, tiers = self._L, self._tiers  # noqa: N806 - tiers: (4, 2K + r), the certified last
+        L[:K], L[K : 2 * K], L[2 * K :] = rows.L, rows.L_now, L_lim
+        tiers[0::2, :K] = rows.S_resolve if self.cfg.approach_resolve else rows.S
         tiers[1::2, :K] = rows.S
         tiers[:2, K : 2 * K] = rows.S_now
-        tiers[:, 2 * K] = (cfg.v_max - v) / cfg.ts
-        tiers[:, 2 * K + 1] = (cfg.v_max + v) / cfg.ts
+        tiers[:, 2 * K :] = S_lim
         if not (rows.active.any() or rows.active_now.any()):
             return L, tiers[3]
         return L, tiers[self.qp.first_feasible(L, tiers[:3])]
@@ -145,27 +194,29 @@ class SafetyController:
         """One control step.
 
         Args:
-            x_r: robot state [x, y, v, theta] (m, m, m/s, rad), world frame.
-            robot: gives f(x_r), g(x_r).
+            x_r: robot state, world frame (the paper's vehicle: [x, y, v, theta]).
+            robot: gives f(x_r), g(x_r) and, optionally, its bounds (`ControlAffine`).
             y_h: rebuilt human states, (K, 4); a row with NaN is "not measured".
-            u_ref: reference control [v_dot, theta_dot] (baseline or a policy).
+            u_ref: reference control (the paper's vehicle: [v_dot, theta_dot]).
         Returns:
             A `ControlStep`; its u is finite and within the saturation bounds.
         Raises:
             MeasurementError: x_r or u_ref not finite, or wrong shapes.
         """
+        if robot is not self._robot:
+            self._bind(robot)
         x_r = np.asarray(x_r, dtype=float)
         u_ref = np.asarray(u_ref, dtype=float)
         y_h = np.asarray(y_h, dtype=float)
-        K = self.n_humans  # noqa: N806
+        K, n_x, n_u = self.n_humans, self._n_x, self._lo.size  # noqa: N806
         if (
-            x_r.shape != (4,)
-            or u_ref.shape != (2,)
+            x_r.shape != (n_x,)
+            or u_ref.shape != (n_u,)
             or y_h.shape != (K, 4)
             or not math.isfinite(x_r.sum() + u_ref.sum())
         ):
-            _reject(x_r, u_ref, y_h, K)
-        self._u_cl[:, :4] = x_r
+            _reject(x_r, u_ref, y_h, K, n_x, n_u)
+        self._u_cl[:, :4] = x_r[:4]  # (10): the first 4 states (paper: all of x_R)
         b = self.beliefs.update(y_h, self._u_cl)
         self._belief = b
         return self._solve(x_r, robot, u_ref)
@@ -183,10 +234,17 @@ class SafetyController:
         Raises:
             MeasurementError: x_r or u_ref not finite, or no `step` yet.
         """
+        if robot is not self._robot:
+            self._bind(robot)
         x_r = np.asarray(x_r, dtype=float)
         u_ref = np.asarray(u_ref, dtype=float)
-        if x_r.shape != (4,) or u_ref.shape != (2,) or not math.isfinite(x_r.sum() + u_ref.sum()):
-            _reject(x_r, u_ref, np.zeros((self.n_humans, 4)), self.n_humans)
+        K, n_x, n_u = self.n_humans, self._n_x, self._lo.size  # noqa: N806
+        if (
+            x_r.shape != (n_x,)
+            or u_ref.shape != (n_u,)
+            or not math.isfinite(x_r.sum() + u_ref.sum())
+        ):
+            _reject(x_r, u_ref, np.zeros((K, 4)), K, n_x, n_u)
         if self._belief is None:
             raise MeasurementError("replan needs a belief: call step first")
         return self._solve(x_r, robot, u_ref, elapsed)
@@ -200,7 +258,7 @@ class SafetyController:
         if elapsed > 0.0:  # both estimates move on along the predicted rate (same rate)
             shift = (elapsed / cfg.ts) * (x_pred - x_post)
             x_post, x_pred = x_post + shift, x_pred + shift
-        u_box = np.minimum(np.maximum(u_ref, cfg.u_min), cfg.u_max)
+        u_box = np.minimum(np.maximum(u_ref, self._lo), self._hi)
         if self.algorithm == "none":
             return ControlStep(
                 u_box, u_ref, UNFILTERED, 0.0, 0.0, None, x_post, x_pred, b.covariance, b.error,
@@ -209,7 +267,7 @@ class SafetyController:
         learnt = b.age * cfg.ts > cfg.accel_after
         rows = safe_set(x_r, robot, x_post, x_pred, b.covariance, cfg, self.algorithm, learnt)
         if cfg.index == "approach":
-            L, S = self._approach_rows(rows, float(x_r[2]))  # noqa: N806
+            L, S = self._approach_rows(rows, *self._limit_rows(x_r))  # noqa: N806
         else:
             L, S = rows.L, rows.S  # noqa: N806
         result: QPResult = self.qp.solve(u_ref, L, S)
@@ -230,12 +288,14 @@ class SafetyController:
         )
 
 
-def _reject(x_r: np.ndarray, u_ref: np.ndarray, y_h: np.ndarray, n_humans: int) -> NoReturn:
+def _reject(
+    x_r: np.ndarray, u_ref: np.ndarray, y_h: np.ndarray, n_humans: int, n_x: int, n_u: int
+) -> NoReturn:
     """Raise the MeasurementError that names what is wrong with the step's inputs."""
-    if x_r.shape != (4,) or not np.isfinite(x_r.sum()):
-        raise MeasurementError(f"robot state must be 4 finite numbers, got {x_r}")
-    if u_ref.shape != (2,) or not np.isfinite(u_ref.sum()):
-        raise MeasurementError(f"u_ref must be 2 finite numbers, got {u_ref}")
+    if x_r.shape != (n_x,) or not np.isfinite(x_r.sum()):
+        raise MeasurementError(f"robot state must be {n_x} finite numbers, got {x_r}")
+    if u_ref.shape != (n_u,) or not np.isfinite(u_ref.sum()):
+        raise MeasurementError(f"u_ref must be {n_u} finite numbers, got {u_ref}")
     raise MeasurementError(f"y_h must have shape ({n_humans}, 4), got {y_h.shape}")
 
 

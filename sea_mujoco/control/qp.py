@@ -249,17 +249,25 @@ class SafeSetQP:
         return self._result(z, L, S, SOLVED, iters + 1, True)
 
     def first_feasible(self, L: np.ndarray, candidates: np.ndarray, tol: float = 1e-9) -> int:  # noqa: N803
-        """The first i for which {u in the box : L u <= candidates[i]} is non-empty (2-D).
+        """The first i for which {u in the box : L u <= candidates[i]} is non-empty.
 
         Args:
-            L: (k, 2) rows; candidates: (C, k) right-hand sides, tried in order.
+            L: (k, n) rows; candidates: (C, k) right-hand sides, tried in order.
         Returns:
-            An index in [0, C): the first feasible candidate, judged as by
-            `is_feasible_2d` (to tol); C when none is.
+            An index in [0, C): the first feasible candidate, judged on the scaled
+            rows by their least largest violation (to tol): exactly in 2-D (as
+            `is_feasible_2d`), by an LP (HiGHS) for n > 2; C when none is.
         """
-        if self.n != 2:
-            raise ValueError(f"first_feasible is for 2 inputs, this QP has {self.n}")
-        return int(_k.first_feasible(L, candidates, self._c, self._h, tol))
+        if self.n == 2:
+            return int(_k.first_feasible(L, candidates, self._c, self._h, tol))
+        for i, S in enumerate(candidates):  # noqa: N806
+            a, b, _, live, const = self._scaled_nd(L, S)
+            if (
+                const <= 0.0
+                and _minmax_lp_nd(a[live], b[live], np.ones(live.sum()), -np.inf)[0] <= tol
+            ):
+                return i
+        return len(candidates)
 
     def _result(self, z: np.ndarray, L, S, status, iters, fallback) -> QPResult:  # noqa: N803
         if self.n == 2:
@@ -306,8 +314,8 @@ class SafeSetQP:
 
     # -- n > 2: the same stages with an LP (HiGHS), a generic KKT check and daqp ----------
 
-    def _solve_nd(self, u_ref, L, S) -> QPResult:  # noqa: N803
-        n = self.n
+    def _scaled_nd(self, L, S) -> tuple[np.ndarray, ...]:  # noqa: N803
+        """`_qp_kernels.prepare` for any n (numpy): (a, b, nrm, live, const)."""
         A = L * self._h  # noqa: N806 - rows in z
         r = S - L @ self._c
         l1 = np.abs(A).sum(axis=1)
@@ -316,8 +324,13 @@ class SafeSetQP:
         const = float(np.max(-r[zero])) if zero.any() else -np.inf
         live &= ~zero
         nrm = np.where(live, np.linalg.norm(A, axis=1), 1.0)
-        a = np.where(live[:, None], A / nrm[:, None], np.eye(1, n))
+        a = np.where(live[:, None], A / nrm[:, None], np.eye(1, self.n))
         b = np.where(live, r / nrm, 2.0)
+        return a, b, nrm, live, const
+
+    def _solve_nd(self, u_ref, L, S) -> QPResult:  # noqa: N803
+        n = self.n
+        a, b, nrm, live, const = self._scaled_nd(L, S)
         g = -self._H @ ((u_ref - self._c) / self._h)
         if const > 0.0:
             return self._least_violation_nd(g, L, S, a, b, nrm, live, const, 0)

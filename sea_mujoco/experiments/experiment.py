@@ -288,7 +288,7 @@ class Experiment:
     def run(self, algorithm: str, seed: int, on_step=None) -> tuple[SafetyFilter, EpisodeLog]:
         """One episode through the one loop; returns (environment, log)."""
         env = self.environment(algorithm, seed)
-        log = run_episode(env, make_policy(self.policy, env.cfg, seed), on_step)
+        log = run_episode(env, make_policy(self.policy, env.cfg, seed, env), on_step)
         log.meta.update(seed=seed, robot=self.robot, scenario=self.scenario, policy=self.policy)
         return env, log
 

@@ -25,7 +25,7 @@ import dm_env
 import numpy as np
 
 from sea_mujoco.config import ALGORITHMS, Config
-from sea_mujoco.control.baseline import baseline_control
+from sea_mujoco.control.baseline import robot_baseline
 from sea_mujoco.control.comparators import make_controller
 from sea_mujoco.control.controller import UNFILTERED, ControlStep
 from sea_mujoco.control.qp import INFEASIBLE
@@ -107,7 +107,7 @@ class SafetyFilter(dm_env.Environment):
             tuple(rb) if seen else None
             for rb, seen in zip(obs["human_range_bearing"], obs["human_visible"], strict=True)
         ]
-        measured = rebuild_states(self._rebuild, x_r, readings)
+        measured = rebuild_states(self._rebuild, self.env.task.robot.pose(x_r), readings)
         self._u_ref = np.asarray(action, float)
         t0 = time.perf_counter()
         step = self._ctrl.step(x_r, self.env.task.robot, measured, self._u_ref)
@@ -167,31 +167,44 @@ class SafetyFilter(dm_env.Environment):
         self.env.close()
 
 
-def goal_policy(observation, cfg: Config) -> np.ndarray:
-    """The baseline law (43-44) from an observation: drives to the goal, ignoring humans."""
+def goal_policy(observation, cfg: Config, robot=None) -> np.ndarray:
+    """The baseline law (43-44) from an observation: drives to the goal, ignoring humans.
+
+    robot: the task's robot (its class's baseline and pose); None: the paper's vehicle.
+    """
     x_r = observation["robot_state"]
-    c, s = math.cos(x_r[3]), math.sin(x_r[3])
+    yaw = x_r[3] if robot is None else robot.pose(x_r)[2]
+    c, s = math.cos(yaw), math.sin(yaw)
     g = observation["goal_relative"]
     goal = x_r[:2] + np.array([c * g[0] - s * g[1], s * g[0] + c * g[1]])
-    return baseline_control(x_r, goal, cfg.k_v, cfg.k_theta)
+    return robot_baseline(robot, x_r, goal, cfg.k_v, cfg.k_theta)
 
 
-def random_policy(rng: np.random.Generator, cfg: Config) -> np.ndarray:
-    """A uniform random u within the bounds."""
-    return rng.uniform(cfg.u_min, cfg.u_max)
+def random_policy(rng: np.random.Generator, cfg: Config, robot=None) -> np.ndarray:
+    """A uniform random u within the robot's bounds (None: the config's)."""
+    if robot is None:
+        return rng.uniform(cfg.u_min, cfg.u_max)
+    return rng.uniform(robot.u_min, robot.u_max)
 
 
-def make_policy(name: str, cfg: Config, seed: int) -> Callable[[Any], np.ndarray]:
+def make_policy(name: str, cfg: Config, seed: int, env=None) -> Callable[[Any], np.ndarray]:
     """observation -> u_ref for a policy of POLICIES ("random" is seeded by `seed`).
+
+    env: the environment whose task's robot (bound at its reset) gives the class's
+    baseline and bounds; None: the paper's vehicle.
 
     Raises:
         ConfigError: an unknown policy name.
     """
+
+    def robot():
+        return None if env is None else env.task.robot
+
     if name == "goal":
-        return lambda obs: goal_policy(obs, cfg)
+        return lambda obs: goal_policy(obs, cfg, robot())
     if name == "random":
         rng = np.random.default_rng(seed)
-        return lambda obs: random_policy(rng, cfg)
+        return lambda obs: random_policy(rng, cfg, robot())
     raise ConfigError(f"policy must be one of {POLICIES}, got {name!r}")
 
 
@@ -217,7 +230,7 @@ def run_filtered_episode(
     if policy not in POLICIES:
         raise ConfigError(f"policy must be one of {POLICIES}, got {policy!r}")
     env = SafetyFilter(suite.load(domain, task, task_kwargs={"random": seed, "cfg": cfg}), filter)
-    log = run_episode(env, make_policy(policy, env.cfg, seed))
+    log = run_episode(env, make_policy(policy, env.cfg, seed, env))
     return episode_summary(log, env.cfg)
 
 

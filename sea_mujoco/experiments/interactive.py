@@ -150,7 +150,7 @@ def run_interactive(
         return False
 
     try:
-        log = run_episode(env, make_policy(exp.policy, env.cfg, seed), on_step)
+        log = run_episode(env, make_policy(exp.policy, env.cfg, seed, env), on_step)
     finally:
         if state["viewer"] is not None:
             _close(state["viewer"])

@@ -1,35 +1,71 @@
 """Robot adapters: what the controller and the world need of a robot model.
 
-Each robot gives its planar state x_R = [x, y, v, theta] read from its MuJoCo
-sensors, its control-affine dynamics f, g (2), its bounds (from the config),
-and `apply(data, x_r, u)`, which turns u = [v_dot, theta_dot] into ctrl. Both
-robots here are kinematically the paper's unicycle (42), so they share f and
-g; the controller code is the same for both.
+A robot is an MJCF plus a short description (`sea_mujoco.robots.description`).
+Its kinematic class gives the planar state x_R read from sensors the world adds
+(`ROBOT_SENSORS` on the site `sensor_site` at the reference point), the
+control-affine dynamics f, g (2), the input bounds, the extra QP rows of its own
+limits, and `apply(data, x_r, u, ts)`, called once per control step, which turns
+u into ctrl (the servo gains live in the MJCF). Four classes:
 
-A robot model must provide a site `sensor_site` at its reference point with the
-sensors `base_pos` (framepos), `base_heading` (framexaxis) and `base_vel`
-(velocimeter) on it. New robots register with `register_robot`.
+- unicycle: x = [x, y, v, theta], u = [v_dot, theta_dot] (42); actuators
+  `forward` (velocity along the heading), `turn` (yaw rate), optional `lateral`.
+- diff_drive: the same x, u and f, g; actuators `left`, `right` (wheel velocity
+  servos); wheel radius and track are read from the wheel bodies.
+- holonomic: x = [x, y, vx, vy, psi], u = [ax, ay, psi_dot] in the world frame;
+  actuators `vx`, `vy` (world-frame velocity servos) and `yaw` (yaw rate).
+- bicycle: x = [x, y, v, theta, delta] at the rear axle, u = [v_dot, delta_dot];
+  actuators `drive` (driven wheel velocity servos) and `steer` (steering position
+  servos). Its rows keep |delta| <= steer_max, which is the turn-rate limit
+  |theta_dot| <= |v| tan(steer_max) / L; the box bounds the steering rate.
+
+Speed limits belong to each robot (description [limits], else the config's).
+Robots are found by `resolve_robot`: a registered name, an entry point of the
+group `sea_mujoco.robots`, `module:Class`, or a path to an MJCF.
 """
 
 from __future__ import annotations
 
 import abc
+import importlib
 import math
+import warnings
+from importlib import metadata
 from pathlib import Path
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import mujoco
 import numpy as np
 
+from sea_mujoco.config import Config
 from sea_mujoco.errors import ConfigError, ModelError
-from sea_mujoco.robots.dynamics import unicycle_f, unicycle_g, unicycle_reference
+from sea_mujoco.robots.description import RobotDescription, describe
+from sea_mujoco.robots.dynamics import (
+    bicycle_f,
+    bicycle_g,
+    bicycle_reference,
+    holonomic_f,
+    holonomic_g,
+    holonomic_reference,
+    unicycle_f,
+    unicycle_g,
+    unicycle_reference,
+)
 
 _PACKAGE = Path(__file__).resolve().parent.parent
 MODELS_DIR = _PACKAGE / "models"
 if not MODELS_DIR.is_dir():  # running from a source checkout without installing
     MODELS_DIR = _PACKAGE.parent / "models"
 
-ROBOT_SENSORS = ("base_pos", "base_heading", "base_vel")
+#: The sensors the world adds on `sensor_site` (name, type): position, heading
+#: (the site's x axis), velocity in the site frame, and in the world frame.
+ROBOT_SENSORS = (
+    ("base_pos", mujoco.mjtSensor.mjSENS_FRAMEPOS),
+    ("base_heading", mujoco.mjtSensor.mjSENS_FRAMEXAXIS),
+    ("base_vel", mujoco.mjtSensor.mjSENS_VELOCIMETER),
+    ("base_linvel", mujoco.mjtSensor.mjSENS_FRAMELINVEL),
+)
+#: The entry-point group third-party packages register robots in.
+ENTRY_POINT_GROUP = "sea_mujoco.robots"
 
 
 def _sensor_adr(model: mujoco.MjModel, name: str) -> int:
@@ -39,34 +75,104 @@ def _sensor_adr(model: mujoco.MjModel, name: str) -> int:
         raise ModelError(f"the model has no sensor named {name!r}") from None
 
 
+def _actuator(model: mujoco.MjModel, name: str, robot: str) -> int:
+    try:
+        return int(model.actuator(name).id)
+    except KeyError:
+        names = sorted(model.actuator(i).name for i in range(model.nu))
+        raise ModelError(
+            f"robot {robot!r} has no actuator named {name!r} for its drive; its actuators are "
+            f"{names} (name them in the [drive] table of its description)"
+        ) from None
+
+
+def _joint_qpos(model: mujoco.MjModel, name: str) -> int:
+    try:
+        return int(model.jnt_qposadr[model.joint(name).id])
+    except KeyError:
+        raise ModelError(f"the model has no joint named {name!r}") from None
+
+
 class Robot(abc.ABC):
-    """A robot in a compiled model. Subclasses set `name`, `xml` and implement `apply`."""
+    """A robot in a compiled model; subclasses are the kinematic classes.
 
-    name: ClassVar[str]
-    xml: ClassVar[Path]
-    #: Physics steps per control step by default (1 = control every physics step).
-    default_decimation: ClassVar[int] = 1
+    Args:
+        model: the compiled world (`world.scene.build_model`).
+        description: the robot's description (default: the class's `xml`, described).
+        cfg: the config whose a_max, omega_max, v_max apply where the description
+            names no limit of its own.
+    """
 
-    def __init__(self, model: mujoco.MjModel) -> None:
+    name: ClassVar[str] = ""
+    xml: ClassVar[Path | None] = None
+    kind: ClassVar[str]
+    n_x: ClassVar[int] = 4
+    n_u: ClassVar[int] = 2
+    #: Per input: whether `apply` integrates it onto a state over the period (v_dot
+    #: onto the speed target v + v_dot T_s), or uses it as it is (a yaw-rate servo);
+    #: the loop holds the integrated ones at the rate of the period (tasks/hri.py).
+    integrated_inputs: ClassVar[tuple[bool, ...]] = (True, False)
+    #: Drive roles: required, then optional.
+    roles: ClassVar[tuple[str, ...]] = ()
+    optional_roles: ClassVar[tuple[str, ...]] = ()
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        description: RobotDescription | None = None,
+        cfg: Config | None = None,
+    ) -> None:
         self.model = model
-        self._pos, self._heading, self._vel = (_sensor_adr(model, n) for n in ROBOT_SENSORS)
+        self.description = description or describe_class(type(self))
+        cfg = cfg or Config()
+        limits = self.description.limits
+        self.v_max = float(limits.get("v_max", cfg.v_max))
+        self.a_max = float(limits.get("a_max", cfg.a_max))
+        self.omega_max = float(limits.get("omega_max", cfg.omega_max))
+        self._cfg_q = cfg.Q
+        self._pos, self._heading, self._vel, self._linvel = (
+            _sensor_adr(model, n) for n, _ in ROBOT_SENSORS
+        )
         self._theta: float | None = None
+        drive = self.description.drive
+        who = self.description.name
+        self.actuators: dict[str, int | list[int]] = {}
+        for role in (*self.roles, *self.optional_roles):
+            names = drive.get(role, role)
+            if role in self.optional_roles and role not in drive and not _has_actuator(model, role):
+                continue
+            if isinstance(names, list):
+                self.actuators[role] = [_actuator(model, n, who) for n in names]
+            else:
+                self.actuators[role] = _actuator(model, names, who)
 
+    # --- state ---------------------------------------------------------------
     def reset(self) -> None:
         """Forget the heading history (the heading is unwrapped across steps)."""
         self._theta = None
 
+    def _yaw(self, data: mujoco.MjData) -> float:
+        s = data.sensordata
+        raw = math.atan2(s[self._heading + 1], s[self._heading])
+        theta = (
+            raw
+            if self._theta is None
+            else self._theta + math.remainder(raw - self._theta, 2 * math.pi)
+        )
+        self._theta = theta
+        return theta
+
     def state(self, data: mujoco.MjData) -> np.ndarray:
         """x_R = [x, y, v, theta] (m, m, m/s, rad) from the sensors; theta is unwrapped."""
         s = data.sensordata
-        raw = math.atan2(s[self._heading + 1], s[self._heading])
-        if self._theta is None:
-            theta = raw
-        else:
-            theta = self._theta + math.remainder(raw - self._theta, 2.0 * math.pi)
-        self._theta = theta
-        return np.array([s[self._pos], s[self._pos + 1], s[self._vel], theta])
+        return np.array([s[self._pos], s[self._pos + 1], s[self._vel], self._yaw(data)])
 
+    @staticmethod
+    def pose(x: np.ndarray) -> np.ndarray:
+        """[x, y, yaw] of the sensor frame for state x (what sensing needs)."""
+        return np.array([x[0], x[1], x[3]])
+
+    # --- dynamics and limits --------------------------------------------------
     @staticmethod
     def f(x: np.ndarray) -> np.ndarray:
         """Drift of (42)."""
@@ -79,94 +185,648 @@ class Robot(abc.ABC):
 
     reference = staticmethod(unicycle_reference)
 
-    @abc.abstractmethod
+    @property
+    def u_min(self) -> np.ndarray:
+        """Lower bound of u = [v_dot, theta_dot]."""
+        return -np.array([self.a_max, self.omega_max])
+
+    @property
+    def u_max(self) -> np.ndarray:
+        """Upper bound of u."""
+        return np.array([self.a_max, self.omega_max])
+
+    @property
+    def weight(self) -> np.ndarray:
+        """Q of the QP (16): the config's."""
+        return self._cfg_q
+
+    #: Rows of `limit_rows`.
+    n_limit_rows: ClassVar[int] = 2
+
+    def limit_rows(self, x: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
+        """The robot's own state-dependent rows L u <= S: |v + v_dot ts| <= v_max.
+
+        Every class's rows bound one input each (L is constant, rows +-e_i); x may be
+        one state (S: (r,)) or N states (S: (N, r)).
+        """
+        v = np.asarray(x, dtype=float)[..., 2]
+        S = np.stack([(self.v_max - v) / ts, (self.v_max + v) / ts], axis=-1)
+        return np.array([[1.0, 0.0], [-1.0, 0.0]]), S
+
+    def limit_box(self, x: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
+        """The input box met with `limit_rows`, per state: (lo, hi), each (N, n_u)."""
+        L, S = self.limit_rows(np.atleast_2d(x), ts)  # noqa: N806
+        n = S.shape[0]
+        lo = np.tile(self.u_min, (n, 1))
+        hi = np.tile(self.u_max, (n, 1))
+        for j, row in enumerate(L):
+            i = int(np.flatnonzero(row)[0])
+            bound = S[:, j] / row[i]
+            if row[i] > 0:
+                hi[:, i] = np.minimum(hi[:, i], bound)
+            else:
+                lo[:, i] = np.maximum(lo[:, i], bound)
+        return lo, hi
+
+    def planar_states(
+        self, speed: np.ndarray, heading: np.ndarray, rng: np.random.Generator | None = None
+    ) -> np.ndarray:
+        """(N, n_x) states at the origin moving at `speed` along `heading` (m/s, rad).
+
+        The states' other entries (a holonomic base's yaw, a car's steering angle)
+        are drawn from `rng` over their range, or set to rest values (yaw = heading,
+        straight wheels) when rng is None. The unicycle draws nothing.
+        """
+        x = np.zeros((np.size(speed), 4))
+        x[:, 2], x[:, 3] = speed, heading
+        return x
+
+    # --- MuJoCo --------------------------------------------------------------
+    @classmethod
+    def extra_sensors(cls, spec: mujoco.MjSpec, description: RobotDescription) -> list:
+        """Sensors beyond ROBOT_SENSORS the world adds: (name, type, objtype, objname)."""
+        return []
+
     def set_pose(self, data: mujoco.MjData, x: float, y: float, theta: float) -> None:
-        """Place the robot at rest at (x, y) with heading theta."""
-
-    @abc.abstractmethod
-    def apply(self, data: mujoco.MjData, x_r: np.ndarray, u: np.ndarray, ts: float) -> None:
-        """Write ctrl for u = [v_dot, theta_dot] held over one control period ts."""
-
-
-def _joint_qpos(model: mujoco.MjModel, name: str) -> int:
-    try:
-        return int(model.jnt_qposadr[model.joint(name).id])
-    except KeyError:
-        raise ModelError(f"the model has no joint named {name!r}") from None
-
-
-def _actuator(model: mujoco.MjModel, name: str) -> int:
-    try:
-        return int(model.actuator(name).id)
-    except KeyError:
-        raise ModelError(f"the model has no actuator named {name!r}") from None
-
-
-class Unicycle(Robot):
-    """The paper's vehicle: planar joints and stiff velocity servos (models/unicycle)."""
-
-    name = "unicycle"
-    xml = MODELS_DIR / "unicycle" / "unicycle.xml"
-
-    def __init__(self, model: mujoco.MjModel) -> None:
-        super().__init__(model)
-        self._q = [_joint_qpos(model, n) for n in ("slide_x", "slide_y", "yaw")]
-        self._forward, self._lateral, self._turn = (
-            _actuator(model, n) for n in ("forward", "lateral", "turn")
-        )
-
-    def set_pose(self, data: mujoco.MjData, x: float, y: float, theta: float) -> None:
-        data.qpos[self._q] = (x, y, theta)
+        """Place the robot at rest with its reference point at (x, y) and heading theta."""
+        model = self.model
+        root = model.body(self.description.root).id
+        off = np.array(self.description.reference[:2])
+        c, s = math.cos(theta), math.sin(theta)
+        bx, by = x - (c * off[0] - s * off[1]), y - (s * off[0] + c * off[1])
+        adr, n = int(model.body_jntadr[root]), int(model.body_jntnum[root])
+        joints = range(adr, adr + n) if adr >= 0 else range(0)
+        types = [int(model.jnt_type[j]) for j in joints]
+        if types and types[0] == mujoco.mjtJoint.mjJNT_FREE:
+            q = int(model.jnt_qposadr[adr])
+            z = float(model.body_pos[root][2])
+            data.qpos[q : q + 7] = (bx, by, z, math.cos(theta / 2), 0.0, 0.0, math.sin(theta / 2))
+        else:
+            for j in joints:
+                q, axis = int(model.jnt_qposadr[j]), model.jnt_axis[j]
+                if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE:
+                    data.qpos[q] = bx if abs(axis[0]) > 0.5 else by
+                elif model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE and abs(axis[2]) > 0.5:
+                    data.qpos[q] = theta
         data.qvel[:] = 0.0
         self.reset()
 
+    @abc.abstractmethod
     def apply(self, data: mujoco.MjData, x_r: np.ndarray, u: np.ndarray, ts: float) -> None:
-        data.ctrl[self._forward] = x_r[2] + u[0] * ts  # speed target after one period
-        data.ctrl[self._lateral] = 0.0  # no side slip
-        data.ctrl[self._turn] = u[1]
+        """Write ctrl for u held over one control period ts (called once per control step)."""
+
+
+def _has_actuator(model: mujoco.MjModel, name: str) -> bool:
+    return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name) >= 0
+
+
+class Unicycle(Robot):
+    """The paper's vehicle: velocity servos on the forward speed and the yaw rate.
+
+    The shipped model (models/unicycle) has planar joints and a `lateral` servo
+    that holds the side slip at zero; a menagerie base with `forward` / `turn`
+    actuators (Stretch's tendons) is driven the same way.
+    """
+
+    name = "unicycle"
+    xml = MODELS_DIR / "unicycle" / "unicycle.xml"
+    kind = "unicycle"
+    roles = ("forward", "turn")
+    optional_roles = ("lateral",)
+
+    def apply(self, data: mujoco.MjData, x_r: np.ndarray, u: np.ndarray, ts: float) -> None:
+        a = self.actuators
+        data.ctrl[a["forward"]] = x_r[2] + u[0] * ts  # speed target after one period
+        if "lateral" in a:
+            data.ctrl[a["lateral"]] = 0.0  # no side slip
+        data.ctrl[a["turn"]] = u[1]
+
+
+def _wheel(model: mujoco.MjModel, actuator: int) -> tuple[int, float]:
+    """(body, radius) of the wheel an actuator drives (its joint's body, largest geom)."""
+    joint = int(model.actuator_trnid[actuator][0])
+    body = int(model.jnt_bodyid[joint])
+    sizes = [
+        float(model.geom_size[g][0])
+        for g in range(model.ngeom)
+        if model.geom_bodyid[g] == body and model.geom_contype[g] | model.geom_conaffinity[g]
+    ]
+    if not sizes:
+        raise ModelError(f"the wheel body {model.body(body).name!r} has no collision geom")
+    return body, max(sizes)
 
 
 class DiffDrive(Robot):
-    """Two velocity-servoed wheels and a caster on floor contacts (models/diff_drive).
+    """Two velocity-servoed wheels (and casters) on floor contacts (models/diff_drive).
 
-    Wheel radius r and half track b/2 are read from the model. The speed target
-    v + v_dot T_s and the yaw rate theta_dot map to wheel speeds
-    (v -+ theta_dot b/2) / r.
+    Wheel radius r and half track b/2 are read from the wheel bodies (or the
+    description's [limits] wheel_radius). The speed target v + v_dot T_s and the
+    yaw rate theta_dot map to wheel speeds (v -+ theta_dot b/2) / r.
     """
 
     name = "diff_drive"
     xml = MODELS_DIR / "diff_drive" / "diff_drive.xml"
-    default_decimation = 25  # 4 ms physics for the contacts, 0.1 s control
+    kind = "diff_drive"
+    roles = ("left", "right")
 
-    def __init__(self, model: mujoco.MjModel) -> None:
-        super().__init__(model)
-        self._left, self._right = _actuator(model, "left_wheel"), _actuator(model, "right_wheel")
-        self._root = _joint_qpos(model, "root")
-        try:
-            wheel = model.geom("left_wheel_collision")
-            left, right = model.body("left_wheel"), model.body("right_wheel")
-        except KeyError:
-            raise ModelError(
-                "diff_drive needs bodies left_wheel, right_wheel and their geoms"
-            ) from None
-        self.radius = float(model.geom_size[wheel.id][0])
-        self.half_track = 0.5 * float(abs(model.body_pos[left.id][1] - model.body_pos[right.id][1]))
-        self._z0 = float(model.body_pos[model.body("base").id][2])
-
-    def set_pose(self, data: mujoco.MjData, x: float, y: float, theta: float) -> None:
-        q = self._root
-        data.qpos[q : q + 7] = (x, y, self._z0, math.cos(theta / 2), 0.0, 0.0, math.sin(theta / 2))
-        data.qvel[:] = 0.0
-        self.reset()
+    def __init__(self, model, description=None, cfg=None) -> None:
+        desc = description or describe_class(type(self))
+        if not desc.drive:  # the shipped model's actuator names
+            desc = _with_drive(desc, {"left": "left_wheel", "right": "right_wheel"})
+        super().__init__(model, desc, cfg)
+        (lb, lr), (rb, rr) = (_wheel(model, self.actuators[s]) for s in ("left", "right"))
+        self.radius = float(desc.limits.get("wheel_radius", lr))
+        left, right = model.body_pos[lb], model.body_pos[rb]
+        self.half_track = 0.5 * float(abs(left[1] - right[1]))
+        if self.half_track <= 0.0:
+            raise ModelError(f"robot {desc.name!r}: its wheels have no track (same y)")
 
     def apply(self, data: mujoco.MjData, x_r: np.ndarray, u: np.ndarray, ts: float) -> None:
         v = x_r[2] + u[0] * ts
         spin = u[1] * self.half_track
-        data.ctrl[self._left] = (v - spin) / self.radius
-        data.ctrl[self._right] = (v + spin) / self.radius
+        data.ctrl[self.actuators["left"]] = (v - spin) / self.radius
+        data.ctrl[self.actuators["right"]] = (v + spin) / self.radius
 
 
-ROBOTS: dict[str, type[Robot]] = {"unicycle": Unicycle, "diff_drive": DiffDrive}
+class Holonomic(Robot):
+    """An omnidirectional base on world-frame planar joints.
+
+    Velocity servos `vx`, `vy`, `yaw` (the shipped model), or position servos named
+    in the description as `x`, `y`, `yaw` (menagerie's Stanford TidyBot base): then
+    each control step moves the targets one period on, by (v + a T_s) T_s and
+    psi_dot T_s, from the last targets (from the joint positions, read from
+    `jointpos` sensors, after a reset or when the joint lags by 0.2 or more).
+    """
+
+    name = "holonomic"
+    xml = MODELS_DIR / "holonomic" / "holonomic.xml"
+    kind = "holonomic"
+    n_x, n_u = 5, 3
+    roles = ("vx", "vy", "yaw")
+    n_limit_rows = 4
+    integrated_inputs = (True, True, False)  # position servos: all three (see __init__)
+
+    def __init__(self, model, description=None, cfg=None) -> None:
+        desc = description or describe_class(type(self))
+        self.position_servos = _position_drive(desc)
+        if self.position_servos:
+            self.roles = ("x", "y", "yaw")
+            self.integrated_inputs = (True, True, True)
+        super().__init__(model, desc, cfg)
+        self._period: tuple[np.ndarray, np.ndarray] | None = None  # (x(k), the targets' base)
+        if self.position_servos:
+            self._joint_pos = [_sensor_adr(model, f"drive_{r}_pos") for r in self.roles]
+        self._samples: list[tuple[float, np.ndarray]] = []  # (t, [x, y]) at the last two times
+
+    def reset(self) -> None:
+        super().reset()
+        self._samples = []
+        self._period = None
+
+    @classmethod
+    def extra_sensors(cls, spec: mujoco.MjSpec, description: RobotDescription) -> list:
+        """With position servos: one `jointpos` per driven joint (`drive_{x,y,yaw}_pos`)."""
+        if not _position_drive(description):
+            return []
+        out = []
+        for role in ("x", "y", "yaw"):
+            act = spec.actuator(description.drive.get(role, role))
+            if act is None:
+                raise ModelError(
+                    f"robot {description.name!r} has no actuator named "
+                    f"{description.drive.get(role, role)!r} for its drive"
+                )
+            out.append(
+                (
+                    f"drive_{role}_pos",
+                    mujoco.mjtSensor.mjSENS_JOINTPOS,
+                    mujoco.mjtObj.mjOBJ_JOINT,
+                    act.target,
+                )
+            )
+        return out
+
+    def state(self, data: mujoco.MjData) -> np.ndarray:
+        """x_R = [x, y, vx, vy, psi] (m, m/s world frame, rad unwrapped).
+
+        With position servos the velocity is the mean over the last control period
+        (the difference of the positions at the last two times it was read): a
+        stiff position servo reaches each target early and waits, so the velocity
+        at the sampling instant is not the one it moves at.
+        """
+        s = data.sensordata
+        p, w = self._pos, self._linvel
+        xy = np.array([s[p], s[p + 1]])
+        v = np.array([s[w], s[w + 1]])
+        if self.position_servos:
+            t = float(data.time)
+            if not self._samples or self._samples[-1][0] != t:
+                self._samples = [*self._samples[-1:], (t, xy)]
+            if len(self._samples) == 2:
+                (t0, p0), (t1, p1) = self._samples
+                v = (p1 - p0) / (t1 - t0)
+            else:
+                v = np.zeros(2)  # at rest after set_pose
+        return np.array([xy[0], xy[1], v[0], v[1], self._yaw(data)])
+
+    @staticmethod
+    def pose(x: np.ndarray) -> np.ndarray:
+        return np.array([x[0], x[1], x[4]])
+
+    f = staticmethod(holonomic_f)
+    g = staticmethod(holonomic_g)
+    reference = staticmethod(holonomic_reference)
+
+    @property
+    def u_min(self) -> np.ndarray:
+        """[-a_max, -a_max, -omega_max]: each planar axis and the yaw rate."""
+        return -self.u_max
+
+    @property
+    def u_max(self) -> np.ndarray:
+        return np.array([self.a_max, self.a_max, self.omega_max])
+
+    @property
+    def weight(self) -> np.ndarray:
+        """diag(q_a, q_a, q_w) from the config's Q: both planar axes weigh like v_dot."""
+        q = self._cfg_q
+        return np.diag([q[0, 0], q[0, 0], q[1, 1]])
+
+    def limit_rows(self, x: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
+        """|vx + ax ts| <= v_max and |vy + ay ts| <= v_max (four rows)."""
+        L = np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 1.0, 0], [0, -1.0, 0]])  # noqa: N806
+        x = np.asarray(x, dtype=float)
+        vx, vy, m = x[..., 2], x[..., 3], self.v_max
+        S = np.stack([(m - vx) / ts, (m + vx) / ts, (m - vy) / ts, (m + vy) / ts], axis=-1)
+        return L, S
+
+    def planar_states(self, speed, heading, rng=None) -> np.ndarray:
+        """[0, 0, speed e_heading, psi]; psi uniform (rng) or = heading."""
+        x = np.zeros((np.size(speed), 5))
+        x[:, 2], x[:, 3] = speed * np.cos(heading), speed * np.sin(heading)
+        x[:, 4] = heading if rng is None else rng.uniform(-np.pi, np.pi, np.size(speed))
+        return x
+
+    def apply(self, data: mujoco.MjData, x_r: np.ndarray, u: np.ndarray, ts: float) -> None:
+        a = self.actuators
+        vx, vy = x_r[2] + u[0] * ts, x_r[3] + u[1] * ts
+        if self.position_servos:  # targets one period ahead of the last ones
+            if self._period is None or not np.array_equal(self._period[0], x_r):
+                base = np.empty(3)  # a new period: its base, kept for the period's calls
+                for i, role in enumerate(self.roles):
+                    q = data.sensordata[self._joint_pos[i]]
+                    last = data.ctrl[a[role]]
+                    # from the last target while the joint follows it (no wind-up when blocked)
+                    base[i] = last if self._samples and abs(last - q) < 0.2 else q
+                self._period = (np.array(x_r, dtype=float), base)
+            for i, step in enumerate((vx * ts, vy * ts, u[2] * ts)):
+                data.ctrl[a[self.roles[i]]] = self._period[1][i] + step
+            return
+        data.ctrl[a["vx"]] = vx
+        data.ctrl[a["vy"]] = vy
+        data.ctrl[a["yaw"]] = u[2]
+
+
+class Bicycle(Robot):
+    """A car-like robot (kinematic bicycle at the rear axle) on wheel contacts.
+
+    Driven wheels (`drive`, velocity servos) and steering hinges (`steer`, position
+    servos). The wheelbase L and the wheel radius come from the description's
+    [limits] or from the model (the distance from the driven to the steered wheels).
+    Limits: steer_max (rad) and steer_rate_max (rad/s), in [limits].
+    """
+
+    name = "car"
+    xml = MODELS_DIR / "car" / "car.xml"
+    kind = "bicycle"
+    n_x, n_u = 5, 2
+    roles = ("drive", "steer")
+    integrated_inputs = (True, True)  # speed target v + v_dot T_s, steering delta + delta_dot T_s
+    n_limit_rows = 4
+
+    def __init__(self, model, description=None, cfg=None) -> None:
+        super().__init__(model, description, cfg)
+        desc = self.description
+        drive, steer = (_as_list(self.actuators[r]) for r in ("drive", "steer"))
+        self.actuators["drive"], self.actuators["steer"] = drive, steer
+        wheel, radius = _wheel(model, drive[0])
+        self.radius = float(desc.limits.get("wheel_radius", radius))
+        steer_body = int(model.jnt_bodyid[int(model.actuator_trnid[steer[0]][0])])
+        base = float(abs(_x_in_root(model, steer_body) - _x_in_root(model, wheel)))
+        self.wheelbase = float(desc.limits.get("wheelbase", base))
+        if self.wheelbase <= 0.0:
+            raise ModelError(f"robot {desc.name!r}: its wheelbase is 0 (name it in [limits])")
+        missing = [k for k in ("steer_max", "steer_rate_max") if k not in desc.limits]
+        if missing:
+            raise ModelError(f"robot {desc.name!r} (bicycle) needs {missing} in its [limits]")
+        self.steer_max = float(desc.limits["steer_max"])
+        self.steer_rate_max = float(desc.limits["steer_rate_max"])
+        self._steer = [_sensor_adr(model, f"steer{i}_angle") for i in range(len(steer))]
+
+    @classmethod
+    def extra_sensors(cls, spec: mujoco.MjSpec, description: RobotDescription) -> list:
+        """One jointpos per steering actuator's joint: `steer{i}_angle`."""
+        steer = _as_list(description.drive.get("steer", "steer"))
+        out = []
+        for i, name in enumerate(steer):
+            act = spec.actuator(name)
+            if act is None:
+                raise ModelError(
+                    f"robot {description.name!r} has no actuator named {name!r} for its drive"
+                )
+            out.append(
+                (
+                    f"steer{i}_angle",
+                    mujoco.mjtSensor.mjSENS_JOINTPOS,
+                    mujoco.mjtObj.mjOBJ_JOINT,
+                    act.target,
+                )
+            )
+        return out
+
+    def state(self, data: mujoco.MjData) -> np.ndarray:
+        """x_R = [x, y, v, theta, delta] (delta: mean steering angle, rad)."""
+        s = data.sensordata
+        delta = float(np.mean([s[a] for a in self._steer]))
+        return np.array([s[self._pos], s[self._pos + 1], s[self._vel], self._yaw(data), delta])
+
+    def f(self, x: np.ndarray) -> np.ndarray:
+        return bicycle_f(x, self.wheelbase)
+
+    g = staticmethod(bicycle_g)
+
+    def reference(self, x: np.ndarray, lookahead: float) -> tuple[np.ndarray, ...]:
+        return bicycle_reference(x, lookahead, self.wheelbase)
+
+    @property
+    def u_min(self) -> np.ndarray:
+        return -self.u_max
+
+    @property
+    def u_max(self) -> np.ndarray:
+        """[a_max, steer_rate_max]."""
+        return np.array([self.a_max, self.steer_rate_max])
+
+    def limit_rows(self, x: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
+        """Speed |v + v_dot ts| <= v_max and steering |delta + delta_dot ts| <= steer_max.
+
+        The second pair is the turn-rate limit |theta_dot| <= |v| tan(steer_max) / L.
+        """
+        x = np.asarray(x, dtype=float)
+        v, d = x[..., 2], x[..., 4]
+        L = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])  # noqa: N806
+        m, s = self.v_max, self.steer_max
+        S = np.stack([(m - v) / ts, (m + v) / ts, (s - d) / ts, (s + d) / ts], axis=-1)
+        return L, S
+
+    def planar_states(self, speed, heading, rng=None) -> np.ndarray:
+        """[0, 0, speed, heading, delta]; delta uniform in +-steer_max (rng) or 0."""
+        x = np.zeros((np.size(speed), 5))
+        x[:, 2], x[:, 3] = speed, heading
+        if rng is not None:
+            x[:, 4] = rng.uniform(-self.steer_max, self.steer_max, np.size(speed))
+        return x
+
+    def apply(self, data: mujoco.MjData, x_r: np.ndarray, u: np.ndarray, ts: float) -> None:
+        a = self.actuators
+        data.ctrl[a["drive"]] = (x_r[2] + u[0] * ts) / self.radius
+        target = float(np.clip(x_r[4] + u[1] * ts, -self.steer_max, self.steer_max))
+        data.ctrl[a["steer"]] = target
+
+
+class Generic(Robot):
+    """A robot of no known class: a control-affine model of its reference point,
+    identified from MuJoCo's own derivatives.
+
+    State x = [x, y, vx, vy, psi] (the reference point, world frame), input u = the
+    ctrl of the actuators the description lists (`[drive] actuators = [...]`, each
+    with a ctrlrange). At construction the robot stands at its `home` keyframe (or
+    qpos0) with psi = 0, and the one-period input Jacobian
+    Gamma = d nu(k+1) / d u of its body-frame velocity nu = [v_forward, v_lateral,
+    omega] is composed from `mujoco.mjd_transitionFD` over the physics steps of a
+    control period. The model assumes that the actuators are servos that settle
+    within a period (velocity targets) and act in the body frame:
+    nu(k+1) = Gamma u, i.e. v_dot = (R(psi) Gamma_v u - v) / T_s and
+    psi_dot = Gamma_omega u. The reference point is `lookahead` ahead along psi,
+    so the yaw rate moves it sideways (as for the unicycle). The speed rows
+    |v(k+1)| <= v_max per world axis are not axis-aligned: the certificate
+    (`limit_box`) leaves them out.
+    """
+
+    name = "generic"
+    kind = "generic"
+    n_x = 5
+    integrated_inputs = ()  # ctrl = u: set per model in __init__
+    n_limit_rows = 4
+
+    def __init__(self, model, description=None, cfg=None) -> None:
+        super().__init__(model, description, cfg)
+        desc = self.description
+        names = desc.drive.get("actuators")
+        if not names:
+            raise ModelError(
+                f"robot {desc.name!r} (generic) needs [drive] actuators = [...], the "
+                "actuators the controller commands"
+            )
+        self._act = [_actuator(model, n, desc.name) for n in _as_list(names)]
+        self.n_u = len(self._act)
+        self.integrated_inputs = (False,) * self.n_u  # ctrl = u, nothing integrated
+        free = [
+            n
+            for n, a in zip(_as_list(names), self._act, strict=True)
+            if not model.actuator_ctrllimited[a]
+        ]
+        if free:
+            raise ModelError(f"robot {desc.name!r} (generic): actuators {free} need a ctrlrange")
+        rng = model.actuator_ctrlrange[self._act]
+        self._lo, self._hi = rng[:, 0].copy(), rng[:, 1].copy()
+        self.ts = float((cfg or Config()).ts)
+        self.gamma = self._identify()
+
+    def _identify(self) -> np.ndarray:
+        """Gamma (3, n_u) from mjd_transitionFD composed over one control period."""
+        m = self.model
+        d = mujoco.MjData(m)
+        if m.nkey:
+            mujoco.mj_resetDataKeyframe(m, d, 0)
+        d.ctrl[self._act] = 0.0
+        mujoco.mj_forward(m, d)
+        n = 2 * m.nv + m.na
+        steps = max(1, int(round(self.ts / m.opt.timestep)))
+        A, B = np.zeros((n, n)), np.zeros((n, m.nu))  # noqa: N806
+        B_tot = np.zeros((n, m.nu))  # noqa: N806
+        for _ in range(steps):
+            mujoco.mjd_transitionFD(m, d, 1e-6, True, A, B, None, None)
+            B_tot = A @ B_tot + B  # noqa: N806
+            mujoco.mj_step(m, d)
+        H = np.zeros((3, 2 * m.nv))  # noqa: N806 - d nu / d (dq, dv), central differences
+        q0, v0, eps = d.qpos.copy(), d.qvel.copy(), 1e-6
+        scratch = mujoco.MjData(m)
+        for i in range(2 * m.nv):
+            out = []
+            for sign in (1.0, -1.0):
+                dq, dv = np.zeros(m.nv), np.zeros(m.nv)
+                (dq if i < m.nv else dv)[i % m.nv] = sign * eps
+                q = q0.copy()
+                mujoco.mj_integratePos(m, q, dq, 1.0)
+                scratch.qpos[:], scratch.qvel[:] = q, v0 + dv
+                mujoco.mj_forward(m, scratch)
+                out.append(self._body_velocity(scratch))
+            H[:, i] = (out[0] - out[1]) / (2 * eps)
+        return (H @ B_tot[: 2 * m.nv])[:, self._act]
+
+    def _body_velocity(self, data: mujoco.MjData) -> np.ndarray:
+        s = data.sensordata
+        return np.array([s[self._vel], s[self._vel + 1], s[self._angvel + 2]])
+
+    @classmethod
+    def extra_sensors(cls, spec: mujoco.MjSpec, description: RobotDescription) -> list:
+        """`base_angvel` (frameangvel of sensor_site, world frame): the yaw rate."""
+        return [
+            (
+                "base_angvel",
+                mujoco.mjtSensor.mjSENS_FRAMEANGVEL,
+                mujoco.mjtObj.mjOBJ_SITE,
+                "sensor_site",
+            )
+        ]
+
+    @property
+    def _angvel(self) -> int:
+        return _sensor_adr(self.model, "base_angvel")
+
+    def state(self, data: mujoco.MjData) -> np.ndarray:
+        """x_R = [x, y, vx, vy, psi] (m, m/s world frame, rad unwrapped)."""
+        s = data.sensordata
+        p, w = self._pos, self._linvel
+        return np.array([s[p], s[p + 1], s[w], s[w + 1], self._yaw(data)])
+
+    @staticmethod
+    def pose(x: np.ndarray) -> np.ndarray:
+        return np.array([x[0], x[1], x[4]])
+
+    def f(self, x: np.ndarray) -> np.ndarray:
+        """[vx, vy, -vx / T_s, -vy / T_s, 0]: the servos settle within a period."""
+        X = np.atleast_2d(np.asarray(x, dtype=float))  # noqa: N806
+        out = np.zeros_like(X)
+        out[:, :2] = X[:, 2:4]
+        out[:, 2:4] = -X[:, 2:4] / self.ts
+        return out[0] if np.ndim(x) == 1 else out
+
+    def g(self, x: np.ndarray) -> np.ndarray:
+        """(5, n_u) or (N, 5, n_u): rows R(psi) Gamma_v / T_s and Gamma_omega."""
+        X = np.atleast_2d(np.asarray(x, dtype=float))  # noqa: N806
+        c, s = np.cos(X[:, 4]), np.sin(X[:, 4])
+        gv, gw = self.gamma[:2] / self.ts, self.gamma[2]
+        out = np.zeros((X.shape[0], 5, self.n_u))
+        out[:, 2] = c[:, None] * gv[0] - s[:, None] * gv[1]
+        out[:, 3] = s[:, None] * gv[0] + c[:, None] * gv[1]
+        out[:, 4] = gw
+        return out[0] if np.ndim(x) == 1 else out
+
+    def reference(self, x: np.ndarray, lookahead: float) -> tuple[np.ndarray, ...]:
+        """p_ref = [x, y] + l e_psi, v_ref = J_p f = [vx, vy]; J_p (N, 2, 5), J_v (N, 2, 5)."""
+        X = np.atleast_2d(np.asarray(x, dtype=float))  # noqa: N806
+        N = X.shape[0]  # noqa: N806
+        c, s = np.cos(X[:, 4]), np.sin(X[:, 4])
+        J_p = np.zeros((N, 2, 5))  # noqa: N806
+        J_p[:, 0, 0] = J_p[:, 1, 1] = 1.0
+        J_p[:, :, 4] = lookahead * np.column_stack([-s, c])
+        J_v = np.zeros((N, 2, 5))  # noqa: N806
+        J_v[:, 0, 2] = J_v[:, 1, 3] = 1.0
+        p = X[:, :2] + lookahead * np.column_stack([c, s])
+        return p, X[:, 2:4].copy(), J_p, J_v
+
+    @property
+    def u_min(self) -> np.ndarray:
+        """The actuators' ctrlrange."""
+        return self._lo
+
+    @property
+    def u_max(self) -> np.ndarray:
+        return self._hi
+
+    @property
+    def weight(self) -> np.ndarray:
+        """Q = diag(1 / half range^2): every actuator weighs the same share of its range."""
+        return np.diag(4.0 / (self._hi - self._lo) ** 2)
+
+    def limit_rows(self, x: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
+        """|vx(k+1)|, |vy(k+1)| <= v_max with v(k+1) = R(psi) Gamma_v u (four rows)."""
+        psi = float(np.asarray(x)[4])
+        c, s = np.cos(psi), np.sin(psi)
+        gv = self.gamma[:2]
+        rows = np.vstack([c * gv[0] - s * gv[1], s * gv[0] + c * gv[1]])
+        L = np.vstack([rows[0], -rows[0], rows[1], -rows[1]])  # noqa: N806
+        return L, np.full(4, self.v_max)
+
+    def limit_box(self, x: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
+        """The ctrl box alone (the speed rows are not axis-aligned; see the class)."""
+        n = np.atleast_2d(x).shape[0]
+        return np.tile(self._lo, (n, 1)), np.tile(self._hi, (n, 1))
+
+    def planar_states(self, speed, heading, rng=None) -> np.ndarray:
+        """[0, 0, speed e_heading, heading]: moving along its heading."""
+        x = np.zeros((np.size(speed), 5))
+        x[:, 2], x[:, 3], x[:, 4] = speed * np.cos(heading), speed * np.sin(heading), heading
+        return x
+
+    def apply(self, data: mujoco.MjData, x_r: np.ndarray, u: np.ndarray, ts: float) -> None:
+        data.ctrl[self._act] = np.clip(u, self._lo, self._hi)
+
+
+def _position_drive(desc: RobotDescription) -> bool:
+    """The description drives a holonomic base by position servos (`x`, `y` roles)."""
+    return {"x", "y"} <= set(desc.drive)
+
+
+def _as_list(value) -> list:
+    return list(value) if isinstance(value, (list, tuple)) else [value]
+
+
+def _x_in_root(model: mujoco.MjModel, body: int) -> float:
+    """x (m) of a body in its root body's frame at qpos0, through the body tree."""
+    x = 0.0
+    while model.body_parentid[body] != 0:
+        x += float(model.body_pos[body][0])
+        body = int(model.body_parentid[body])
+    return x
+
+
+def _with_drive(desc: RobotDescription, drive: dict) -> RobotDescription:
+    import dataclasses
+
+    return dataclasses.replace(desc, drive=drive)
+
+
+#: The class of each kind, for robots loaded from a path.
+KIND_CLASSES: dict[str, type[Robot]] = {
+    "unicycle": Unicycle,
+    "diff_drive": DiffDrive,
+    "holonomic": Holonomic,
+    "bicycle": Bicycle,
+    "generic": Generic,
+}
+ROBOTS: dict[str, type[Robot]] = {
+    "unicycle": Unicycle,
+    "diff_drive": DiffDrive,
+    "holonomic": Holonomic,
+    "car": Bicycle,
+}
+
+
+class ResolvedRobot(NamedTuple):
+    """A robot class and its description."""
+
+    cls: type[Robot]
+    description: RobotDescription
+
+
+def describe_class(cls: type[Robot]) -> RobotDescription:
+    """The description of a Robot class's `xml`."""
+    if cls.xml is None:
+        raise ConfigError(f"robot class {cls.__name__} has no xml (give a model path instead)")
+    return describe(cls.xml, cls.kind, cls.name)
 
 
 def register_robot(cls: type[Robot]) -> type[Robot]:
@@ -177,11 +837,62 @@ def register_robot(cls: type[Robot]) -> type[Robot]:
     return cls
 
 
+def _entry_points() -> dict[str, metadata.EntryPoint]:
+    return {ep.name: ep for ep in metadata.entry_points(group=ENTRY_POINT_GROUP)}
+
+
 def robot_class(name: str | type[Robot]) -> type[Robot]:
     """The Robot class for a registered name (or the class itself)."""
-    if isinstance(name, type) and issubclass(name, Robot):
-        return name
-    try:
-        return ROBOTS[name]
-    except KeyError:
-        raise ConfigError(f"unknown robot {name!r}; valid robots are {sorted(ROBOTS)}") from None
+    return resolve_robot(name).cls
+
+
+def resolve_robot(robot: str | Path | type[Robot] | ResolvedRobot) -> ResolvedRobot:
+    """Find a robot: a Robot subclass, a registered name, an entry point of the group
+    `sea_mujoco.robots` (a Robot subclass or a path to an MJCF), `module:Class`, or a
+    path to an MJCF (`.xml`) with its description (`describe`).
+
+    Raises:
+        ConfigError: an unknown name, listing the valid ones.
+        ModelError: the model or its description is broken.
+    """
+    if isinstance(robot, ResolvedRobot):
+        return robot
+    if isinstance(robot, type):
+        if not issubclass(robot, Robot):
+            raise ConfigError(f"{robot!r} is not a Robot subclass")
+        return ResolvedRobot(robot, describe_class(robot))
+    text = str(robot)
+    if text in ROBOTS:
+        return resolve_robot(ROBOTS[text])
+    if text.endswith(".xml") or isinstance(robot, Path):
+        desc = describe(text)
+        return ResolvedRobot(KIND_CLASSES[desc.kind], desc)
+    points = _entry_points()
+    if text in points:
+        target = points[text].load()
+        if isinstance(target, (str, Path)):
+            desc = describe(target, name=text)
+            return ResolvedRobot(KIND_CLASSES[desc.kind], desc)
+        return resolve_robot(target)
+    if ":" in text:
+        module, _, attr = text.partition(":")
+        try:
+            target = getattr(importlib.import_module(module), attr)
+        except (ImportError, AttributeError) as exc:
+            raise ConfigError(f"cannot import robot {text!r}: {exc}") from None
+        return resolve_robot(target)
+    valid = sorted({*ROBOTS, *points})
+    raise ConfigError(
+        f"unknown robot {text!r}; valid robots are {valid}, a path to an MJCF (.xml) "
+        "or module:Class"
+    )
+
+
+def warn_noise(description: RobotDescription, noise: float) -> None:
+    """Warn that a model declares no human sensor noise and the config's is used."""
+    warnings.warn(
+        f"robot {description.name!r} declares no human sensor noise (sensor_noise in its "
+        f"description or custom numeric human_sensor_noise); using the config's "
+        f"human_sensor_noise = {noise} m",
+        stacklevel=3,
+    )
