@@ -15,6 +15,12 @@ miss it, 0.962-0.986, README):
   diff drive.
 Their floors below are the measured values (rounded down), not goals.
 
+With the one episode loop (issue 11) the sensors see the humans where they are; the
+suite loop the floors were first measured on saw them one period late. Three SSA
+cells moved (5 seeds, same qp_rate): diff_drive head_on/random 0.968 (was >= 0.98),
+unicycle head_on/random 0.9896 and unicycle random/goal 0.983 (were >= 0.99), with
+0 collision events; the floors below are the new measurements, rounded down.
+
 The episodes run the QP once per control period (`qp_rate = "control"`), the rate of
 the suite loop these floors were measured on; the default physics rate (25 QPs per
 period on the diff drive, 5x the wall time) on the diff-drive cells: BENCHMARKS.md.
@@ -41,9 +47,11 @@ CELLS = [
 #: (domain, task, policy, filter): measured pooled feasible_fraction on SEEDS.
 MEASURED_BELOW_BAR = {
     ("diff_drive", "crowd", "goal", "sea"): 0.98,
-    ("diff_drive", "head_on", "random", "ssa"): 0.98,
+    ("diff_drive", "head_on", "random", "ssa"): 0.96,
     ("diff_drive", "overtaking", "goal", "ssa"): 0.98,
     ("diff_drive", "random", "goal", "ssa"): 0.96,
+    ("unicycle", "head_on", "random", "ssa"): 0.98,
+    ("unicycle", "random", "goal", "ssa"): 0.98,
 }
 
 
