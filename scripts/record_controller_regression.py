@@ -15,9 +15,9 @@ import argparse
 
 import numpy as np
 
+from sea_mujoco.bench import paper_with_walkers
 from sea_mujoco.config import Config
 from sea_mujoco.control.controller import SafetyController
-from sea_mujoco.experiments.experiment import Experiment
 
 #: (name, index, algorithm, n_humans, steps)
 CASES = [
@@ -32,22 +32,7 @@ CASES = [
 def record(index: str, algorithm: str, n_humans: int, steps: int, seed: int = 0) -> dict:
     """Run one episode with a recording wrapper around SafetyController.step."""
     cfg = Config() if index == "approach" else Config.paper()
-    rng = np.random.default_rng(seed)
-    walkers = [
-        {
-            "kind": "waypoints",
-            "points": [rng.uniform(-8, 8, 2).tolist(), rng.uniform(-8, 8, 2).tolist()],
-            "durations": [float(rng.uniform(10, 25))],
-        }
-        for _ in range(n_humans - 1)
-    ]
-    exp = Experiment(
-        scenario="paper",
-        humans=({"kind": "paper"}, *walkers),
-        human_goals="known",
-        duration=steps * cfg.ts,
-        config=cfg.to_dict(),
-    )
+    exp = paper_with_walkers(cfg, n_humans, np.random.default_rng(seed), steps * cfg.ts)
     rows: dict[str, list] = {k: [] for k in ("x_r", "y_h", "u_ref", "u", "status", "S", "phi")}
     original = SafetyController.step
 

@@ -173,6 +173,28 @@ def bench_belief(cfg: Config, n: int = 2000, seed: int = 0) -> dict[str, float]:
     return out
 
 
+def paper_with_walkers(
+    cfg: Config, n_humans: int, rng: np.random.Generator, duration: float | None = None
+) -> Experiment:
+    """The paper's scenario with n_humans - 1 scripted walkers crossing the area (one
+    straight segment each, drawn from rng); the robot knows every human's goal."""
+    walkers = [
+        {
+            "kind": "waypoints",
+            "points": [rng.uniform(-8, 8, 2).tolist(), rng.uniform(-8, 8, 2).tolist()],
+            "durations": [float(rng.uniform(10, 25))],
+        }
+        for _ in range(n_humans - 1)
+    ]
+    return Experiment(
+        scenario="paper",
+        humans=({"kind": "paper"}, *walkers),
+        human_goals="known",
+        duration=duration,
+        config=cfg.to_dict(),
+    )
+
+
 def bench_controller(
     cfg: Config, n_humans: int, episodes: int = 3, seed: int = 0
 ) -> dict[str, float]:
@@ -187,21 +209,7 @@ def bench_controller(
     rng = np.random.default_rng(seed)
     times, active = [], []
     for e in range(episodes):
-        walkers = [
-            {
-                "kind": "waypoints",
-                "points": [rng.uniform(-8, 8, 2).tolist(), rng.uniform(-8, 8, 2).tolist()],
-                "durations": [float(rng.uniform(10, 25))],
-            }
-            for _ in range(n_humans - 1)
-        ]
-        exp = Experiment(
-            scenario="paper",
-            humans=({"kind": "paper"}, *walkers),
-            human_goals="known",
-            config=cfg.to_dict(),
-        )
-        log = exp.run("sea", seed + e)[1]
+        log = paper_with_walkers(cfg, n_humans, rng).run("sea", seed + e)[1]
         times.append(log.controller_us[20:])
         active.append(log.active[20:].any(axis=1))
     times, active = np.concatenate(times), np.concatenate(active)

@@ -21,7 +21,7 @@ from typing import NoReturn
 from sea_mujoco import __version__, usage
 from sea_mujoco.config import ALGORITHMS, Config
 from sea_mujoco.errors import ConfigError, SeaMujocoError
-from sea_mujoco.files import write_text
+from sea_mujoco.files import read_toml, write_text
 
 EXAMPLES = {
     "run": "example: sea-mujoco run --robot unicycle --scenario crossing --algo sea --out out/run\n"
@@ -72,14 +72,7 @@ def load_config(path: str | None, index: str | None = None) -> Config:
 
 def _config_file_values(path: str) -> dict:
     """The values of a config TOML file, checked against Config's fields (q as tuples)."""
-    tomllib = _tomllib()
-    p = Path(path)
-    if not p.is_file():
-        raise SeaMujocoError(f"config file {path!r} does not exist")
-    try:
-        values = tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise SeaMujocoError(f"config file {path!r} is not valid TOML: {exc}") from None
+    values = read_toml(path, "config file")
     for key, value in values.items():  # TOML arrays -> tuples (q)
         if isinstance(value, list):
             values[key] = tuple(tuple(v) if isinstance(v, list) else v for v in value)

@@ -1,16 +1,43 @@
-"""Atomic output files: written under a temporary name in the same folder, then renamed.
+"""Files: atomic outputs, and the one TOML reader of config, experiment and sweep files.
 
-A failure part-way (a full disk, an encoder error, Ctrl-C) leaves the old file,
-or none, never a partial one: `os.replace` within one folder is atomic.
+Atomic outputs are written under a temporary name in the same folder, then renamed:
+a failure part-way (a full disk, an encoder error, Ctrl-C) leaves the old file, or
+none, never a partial one: `os.replace` within one folder is atomic.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import sys
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
+
+from sea_mujoco.errors import ConfigError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+
+def read_toml(path: str | Path, what: str) -> dict[str, Any]:
+    """The table of a TOML file.
+
+    Args:
+        what: what the file is, for messages ("config file", "experiment file").
+    Raises:
+        ConfigError: the file is missing or is not valid TOML (naming it).
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"{what} {str(path)!r} does not exist")
+    try:
+        return tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{what} {str(path)!r} is not valid TOML: {exc}") from None
 
 
 @contextlib.contextmanager

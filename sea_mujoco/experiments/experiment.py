@@ -34,7 +34,6 @@ a walker's goal).
 from __future__ import annotations
 
 import dataclasses
-import sys
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -45,6 +44,7 @@ from sea_mujoco.config import ALGORITHMS, Config
 from sea_mujoco.errors import ConfigError
 from sea_mujoco.experiments.episode import EpisodeLog, run_episode
 from sea_mujoco.experiments.filter import POLICIES, SafetyFilter, make_policy
+from sea_mujoco.files import read_toml
 from sea_mujoco.world.humans import (
     HumanMotion,
     InteractiveHuman,
@@ -201,17 +201,8 @@ class Experiment:
             ConfigError: the file is missing, not TOML, or holds a bad value; the
                 message names the file.
         """
-        if sys.version_info >= (3, 11):
-            import tomllib
-        else:  # pragma: no cover
-            import tomli as tomllib
         path = Path(path)
-        if not path.is_file():
-            raise ConfigError(f"experiment file {str(path)!r} does not exist")
-        try:
-            values = tomllib.loads(path.read_text())
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"experiment file {str(path)!r} is not valid TOML: {exc}") from None
+        values = read_toml(path, "experiment file")
         try:
             return cls.from_mapping(values, path.parent)
         except ConfigError as exc:

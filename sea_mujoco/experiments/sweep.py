@@ -47,6 +47,7 @@ from typing import Any, NamedTuple
 from sea_mujoco.config import ALGORITHMS, Config
 from sea_mujoco.errors import ConfigError, SeaMujocoError
 from sea_mujoco.experiments.metrics import json_safe, pooled_feasible_fraction, wilson_interval
+from sea_mujoco.files import read_toml
 
 #: The keys an experiment file may hold (top level), and its tables.
 EXPERIMENT_KEYS = ("robots", "robot", "tasks", "task", "algorithms", "seeds", "policy", "index")
@@ -247,17 +248,7 @@ def load_experiment(path: str | Path) -> Experiment:
         SeaMujocoError: the file is missing. ConfigError: it is not TOML, or
             `parse_experiment` refuses it; the message names the file.
     """
-    if sys.version_info >= (3, 11):
-        import tomllib
-    else:  # pragma: no cover
-        import tomli as tomllib
-    p = Path(path)
-    if not p.is_file():
-        raise SeaMujocoError(f"experiment file {str(path)!r} does not exist")
-    try:
-        values = tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"experiment file {str(path)!r} is not valid TOML: {exc}") from None
+    values = read_toml(path, "experiment file")
     return parse_experiment(values, f"experiment file {str(path)!r}")
 
 
