@@ -55,6 +55,19 @@ def test_at_fault_means_moving_toward_the_human():
     assert abs(side) < 1e-12  # moving past, not toward
 
 
+def test_at_fault_uses_the_planar_velocity_of_any_class():
+    """A holonomic state [x, y, vx, vy, psi]: its x[2], x[3] are not v, theta; with the
+    logged planar velocity the judgement is the same as the unicycle's."""
+    contact, _, humans = _episode([3], 0.0)
+    robot = np.zeros((10, 5))
+    robot[:, 3] = 0.9  # vy: read as theta it would point the robot at the human
+    moving_in = np.tile([0.5, 0.0], (10, 1))  # toward the human at +x
+    sliding_past = np.tile([0.0, 0.9], (10, 1))
+    assert collision_events(contact, robot, humans, moving_in) == (1, 1)
+    assert collision_events(contact, robot, humans, sliding_past) == (1, 0)
+    assert toward_speed(robot[0], np.array([1.0, 0.0]), np.array([0.5, 0.0])) == 0.5
+
+
 def test_feasible_fraction_counts_active_steps_only():
     active = np.array([[0, 0], [1, 0], [0, 1], [1, 1], [0, 0]], dtype=bool)
     feasible = np.array([False, True, False, True, False])

@@ -36,7 +36,8 @@ class EpisodeLog:
     index) or m^2/s (the paper's)."""
 
     t: np.ndarray  # (T,) s
-    robot: np.ndarray  # (T, 4) robot state [x, y, v, theta] at k
+    robot: np.ndarray  # (T, n_x) robot state at k (the paper's vehicle: [x, y, v, theta])
+    velocity: np.ndarray  # (T, 2) the robot's planar velocity at k (m/s, world frame)
     humans: np.ndarray  # (T, K, 4) true human states
     measured: np.ndarray  # (T, K, 4) rebuilt human states (NaN if not seen)
     u_ref: np.ndarray  # (T, 2)
@@ -143,10 +144,11 @@ class Recorder:
         diagnostics: dict[str, Any],
         contact: np.ndarray,
         period_min_distance: float,
+        velocity: np.ndarray,
     ) -> None:
         """Record period k: the states at its start, what the filter did in it (the
         sample's `ControlStep` and the period's `SafetyFilter.diagnostics`) and the
-        humans touched during it."""
+        humans touched during it; `velocity` is the robot's planar velocity (m/s)."""
         K = humans.shape[0]
         sigma = self._last_sigma if self._last_sigma is not None else np.full((K, 4), np.nan)
         rows = step.safe_set
@@ -154,6 +156,7 @@ class Recorder:
             dict(
                 t=t,
                 robot=np.array(x_r, dtype=float),
+                velocity=np.array(velocity, dtype=float),
                 humans=np.array(humans, dtype=float),
                 measured=np.array(measured, dtype=float),
                 u_ref=step.u_ref,
@@ -223,6 +226,7 @@ def run_episode(env, policy: Callable[[Any], np.ndarray], on_step=None) -> Episo
             env.diagnostics,
             task.touching,
             task.period_min_distance,
+            task.robot.reference(x_r[None], 0.0)[1][0],  # the base's planar velocity
         )
         k += 1
     if stopped:
@@ -267,7 +271,7 @@ def metrics(log: EpisodeLog, cfg: Config) -> dict[str, Any]:
     known = np.isfinite(log.margin)
     margin = np.where(known.any(axis=1), np.where(known, log.margin, -np.inf).max(axis=1), np.nan)
     active_steps, feasible_fraction = m.feasibility(log.active, log.feasible)
-    events, at_fault = m.collision_events(log.contact, log.robot, log.humans)
+    events, at_fault = m.collision_events(log.contact, log.robot, log.humans, log.velocity)
     motion = m.trajectory_metrics(log.robot, log.meta["goal"], cfg.ts, log.intervention, log.phi)
     if not motion["reached_goal"] and log.meta.get("end") == "goal":  # in the last period
         motion.update(reached_goal=True, time_to_goal=log.steps * cfg.ts)

@@ -156,29 +156,45 @@ def glossary_markdown() -> str:
 # --- safety --------------------------------------------------------------------------
 
 
-def toward_speed(x_r: np.ndarray, human_xy: np.ndarray) -> float:
-    """The speed (m/s) at which a robot [x, y, v, theta] moves toward a human at human_xy."""
+def toward_speed(
+    x_r: np.ndarray, human_xy: np.ndarray, velocity: np.ndarray | None = None
+) -> float:
+    """The speed (m/s) at which a robot at x_r[:2] moves toward a human at human_xy.
+
+    velocity: the robot's planar velocity (m/s, world frame); None: v e_theta of the
+    paper's vehicle's state [x, y, v, theta].
+    """
+    if velocity is None:
+        velocity = (x_r[2] * math.cos(x_r[3]), x_r[2] * math.sin(x_r[3]))
     dx, dy = human_xy[0] - x_r[0], human_xy[1] - x_r[1]
     d = math.hypot(dx, dy)
     if d == 0.0:
-        return abs(float(x_r[2]))
-    return float(x_r[2] * (math.cos(x_r[3]) * dx + math.sin(x_r[3]) * dy) / d)
+        return math.hypot(velocity[0], velocity[1])
+    return float((velocity[0] * dx + velocity[1] * dy) / d)
 
 
-def collision_events(contact: np.ndarray, robot: np.ndarray, humans: np.ndarray) -> tuple[int, int]:
+def collision_events(
+    contact: np.ndarray,
+    robot: np.ndarray,
+    humans: np.ndarray,
+    velocity: np.ndarray | None = None,
+) -> tuple[int, int]:
     """(collision_events, at_fault_collision_events) of one episode.
 
     Args:
         contact: (T, K) bool, robot in contact with human j during step k.
-        robot: (T, 4) robot states [x, y, v, theta] at the steps.
+        robot: (T, n_x) robot states at the steps ([x, y, ...]).
         humans: (T, K, >=2) human positions at the steps.
+        velocity: (T, 2) the robot's planar velocity (m/s); None: the paper's vehicle's
+            v e_theta from states [x, y, v, theta].
     """
     contact = np.asarray(contact, dtype=bool).reshape(len(robot), -1)
     any_contact = contact.any(axis=1)
     onsets = np.nonzero(any_contact & ~np.r_[False, any_contact[:-1]])[0]
     at_fault = 0
     for k in onsets:
-        speeds = [toward_speed(robot[k], humans[k, j, :2]) for j in np.nonzero(contact[k])[0]]
+        v = None if velocity is None else velocity[k]
+        speeds = [toward_speed(robot[k], humans[k, j, :2], v) for j in np.nonzero(contact[k])[0]]
         at_fault += int(max(speeds) > AT_FAULT_SPEED)
     return int(onsets.size), at_fault
 
