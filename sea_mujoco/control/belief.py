@@ -325,6 +325,18 @@ class BeliefBank:
 
 
 @numba.njit(cache=True)
+def _x_phi(X, ph, n, p, out):  # noqa: N803
+    """out[i, a, j'] = sum_b X[i p + a, j' p + b] ph[b]: the MSEE times phi, per block."""
+    for i in range(n):
+        for a in range(p):
+            for jj in range(n):
+                s = 0.0
+                for b in range(p):
+                    s += X[i * p + a, jj * p + b] * ph[b]
+                out[i, a, jj] = s
+
+
+@numba.njit(cache=True)
 def _bank_update(  # noqa: C901
     C, F, X, E, dth, rate, phi, flags, mean, cov, W, params, y, u, post, err, acc,  # noqa: N803
     unseen, age, forget, C0, F0, X0,  # noqa: N803
@@ -399,13 +411,7 @@ def _bank_update(  # noqa: C901
                 for a in range(p):
                     C[j, i, a] += err[j, i] * g[a]
                     E[j, i, a] = E[j, i, a] - ephi * g[a] + dth[j, i, a]
-            for i in range(n):  # X phi, as [i, a, j']
-                for a in range(p):
-                    for jj in range(n):
-                        s = 0.0
-                        for b in range(p):
-                            s += X[j, i * p + a, jj * p + b] * ph[b]
-                        Xphi[i, a, jj] = s
+            _x_phi(X[j], ph, n, p, Xphi)  # X phi, as [i, a, j']
             # (40) as X - Y - Y^T, Y = (X phi - X_xx g / 2) g^T - (e - d/2) d^T, per row r = (i, a)
             # and column c = (jj, b); Y + Y^T is symmetric, so the upper triangle suffices
             for r in range(k):
@@ -457,13 +463,7 @@ def _bank_update(  # noqa: C901
             for a in range(p):
                 s += C[j, i, a] * ph[a]
             mean[j, i] = s
-        for i in range(n):
-            for a in range(p):
-                for jj in range(n):
-                    s = 0.0
-                    for b in range(p):
-                        s += X[j, i * p + a, jj * p + b] * ph[b]
-                    Xphi[i, a, jj] = s
+        _x_phi(X[j], ph, n, p, Xphi)
         for i in range(n):
             for jj in range(n):
                 s = W[i, jj]
