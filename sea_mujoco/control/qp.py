@@ -182,6 +182,7 @@ class SafeSetQP:
         self._z = np.empty(n)  # the answer, in z
         self._z_lp = np.empty(n)  # the vertex of the last min-max LP
         self._zero = np.zeros(k)
+        self._all_live = np.ones(k, dtype=np.bool_)  # the live rows given to proxsuite
         self._g = np.empty(n)
         self._max_iter = int(max_iter)
         # One proxsuite workspace per number of live rows (made on first use): the
@@ -233,7 +234,7 @@ class SafeSetQP:
         a_l, b_l = a[live], b[live]
         x, y, zb, px_iters = self._proxsuite(g, a_l, b_l)
         iters = 1 + px_iters + 1  # feasibility LP, proxsuite, polish
-        every = np.ones(len(b_l), dtype=np.bool_)
+        every = self._all_live[: len(b_l)]
         ok = _k.polish(self._H, g, a_l, b_l, every, x, y, zb, PRIMAL_TOL, self._dual_tol, z)
         if ok:
             return self._result(z, L, S, SOLVED, iters, False)

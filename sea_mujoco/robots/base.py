@@ -209,9 +209,14 @@ class Robot(abc.ABC):
         Every class's rows bound one input each (L is constant, rows +-e_i); x may be
         one state (S: (r,)) or N states (S: (N, r)).
         """
-        v = np.asarray(x, dtype=float)[..., 2]
-        S = np.stack([(self.v_max - v) / ts, (self.v_max + v) / ts], axis=-1)
-        return np.array([[1.0, 0.0], [-1.0, 0.0]]), S
+        x = np.asarray(x, dtype=float)
+        if x.ndim == 1:  # one state: the controller's step, in floats
+            v = float(x[2])
+            S = np.array([(self.v_max - v) / ts, (self.v_max + v) / ts])  # noqa: N806
+        else:
+            v = x[..., 2]
+            S = np.stack([(self.v_max - v) / ts, (self.v_max + v) / ts], axis=-1)  # noqa: N806
+        return _SPEED_ROWS, S
 
     def limit_box(self, x: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
         """The input box met with `limit_rows`, per state: (lo, hi), each (N, n_u)."""
@@ -274,6 +279,11 @@ class Robot(abc.ABC):
     @abc.abstractmethod
     def apply(self, data: mujoco.MjData, x_r: np.ndarray, u: np.ndarray, ts: float) -> None:
         """Write ctrl for u held over one control period ts (called once per control step)."""
+
+
+#: L of the speed rows |v + v_dot ts| <= v_max (read-only: shared by every call).
+_SPEED_ROWS = np.array([[1.0, 0.0], [-1.0, 0.0]])
+_SPEED_ROWS.flags.writeable = False
 
 
 def _has_actuator(model: mujoco.MjModel, name: str) -> bool:
