@@ -62,8 +62,9 @@ RUNS_FILE = "runs.jsonl"
 
 
 @dataclasses.dataclass(frozen=True)
-class Experiment:
-    """What a sweep runs: the product of every tuple below.
+class Sweep:
+    """What a sweep runs: the product of every tuple below (an experiment file's
+    sweep; `experiments.experiment.Experiment` is one run's experiment).
 
     `grid` maps Config field names to the values to try (their product is the
     grid); `config` holds fixed Config fields; `index` picks the base config.
@@ -163,8 +164,8 @@ def _tuples(value: Any) -> Any:
     return value
 
 
-def parse_experiment(values: Mapping[str, Any], source: str = "experiment") -> Experiment:
-    """An `Experiment` from a parsed TOML mapping; every name and value is checked.
+def parse_experiment(values: Mapping[str, Any], source: str = "experiment") -> Sweep:
+    """A `Sweep` from a parsed TOML mapping; every name and value is checked.
 
     Raises:
         ConfigError: an unknown key, robot, task, algorithm or config field, a
@@ -231,7 +232,7 @@ def parse_experiment(values: Mapping[str, Any], source: str = "experiment") -> E
     both = sorted(set(grid) & set(tables["config"]))
     if both:
         raise ConfigError(f"{source}: field(s) {both} are in both [config] and [grid]")
-    experiment = Experiment(robots, tasks, algorithms, seeds, policy, index, tables["config"], grid)
+    experiment = Sweep(robots, tasks, algorithms, seeds, policy, index, tables["config"], grid)
     try:  # every config of the grid is built (and validated) before any work
         base = experiment.base_config()
         for point in experiment.grid_points():
@@ -241,7 +242,7 @@ def parse_experiment(values: Mapping[str, Any], source: str = "experiment") -> E
     return experiment
 
 
-def load_experiment(path: str | Path) -> Experiment:
+def load_experiment(path: str | Path) -> Sweep:
     """`parse_experiment` of a TOML file.
 
     Raises:
@@ -252,7 +253,7 @@ def load_experiment(path: str | Path) -> Experiment:
     return parse_experiment(values, f"experiment file {str(path)!r}")
 
 
-def plan(experiment: Experiment, base: Config | None = None) -> list[EpisodeSpec]:
+def plan(experiment: Sweep, base: Config | None = None) -> list[EpisodeSpec]:
     """Every episode of the experiment, seeds innermost (robot, task, grid point, algorithm)."""
     cfg0 = experiment.base_config(base)
     out = []
@@ -420,7 +421,7 @@ def read_records(path: str | Path) -> dict[str, dict[str, Any]]:
 
 
 def run_sweep(
-    experiment: Experiment,
+    experiment: Sweep,
     out: str | Path,
     workers: int = 1,
     ray: str | None = None,
@@ -605,7 +606,7 @@ def summary_markdown(cells: Sequence[Mapping[str, Any]], grid: Sequence[str]) ->
 
 
 def write_outputs(
-    experiment: Experiment, rows: list[dict[str, Any]], out: str | Path
+    experiment: Sweep, rows: list[dict[str, Any]], out: str | Path
 ) -> dict[str, Path]:
     """The table, `summary.json` (cells + run facts), `summary.md`; returns their paths.
 
