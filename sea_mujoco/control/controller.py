@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import NamedTuple, NoReturn, Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -203,19 +203,10 @@ class SafetyController:
         Raises:
             MeasurementError: x_r or u_ref not finite, or wrong shapes.
         """
-        if robot is not self._robot:
-            self._bind(robot)
-        x_r = np.asarray(x_r, dtype=float)
-        u_ref = np.asarray(u_ref, dtype=float)
+        x_r, u_ref = self._robot_inputs(x_r, robot, u_ref)
         y_h = np.asarray(y_h, dtype=float)
-        K, n_x, n_u = self.n_humans, self._n_x, self._lo.size  # noqa: N806
-        if (
-            x_r.shape != (n_x,)
-            or u_ref.shape != (n_u,)
-            or y_h.shape != (K, 4)
-            or not math.isfinite(x_r.sum() + u_ref.sum())
-        ):
-            _reject(x_r, u_ref, y_h, K, n_x, n_u)
+        if y_h.shape != (self.n_humans, 4):
+            raise MeasurementError(f"y_h must have shape ({self.n_humans}, 4), got {y_h.shape}")
         self._u_cl[:, :4] = x_r[:4]  # (10): the first 4 states (paper: all of x_R)
         b = self.beliefs.update(y_h, self._u_cl)
         self._belief = b
@@ -234,20 +225,29 @@ class SafetyController:
         Raises:
             MeasurementError: x_r or u_ref not finite, or no `step` yet.
         """
+        x_r, u_ref = self._robot_inputs(x_r, robot, u_ref)
+        if self._belief is None:
+            raise MeasurementError("replan needs a belief: call step first")
+        return self._solve(x_r, robot, u_ref, elapsed)
+
+    def _robot_inputs(
+        self, x_r: np.ndarray, robot: ControlAffine, u_ref: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """x_r and u_ref as float arrays, checked against the (bound) robot's sizes.
+
+        Raises:
+            MeasurementError: a wrong shape or a non-finite entry, naming the input.
+        """
         if robot is not self._robot:
             self._bind(robot)
         x_r = np.asarray(x_r, dtype=float)
         u_ref = np.asarray(u_ref, dtype=float)
-        K, n_x, n_u = self.n_humans, self._n_x, self._lo.size  # noqa: N806
-        if (
-            x_r.shape != (n_x,)
-            or u_ref.shape != (n_u,)
-            or not math.isfinite(x_r.sum() + u_ref.sum())
-        ):
-            _reject(x_r, u_ref, np.zeros((K, 4)), K, n_x, n_u)
-        if self._belief is None:
-            raise MeasurementError("replan needs a belief: call step first")
-        return self._solve(x_r, robot, u_ref, elapsed)
+        n_x, n_u = self._n_x, self._lo.size
+        if x_r.shape == (n_x,) and u_ref.shape == (n_u,) and math.isfinite(x_r.sum() + u_ref.sum()):
+            return x_r, u_ref
+        if x_r.shape != (n_x,) or not np.isfinite(x_r.sum()):
+            raise MeasurementError(f"robot state must be {n_x} finite numbers, got {x_r}")
+        raise MeasurementError(f"u_ref must be {n_u} finite numbers, got {u_ref}")
 
     def _solve(
         self, x_r: np.ndarray, robot: ControlAffine, u_ref: np.ndarray, elapsed: float = 0.0
@@ -286,17 +286,6 @@ class SafetyController:
             b.accepted,
             result.fallback,
         )
-
-
-def _reject(
-    x_r: np.ndarray, u_ref: np.ndarray, y_h: np.ndarray, n_humans: int, n_x: int, n_u: int
-) -> NoReturn:
-    """Raise the MeasurementError that names what is wrong with the step's inputs."""
-    if x_r.shape != (n_x,) or not np.isfinite(x_r.sum()):
-        raise MeasurementError(f"robot state must be {n_x} finite numbers, got {x_r}")
-    if u_ref.shape != (n_u,) or not np.isfinite(u_ref.sum()):
-        raise MeasurementError(f"u_ref must be {n_u} finite numbers, got {u_ref}")
-    raise MeasurementError(f"y_h must have shape ({n_humans}, 4), got {y_h.shape}")
 
 
 __all__ = ["SOLVED", "UNFILTERED", "ControlStep", "SafetyController", "human_prior"]
