@@ -86,6 +86,12 @@ class Config:
     # tau_0 (s): closest approaches earlier than tau_0 are judged at tau_0, so the
     # robot's acceleration always enters phi_dot (weight tau_0).
     tau_min: float = 0.5
+    # a_b (m/s^2): a second backup manoeuvre, judged where the first (the
+    # velocity held over the window) leaves no safe control: keep the velocity
+    # for tau_0, then brake at a_b to a stop. Braking always moves the judged
+    # path back, so two humans flanking the path, who ask the first for
+    # opposite turns, both ask it to brake. 0: the first backup only.
+    approach_brake: float = 1.0
     # eta (m/s): required decrease rate of phi where phi >= 0.
     approach_eta: float = 0.05
     # Also ask, when the QP allows it, that a shortfall phi > 0 close by the time
@@ -217,6 +223,7 @@ class Config:
             self,
             "lookahead",
             "approach_eta",
+            "approach_brake",
             "ssa_margin",
             "sea_margin_o",
             "human_accel_max",

@@ -5,6 +5,7 @@ import pytest
 
 from sea_mujoco.config import Config
 from sea_mujoco.control.approach import approach_rows, closest_approach, sea_margin_distance
+from sea_mujoco.control.qp import is_feasible_2d
 from sea_mujoco.control.safety import safe_set
 from sea_mujoco.robots.dynamics import B_UNICYCLE, unicycle_f, unicycle_reference
 
@@ -20,13 +21,26 @@ def _states(rng, n):
     return x_r, x_h, rate
 
 
-def _rows(x_r, x_h, rate, margin=0.3, X=None):
+def _rows(x_r, x_h, rate, margin=0.3, X=None, brake=0.0):
     n = x_r.shape[0]
     p, v, J_p, J_v = unicycle_reference(x_r, L_AHEAD)
     g = np.broadcast_to(B_UNICYCLE, (n, 4, 2))
     return approach_rows(
-        p, v, J_p, J_v, unicycle_f(x_r), g, x_h, rate, margin, D_MIN, L_AHEAD, T, TAU0, 0.05, X
-    )
+        p, v, J_p, J_v, unicycle_f(x_r), g, x_h, rate, margin, D_MIN, L_AHEAD, T, TAU0, 0.05, X,
+        brake,
+    )  # fmt: skip
+
+
+def _backup_path(p, v, x_h, taus, brake):
+    """(N, len(taus), 2) robot minus human along the backup manoeuvre, written out:
+    the robot keeps v for tau_0, then brakes at `brake` to a stop; the human keeps
+    its velocity."""
+    speed = np.linalg.norm(v, axis=1)[:, None]
+    dl = np.clip(taus[None] - TAU0, 0.0, speed / brake)  # time spent braking
+    travelled = speed * np.minimum(taus[None], TAU0) + speed * dl - 0.5 * brake * dl**2
+    heading = v / np.where(speed > 0, speed, 1.0)
+    robot = p[:, None, :] + heading[:, None, :] * travelled[..., None]
+    return robot - x_h[:, None, :2] - x_h[:, None, 2:] * taus[None, :, None]
 
 
 def test_closest_approach_is_the_minimum_over_the_window():
@@ -47,32 +61,73 @@ def test_closest_approach_through_the_human_keeps_a_unit_normal():
     assert still.d_c[0] == 2.0 and still.tau[0] == TAU0
 
 
+@pytest.mark.parametrize("brake", [0.5, 1.0, 3.0])
+def test_backup_approach_is_the_minimum_along_the_braking_path(brake):
+    rng = np.random.default_rng(int(brake * 10))
+    x_r, x_h, rate = _states(rng, 500)
+    x_r[:20, 2] = 0.0  # at rest: the path is the point p_ref
+    rows = _rows(x_r, x_h, rate, brake=brake)
+    p, v, _, _ = unicycle_reference(x_r, L_AHEAD)
+    taus = np.linspace(TAU0, T, 20001)
+    path = _backup_path(p, v, x_h, taus, brake)
+    brute = np.linalg.norm(path, axis=2)
+    np.testing.assert_allclose(rows.approach.d_c, brute.min(axis=1), atol=1e-6)
+    assert np.all((rows.approach.tau >= TAU0) & (rows.approach.tau <= T))
+    # a standing human: the braking path is a prefix of the held path (both are
+    # within T), so braking never judges the robot closer, and often farther
+    x_h[:, 2:] = 0.0
+    braking, held = _rows(x_r, x_h, rate, brake=brake), _rows(x_r, x_h, rate)
+    assert np.all(braking.phi <= held.phi + 1e-9) and np.mean(braking.phi < held.phi - 0.1) > 0.2
+
+
+def test_two_humans_flanking_the_path_leave_braking_as_the_way_out():
+    """Two standing humans either side of the path, both rows active: holding the
+    velocity, each asks for a turn away from it (opposite turns, the speed has no
+    authority: the set is empty); judging the backup manoeuvre, braking serves both."""
+    x_r = np.array([[0.0, 0.0, 1.5, 0.0]] * 2)
+    x_h = np.array([[4.0, 3.2, 0.0, 0.0], [4.0, -3.2, 0.0, 0.0]])
+    lo, hi = np.array([-1.0, -2.0]), np.array([1.0, 2.0])
+    held = _rows(x_r, x_h, np.zeros((2, 4)), brake=0.0)
+    assert np.all(held.phi > 0) and abs(held.L[0, 0]) < 1e-9
+    assert not is_feasible_2d(held.L, held.S, lo, hi)
+    x_h[:, 0] = 2.4  # closer, so that the braking path is active too
+    backup = _rows(x_r, x_h, np.zeros((2, 4)), brake=1.0)
+    assert np.all(backup.phi > 0) and np.all(backup.L[:, 0] > 0.1)  # braking opens both
+    assert is_feasible_2d(backup.L, backup.S, lo, hi)
+
+
+@pytest.mark.parametrize("brake", [0.0, 1.0])
 @pytest.mark.parametrize("seed", range(3))
-def test_gradients_match_finite_differences(seed):
+def test_gradients_match_finite_differences(seed, brake):
     rng = np.random.default_rng(seed)
     x_r, x_h, rate = _states(rng, 300)
-    rows = _rows(x_r, x_h, rate)
+    rows = _rows(x_r, x_h, rate, brake=brake)
     h = 1e-6
+
+    def phi(xr, xh):
+        return _rows(xr, xh, rate, brake=brake).phi
+
     for i in range(4):
         e = np.zeros(4)
         e[i] = h
-        fd_r = (_rows(x_r + e, x_h, rate).phi - _rows(x_r - e, x_h, rate).phi) / (2 * h)
-        fd_h = (_rows(x_r, x_h + e, rate).phi - _rows(x_r, x_h - e, rate).phi) / (2 * h)
+        fd_r = (phi(x_r + e, x_h) - phi(x_r - e, x_h)) / (2 * h)
+        fd_h = (phi(x_r, x_h + e) - phi(x_r, x_h - e)) / (2 * h)
         # kinks where tau* meets a bound are measure zero; compare where smooth
         ok = np.abs(fd_r - rows.grad_r[:, i]) < 1e-4
         assert ok.mean() > 0.99
         assert (np.abs(fd_h - rows.grad_h[:, i]) < 1e-4).mean() > 0.99
 
 
-def test_rows_are_phi_dot_le_minus_eta():
+@pytest.mark.parametrize("brake", [0.0, 1.0])
+def test_rows_are_phi_dot_le_minus_eta(brake):
     """L u - (S + eta) equals phi_dot of a small step of the unicycle and the human."""
     rng = np.random.default_rng(4)
     x_r, x_h, rate = _states(rng, 200)
-    rows = _rows(x_r, x_h, rate)
+    rows = _rows(x_r, x_h, rate, brake=brake)
     u = rng.uniform([-1, -2], [1, 2], (200, 2))
     dt = 1e-6
     x_next = x_r + dt * (unicycle_f(x_r) + u @ B_UNICYCLE.T)
-    phi_dot = (_rows(x_next, x_h + dt * rate, rate).phi - rows.phi) / dt
+    phi_dot = (_rows(x_next, x_h + dt * rate, rate, brake=brake).phi - rows.phi) / dt
     predicted = np.einsum("km,km->k", rows.L, u) - rows.S - 0.05
     ok = np.abs(phi_dot - predicted) < 1e-3
     assert ok.mean() > 0.99

@@ -3,6 +3,7 @@ import pytest
 
 from sea_mujoco.config import Config
 from sea_mujoco.control.controller import UNFILTERED, SafetyController
+from sea_mujoco.control.qp import INFEASIBLE, SOLVED
 from sea_mujoco.errors import ConfigError, MeasurementError
 from sea_mujoco.experiments.episode import EpisodeLog, metrics
 from sea_mujoco.experiments.experiment import Experiment, run_paper
@@ -131,3 +132,19 @@ def test_approach_index_turns_away_from_a_close_human_and_passes_clear():
             x = unicycle_step(x, step.u, 0.1)
             closest = min(closest, float(np.hypot(*(x[:2] - human[0, :2]))))
         assert closest > CONTACT_DISTANCE + 0.5
+
+
+def test_two_humans_flanking_the_path_are_met_by_the_braking_backup():
+    """Holding the velocity, the two rows ask for opposite turns and the speed has no
+    authority: the set is empty, and the least-violation answer keeps accelerating.
+    The braking backup's rows (Config.approach_brake) fit, and ask to brake."""
+    x_r = np.array([0.0, 0.0, 1.5, 0.0])
+    y = np.array([[3.0, 3.2, 0.0, 0.0], [3.0, -3.2, 0.0, 0.0]])
+    u_ref = np.array([1.0, 0.0])
+    held = SafetyController(Config(approach_brake=0.0), 2, "ssa").step(x_r, Unicycle, y, u_ref)
+    assert held.status == INFEASIBLE and not held.braking and held.u[0] == 1.0
+    step = SafetyController(Config(), 2, "ssa").step(x_r, Unicycle, y, u_ref)
+    assert step.status == SOLVED and step.braking and step.violation == 0.0
+    assert np.all(step.safe_set.active) and step.u[0] < -0.5
+    rows = step.safe_set
+    assert np.all(rows.L @ step.u <= rows.S + 1e-9)  # the backup's rows (8) are met

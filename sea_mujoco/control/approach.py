@@ -81,6 +81,85 @@ def _closest(r0, r1, w0, w1, horizon, tau_min):
     return d_c, 1.0, 0.0, tau
 
 
+#: Grid cells searched for the closest point of the braking segment (then refined).
+_BRAKE_CELLS = 16
+
+
+@numba.njit(cache=True)
+def _brake_point(c0, c1, w0, w1, q0, q1, dhi):
+    """delta in [0, dhi] minimising |c + w delta + q delta^2| (the braking segment)."""
+    best, f_best = 0.0, np.inf
+    step = dhi / _BRAKE_CELLS
+    for i in range(_BRAKE_CELLS + 1):
+        dl = i * step
+        x0, x1 = c0 + w0 * dl + q0 * dl * dl, c1 + w1 * dl + q1 * dl * dl
+        f = x0 * x0 + x1 * x1
+        if f < f_best:
+            best, f_best = dl, f
+    lo, hi = max(best - step, 0.0), min(best + step, dhi)
+    for _ in range(60):  # golden section on the best cell (|r|^2 is unimodal there)
+        a = hi - 0.6180339887498949 * (hi - lo)
+        b = lo + 0.6180339887498949 * (hi - lo)
+        xa0, xa1 = c0 + w0 * a + q0 * a * a, c1 + w1 * a + q1 * a * a
+        xb0, xb1 = c0 + w0 * b + q0 * b * b, c1 + w1 * b + q1 * b * b
+        if xa0 * xa0 + xa1 * xa1 < xb0 * xb0 + xb1 * xb1:
+            hi = b
+        else:
+            lo = a
+        if hi - lo < 1e-12:
+            break
+    mid = 0.5 * (lo + hi)
+    x0, x1 = c0 + w0 * mid + q0 * mid * mid, c1 + w1 * mid + q1 * mid * mid
+    return mid if x0 * x0 + x1 * x1 <= f_best else best
+
+
+@numba.njit(cache=True)
+def _backup(r0, r1, v0, v1, h0, h1, horizon, tau_min, brake):
+    """(d, n0, n1, t, h, k) of the backup manoeuvre; see `backup_approach`."""
+    if brake <= 0.0:  # constant velocity: the closest approach of r + w t
+        d, n0, n1, t = _closest(r0, r1, v0 - h0, v1 - h1, horizon, tau_min)
+        return d, n0, n1, t, t, 0.0
+    sigma = np.sqrt(v0 * v0 + v1 * v1)
+    e0, e1 = (v0 / sigma, v1 / sigma) if sigma > 1e-12 else (1.0, 0.0)
+    w0, w1 = v0 - h0, v1 - h1
+    t_stop = tau_min + sigma / brake
+    t, d2 = tau_min, np.inf
+    if t_stop > tau_min:  # braking: r + w t - (brake / 2) e (t - tau_0)^2
+        dhi = min(t_stop, horizon) - tau_min
+        c0, c1 = r0 + w0 * tau_min, r1 + w1 * tau_min
+        q0, q1 = -0.5 * brake * e0, -0.5 * brake * e1
+        dl = _brake_point(c0, c1, w0, w1, q0, q1, dhi)
+        x0, x1 = c0 + w0 * dl + q0 * dl * dl, c1 + w1 * dl + q1 * dl * dl
+        t, d2 = tau_min + dl, x0 * x0 + x1 * x1
+    if t_stop < horizon:  # stopped: r + v_ref (tau_0 + sigma / 2 a) - v_H t
+        s = tau_min + sigma / (2.0 * brake)
+        a0, a1 = r0 + v0 * s, r1 + v1 * s
+        hh = h0 * h0 + h1 * h1
+        ts = (a0 * h0 + a1 * h1) / hh if hh > _STILL else t_stop
+        ts = min(max(ts, max(t_stop, tau_min)), horizon)
+        x0, x1 = a0 - h0 * ts, a1 - h1 * ts
+        if x0 * x0 + x1 * x1 < d2:
+            t, d2 = ts, x0 * x0 + x1 * x1
+    if t > t_stop or t_stop <= tau_min:  # h and k of dd/dv_ref = h n + k (n.e) e
+        h, k = tau_min + sigma / (2.0 * brake), sigma / (2.0 * brake)
+    else:
+        dl = t - tau_min
+        k = brake * dl * dl / (2.0 * sigma)
+        h = t - k
+    if t <= t_stop:
+        x0 = r0 + w0 * t - 0.5 * brake * e0 * (t - tau_min) ** 2
+        x1 = r1 + w1 * t - 0.5 * brake * e1 * (t - tau_min) ** 2
+    else:
+        x0, x1 = r0 + v0 * h - h0 * t, r1 + v1 * h - h1 * t
+    d = np.sqrt(x0 * x0 + x1 * x1)
+    if d >= 1e-12:
+        return d, x0 / d, x1 / d, t, h, k
+    norm = np.sqrt(w0 * w0 + w1 * w1)  # through the human: the side is arbitrary
+    if norm > 0.0:
+        return d, -w1 / norm, w0 / norm, t, h, k
+    return d, 1.0, 0.0, t, h, k
+
+
 @numba.njit(cache=True)
 def _closest_all(r, w, horizon, tau_min, d_c, n, tau):
     for i in range(r.shape[0]):
@@ -152,7 +231,7 @@ class ApproachRows(NamedTuple):
 @numba.njit(cache=True)
 def _rows(  # noqa: C901
     p_ref, v_ref, J_p, J_v, f, g, x_h, x_h_dot, margin, X_pred, sea,  # noqa: N803
-    d_min, lookahead, horizon, tau_min, eta,
+    d_min, lookahead, horizon, tau_min, eta, brake,
     phi, m_out, L, S, S_res, grad_r, grad_h, d_c, n, tau, phi_now, L_now, S_now,  # noqa: N803
 ):  # fmt: skip
     """Every row of `approach_rows`; the robot arrays have N rows or 1 (shared by all)."""
@@ -161,7 +240,12 @@ def _rows(  # noqa: C901
         k = i if p_ref.shape[0] > 1 else 0
         r0, r1 = p_ref[k, 0] - x_h[i, 0], p_ref[k, 1] - x_h[i, 1]
         w0, w1 = v_ref[k, 0] - x_h[i, 2], v_ref[k, 1] - x_h[i, 3]
-        d_c[i], n0, n1, t = _closest(r0, r1, w0, w1, horizon, tau_min)
+        d_c[i], n0, n1, t, hv, kv = _backup(
+            r0, r1, v_ref[k, 0], v_ref[k, 1], x_h[i, 2], x_h[i, 3], horizon, tau_min, brake
+        )
+        sp = np.sqrt(v_ref[k, 0] ** 2 + v_ref[k, 1] ** 2)
+        ne = kv * (n0 * v_ref[k, 0] + n1 * v_ref[k, 1]) / sp**2 if sp > 1e-12 else 0.0
+        gv0, gv1 = hv * n0 + ne * v_ref[k, 0], hv * n1 + ne * v_ref[k, 1]  # dd_c/dv_ref
         n[i, 0], n[i, 1], tau[i] = n0, n1, t
         grad_h[i, 0], grad_h[i, 1], grad_h[i, 2], grad_h[i, 3] = n0, n1, t * n0, t * n1
         m, m_now = margin[i], margin[i]
@@ -180,10 +264,9 @@ def _rows(  # noqa: C901
         for a in range(nu):
             L[i, a] = 0.0
             L_now[i, a] = 0.0
-        for j in range(nx):  # dphi/dx_R = -n J_p - tau n J_v (envelope theorem)
-            gj = -(n0 * J_p[k, 0, j] + n1 * J_p[k, 1, j]) - t * (
-                n0 * J_v[k, 0, j] + n1 * J_v[k, 1, j]
-            )
+        for j in range(nx):  # dphi/dx_R = -n J_p - (h n + k (n.e) e) J_v (envelope theorem)
+            gj = -(n0 * J_p[k, 0, j] + n1 * J_p[k, 1, j])
+            gj -= gv0 * J_v[k, 0, j] + gv1 * J_v[k, 1, j]
             gn = -(e0 * J_p[k, 0, j] + e1 * J_p[k, 1, j])
             grad_r[i, j] = gj
             s -= gj * f[k, j]
@@ -211,6 +294,7 @@ def approach_rows(
     tau_min: float,
     eta: float,
     X_pred: np.ndarray | None = None,  # noqa: N803
+    brake: float = 0.0,
 ) -> ApproachRows:
     """phi, L and S of the closest-approach index for N pairs (compiled: `_rows`).
 
@@ -249,7 +333,7 @@ def approach_rows(
     grad_h, n = np.empty((N, 4)), np.empty((N, 2))
     _rows(
         *robot, x_h, x_h_dot, margin, X, sea,
-        float(d_min), float(lookahead), float(horizon), float(tau_min), float(eta),
+        float(d_min), float(lookahead), float(horizon), float(tau_min), float(eta), float(brake),
         phi, m_out, L, S, S_res, grad_r, grad_h, d_c, n, tau, phi_now, L_now, S_now,
     )  # fmt: skip
     approach = Approach(d_c, n, tau, n, grad_h[:, 2:])

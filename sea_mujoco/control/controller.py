@@ -54,6 +54,7 @@ class ControlStep(NamedTuple):
     error: np.ndarray  # a-priori errors y_j(k) - x_hat_j(k|k-1), (K, 4)
     accepted: np.ndarray  # (K,) bool: the measurement of j was used
     fallback: bool = False  # the QP's certificate failed: an exact method answered
+    braking: bool = False  # the rows are the braking backup's (approach index, `_backup_rows`)
 
 
 def human_prior(ts: float) -> np.ndarray:
@@ -128,9 +129,12 @@ class SafetyController:
         self._rows_for(n_rows, lo.size)
 
     def _rows_for(self, n_rows: int, n_u: int) -> None:
-        """Workspaces of the approach index's rows L (n_rows, n_u) and its tiers of S."""
+        """Workspaces of the approach index's rows L (n_rows, n_u) and its tiers of S,
+        and of the braking backup's (`_backup_rows`)."""
         self._L = np.zeros((n_rows, n_u))
         self._tiers = np.full((4, n_rows), INACTIVE_S)
+        self._L_brake = np.zeros((n_rows, n_u))
+        self._tiers_brake = np.full((2, n_rows), INACTIVE_S)
 
     def _limit_rows(self, x_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The robot's own rows; the paper's vehicle: |v + v_dot T_s| <= v_max."""
@@ -166,9 +170,10 @@ class SafetyController:
         rows: SafeSet,
         L_lim: np.ndarray,
         S_lim: np.ndarray,  # noqa: N803
-    ) -> tuple[np.ndarray, np.ndarray]:
+    ) -> tuple[np.ndarray, np.ndarray, bool]:
         """L, S for the approach index: its certified rows, the present-distance rows
-        and the robot's own rows, with the tightest right-hand sides that still fit.
+        and the robot's own rows, with the tightest right-hand sides that still fit;
+        and whether they fit at all (False: the certified rows leave the set empty).
 
         Rows: K window rows, K present-distance rows, the robot's rows (speed
         |v| <= v_max; the car's steering angle).
@@ -185,8 +190,32 @@ class SafetyController:
         tiers[:2, K : 2 * K] = rows.S_now
         tiers[:, 2 * K :] = S_lim
         if not (rows.active.any() or rows.active_now.any()):
-            return L, tiers[3]
-        return L, tiers[self.qp.first_feasible(L, tiers[:3])]
+            return L, tiers[3], True
+        tier = self.qp.first_feasible(L, tiers[:3])
+        return L, tiers[tier], tier < 3 or self.qp.first_feasible(L, tiers[3:]) == 0
+
+    def _backup_rows(
+        self,
+        rows: SafeSet,
+        L_lim: np.ndarray,
+        S_lim: np.ndarray,  # noqa: N803
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """L, S of the braking backup (`safe_set(..., braking=True)`), or None where its
+        certified rows leave the set empty too.
+
+        The index is safe while either backup is (the union of their safe sets), so
+        where the velocity held leaves no safe control, keeping the braking backup's
+        phi_dot <= -eta is a projection onto a certified safe set. Rows: K window
+        rows (S_resolve, else S), the present-distance rows left out, the robot's own.
+        """
+        K = self.n_humans  # noqa: N806
+        L, tiers = self._L_brake, self._tiers_brake  # noqa: N806
+        L[:K], L[2 * K :] = rows.L, L_lim
+        tiers[0, :K] = rows.S_resolve if self.cfg.approach_resolve else rows.S
+        tiers[1, :K] = rows.S
+        tiers[:, 2 * K :] = S_lim
+        tier = self.qp.first_feasible(L, tiers)
+        return (L, tiers[tier]) if tier < 2 else None
 
     def step(
         self, x_r: np.ndarray, robot: ControlAffine, y_h: np.ndarray, u_ref: np.ndarray
@@ -266,8 +295,17 @@ class SafetyController:
             )  # fmt: skip
         learnt = b.age * cfg.ts > cfg.accel_after
         rows = safe_set(x_r, robot, x_post, x_pred, b.covariance, cfg, self.algorithm, learnt)
+        braking = False
         if cfg.index == "approach":
-            L, S = self._approach_rows(rows, *self._limit_rows(x_r))  # noqa: N806
+            limits = self._limit_rows(x_r)
+            L, S, fits = self._approach_rows(rows, *limits)  # noqa: N806
+            if not fits and cfg.approach_brake > 0.0:
+                backup = safe_set(
+                    x_r, robot, x_post, x_pred, b.covariance, cfg, self.algorithm, learnt, True
+                )
+                found = self._backup_rows(backup, *limits)
+                if found is not None:
+                    (L, S), rows, braking = found, backup, True  # noqa: N806
         else:
             L, S = rows.L, rows.S  # noqa: N806
         result: QPResult = self.qp.solve(u_ref, L, S)
@@ -285,6 +323,7 @@ class SafetyController:
             b.error,
             b.accepted,
             result.fallback,
+            braking,
         )
 
 

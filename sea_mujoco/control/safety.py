@@ -184,6 +184,7 @@ def safe_set(
     cfg: Config,
     algorithm: str,
     learnt: np.ndarray | None = None,
+    braking: bool = False,
 ) -> SafeSet:
     """The rows L u <= S of every human for the index `cfg.index`.
 
@@ -194,6 +195,9 @@ def safe_set(
         learnt: (K,) bool, approach index only: False where the belief has not
             yet learnt for `cfg.accel_after` seconds; there the rows take the
             human's acceleration as 0 (the prediction is still the prior's).
+        braking: approach index only: judge the second backup manoeuvre (keep the
+            velocity for tau_0, then brake at `cfg.approach_brake` to a stop)
+            instead of the velocity held over the window.
     """
     if algorithm not in ("ssa", "sea"):
         raise ValueError(f"algorithm must be 'ssa' or 'sea', got {algorithm!r}")
@@ -220,6 +224,7 @@ def safe_set(
         np.array([
             cfg.ts, cfg.human_accel_max, cfg.sea_margin_o if sea else cfg.ssa_margin,
             cfg.d_min, cfg.lookahead, cfg.horizon, cfg.tau_min, cfg.approach_eta, INACTIVE_S,
+            cfg.approach_brake if braking else 0.0,
         ]),
         *out, known, active, active_now,
     )  # fmt: skip
@@ -235,7 +240,7 @@ def _approach_set(  # noqa: C901
 ):  # fmt: skip
     """The approach index's `SafeSet` in one pass (compiled): unknown humans, rates, rows, masks.
 
-    prm = [T_s, human_accel_max, margin, d_min, l, T, tau_0, eta, INACTIVE_S].
+    prm = [T_s, human_accel_max, margin, d_min, l, T, tau_0, eta, INACTIVE_S, brake].
     An unknown human (a NaN row) is replaced by a far-away stand-in and masked.
     The rates are `_rates`'.
     """
@@ -251,6 +256,7 @@ def _approach_set(  # noqa: C901
         prm[7],
         prm[8],
     )
+    brake = prm[9]
     x_h, rate, X = np.empty((K, 4)), np.empty((K, 4)), np.zeros((K, 4, 4))  # noqa: N806
     for j in range(K):
         known[j] = True
@@ -267,7 +273,7 @@ def _approach_set(  # noqa: C901
     grad_r, grad_h = np.empty((K, J_p.shape[2])), np.empty((K, 4))
     d_c, n, tau = np.empty(K), np.empty((K, 2)), np.empty(K)
     _rows(
-        p_ref, v_ref, J_p, J_v, f, g, x_h, rate, margins, X, sea, d_min, look, T, tau0, eta,
+        p_ref, v_ref, J_p, J_v, f, g, x_h, rate, margins, X, sea, d_min, look, T, tau0, eta, brake,
         phi, margin, L, S, S_res, grad_r, grad_h, d_c, n, tau, phi_now, L_now, S_now,
     )  # fmt: skip
     for j in range(K):

@@ -167,9 +167,20 @@ def certify(cfg: Config, states: States, robot) -> tuple[np.ndarray, np.ndarray]
 
     `robot` gives vectorised f(x) (N, n), g(x) and reference(x, l); a Robot
     instance also its input box and limit rows (`Robot.limit_box`), else the
-    config's a_max, omega_max and v_max apply (the paper's vehicle). feasible is
-    True where phi < 0 too (nothing to satisfy).
+    config's a_max, omega_max and v_max apply (the paper's vehicle). active:
+    phi >= 0 for the velocity held. feasible: some u in the box meets the rows of
+    the velocity held, or, with `cfg.approach_brake` > 0, those of the braking
+    backup (the controller's order, `SafetyController._backup_rows`); True where
+    phi < 0 too (nothing to satisfy).
     """
+    active, feasible = _certify_backup(cfg, states, robot, 0.0)
+    if cfg.approach_brake > 0.0:
+        feasible = feasible | _certify_backup(cfg, states, robot, cfg.approach_brake)[1]
+    return active, feasible
+
+
+def _certify_backup(cfg: Config, states: States, robot, brake: float) -> tuple[np.ndarray, ...]:
+    """`certify` for one backup manoeuvre (brake 0: the velocity held)."""
     x = states.x_r
     n = len(states)
     p_ref, v_ref, J_p, J_v = robot.reference(x, cfg.lookahead)
@@ -191,6 +202,7 @@ def certify(cfg: Config, states: States, robot) -> tuple[np.ndarray, np.ndarray]
         cfg.horizon,
         cfg.tau_min,
         cfg.approach_eta,
+        brake=brake,
     )
     active = rows.phi >= 0.0
     L = rows.L
@@ -347,7 +359,11 @@ def synthesize(
         "seed": seed,
         "feasible_fraction": _fraction(active, feasible),
         "active_fraction": float(active.mean()),
-        "parameters": {**best["parameters"], "approach_eta": cfg.approach_eta},
+        "parameters": {
+            **best["parameters"],
+            "approach_eta": cfg.approach_eta,
+            "approach_brake": cfg.approach_brake,
+        },
         "envelope": dataclasses.asdict(envelope),
         "bounds": _bounds(cfg, robot),
         "breakdown": breakdown(states, active, feasible),

@@ -54,6 +54,7 @@ class EpisodeLog:
     violation: np.ndarray  # (T,) max row violation of u
     feasible: np.ndarray  # (T,) bool: the QP was feasible (a projection, not the fallback)
     qp_fallback: np.ndarray  # (T,) bool: the QP's certificate failed; an exact method answered
+    braking: np.ndarray  # (T,) bool: a QP of period k enforced the braking backup's rows
     intervention: np.ndarray  # (T,) |u - clip(u_ref)|, the filter's own change
     contact: np.ndarray  # (T, K) bool: robot in contact with human j during step k
     controller_us: np.ndarray  # (T,) wall time of the controller in period k (belief + QPs), us
@@ -96,7 +97,12 @@ class EpisodeLog:
         try:
             with np.load(path, allow_pickle=False) as data:
                 missing = [n for n in [*names, "meta_json"] if n not in data]
-                arrays = {n: data[n] for n in names if n not in missing}
+                if "braking" in missing and "t" in data:  # a log written before it
+                    missing.remove("braking")
+                    arrays = {"braking": np.zeros(data["t"].shape, dtype=bool)}
+                else:
+                    arrays = {}
+                arrays.update({n: data[n] for n in names if n not in missing and n in data})
                 meta = {} if missing else json.loads(str(data["meta_json"]))
         except _UNREADABLE as exc:
             raise ValueError(
@@ -173,6 +179,7 @@ class Recorder:
                 violation=diagnostics["violation"],
                 feasible=bool(diagnostics["feasible"]) and step.status != INFEASIBLE,
                 qp_fallback=bool(diagnostics["qp_fallback"]),
+                braking=bool(diagnostics["braking"]),
                 intervention=diagnostics["intervention"],
                 contact=np.asarray(contact, dtype=bool).copy(),
                 controller_us=diagnostics["controller_us"],
@@ -283,6 +290,7 @@ def metrics(log: EpisodeLog, cfg: Config) -> dict[str, Any]:
         "success": m.success(motion["reached_goal"], events),
         **motion,
         "qp_fallbacks": int(log.qp_fallback.sum()),
+        "braking_steps": int(log.braking.sum()),
         "min_distance": min(m.min_distance(log.distance), float(np.min(log.period_min_distance))),
         "collisions": int(np.sum(closest < CONTACT_DISTANCE)),
         "d_min_violations": int(np.sum(closest < cfg.d_min)),

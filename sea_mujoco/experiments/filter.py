@@ -54,7 +54,8 @@ class SafetyFilter(dm_env.Environment):
     first QP of the period), `feasible` (bool: every QP of the period was a
     projection; True when no row is active), `qp_solves` (QPs in the period:
     1, or the physics steps with qp_rate "physics"), `qp_fallback` (a QP's
-    certificate failed and an exact method answered), `violation` (largest row
+    certificate failed and an exact method answered), `braking` (a QP of the
+    period enforced the braking backup's rows, `Config.approach_brake`), `violation` (largest row
     violation over the period), `slack` (min_j S_j - L_j u at the sample;
     negative means violated), `intervention` (mean |u - clip(u_ref)| over the
     period's QPs), `distance` (closest true distance at the end, m),
@@ -130,6 +131,7 @@ class SafetyFilter(dm_env.Environment):
             "feasible": all(s.status != INFEASIBLE for s in period),
             "qp_solves": len(period),
             "qp_fallback": any(s.fallback for s in period),
+            "braking": any(s.braking for s in period),
             "violation": max(s.violation for s in period),
             "intervention": float(np.mean([s.intervention for s in period])),
             "slack": float(np.min(rows.S - rows.L @ step.u)) if rows else float("inf"),

@@ -129,6 +129,9 @@ GLOSSARY: tuple[Metric, ...] = (
     Metric("qp_fallbacks", "steps",
            "steps where the QP's certificate failed and an exact method answered"),
     Metric("qp_infeasible_steps", "steps", "steps whose u violated a row (violation > 0)"),
+    Metric("braking_steps", "steps",
+           "steps where the velocity held left no safe control and the braking "
+           "backup's rows (Config.approach_brake) were enforced instead"),
     Metric("return", "1", "suite run: the task's summed reward"),
     Metric("mean_qp_us, max_qp_us", "us",
            "suite run: mean and largest wall time of the controller step"),
