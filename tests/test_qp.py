@@ -295,3 +295,20 @@ def test_iterations_count_every_stage():
     assert res.iterations == qp.last_workspace.results.info.iter + 2 > 2
     res = qp.solve(np.zeros(2), np.array([[1.0, 0.0]]), np.array([-5.0]))
     assert res.status == INFEASIBLE and res.iterations == 3
+
+
+def test_rows_the_box_meets_are_solved_without_proxsuite_and_exactly():
+    """No live row (every row holds on the whole box): the box QP is solved exactly and
+    certified without proxsuite, for any SPD Q (not only diagonal ones), u_ref anywhere."""
+    rng = np.random.default_rng(11)
+    for i in range(2000):
+        Q, u_ref, L, _, lb, ub = _random_feasible(rng)
+        Q = Q if i % 2 else np.diag(np.diag(Q))
+        u_ref = u_ref * rng.choice([0.1, 1.0, 100.0])
+        S = np.abs(L) @ np.maximum(-lb, ub) + rng.exponential(0.5, L.shape[0])  # box inside
+        qp = SafeSetQP(Q, lb, ub, L.shape[0])
+        res = qp.solve(u_ref, L, S)
+        assert res.status == SOLVED and not res.fallback and res.iterations == 2
+        assert qp.last_workspace is None  # proxsuite never ran
+        ref = _least_violation_reference(Q, u_ref, L, S, lb, ub).u
+        np.testing.assert_allclose(res.u, ref, rtol=0, atol=1e-9 * np.max(ub - lb))

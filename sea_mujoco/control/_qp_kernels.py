@@ -12,6 +12,7 @@ a_j z <= b_j. The box faces are the constraints +-z_i <= 1. A constraint is
 - `enumerate_qp`: the exact QP by enumeration of every active set of at most
   two constraints; the feasible candidate of least cost is the optimum.
 - `polish`: the certificate of a proxsuite answer (see `sea_mujoco.control.qp`).
+- `box_qp`: the QP when no row is live, exactly and certified, without proxsuite.
 """
 
 from __future__ import annotations
@@ -346,30 +347,48 @@ def polish(H, g, a, b, live, x, y, zb, tol, dual_tol, z_out):  # noqa: N803, C90
 
 
 @numba.njit(cache=True)
+def box_qp(H, Hinv, g, a, b, live, zero, tol, dual_tol, z_out):  # noqa: N803
+    """The QP when no row is live (the box alone can bind), without proxsuite.
+
+    The exact optimum over the faces (`enumerate_qp` with no live row) is put
+    through the certificate (`polish`) as a proxsuite answer is, with zero
+    multipliers: its tight faces are the candidates. Returns whether it was certified.
+    """
+    x = np.empty(2)
+    if not enumerate_qp(H, Hinv, g, a, b, zero, live, tol, x):
+        return False
+    return polish(H, g, a, b, live, x, zero, np.zeros(2), tol, dual_tol, z_out)
+
+
+@numba.njit(cache=True)
 def front(u_ref, L, S, c, h, H, a, b, nrm, live, g, z):  # noqa: N803
     """Check the data, scale it (`prepare`), build g and decide feasibility (`minmax_lp`).
 
-    Returns (bad, const, tau): bad = 0, or 1, 2, 3 when u_ref, L or S is not
+    Returns (bad, const, tau, n_live): bad = 0, or 1, 2, 3 when u_ref, L or S is not
     finite; const the unavoidable violation; tau the normalised least largest
-    violation (+inf when const > 0, the LP being pointless then).
+    violation (+inf when const > 0, the LP being pointless then); n_live the
+    number of live rows.
     """
     for i in range(u_ref.size):
         if not np.isfinite(u_ref[i]):
-            return 1, 0.0, 0.0
+            return 1, 0.0, 0.0, 0
     for j in range(L.shape[0]):
         if not (np.isfinite(L[j, 0]) and np.isfinite(L[j, 1])):
-            return 2, 0.0, 0.0
+            return 2, 0.0, 0.0, 0
         if not np.isfinite(S[j]):
-            return 3, 0.0, 0.0
+            return 3, 0.0, 0.0, 0
     const = prepare(L, S, c, h, a, b, nrm, live)
+    n_live = 0
+    for j in range(L.shape[0]):
+        n_live += live[j]
     r0 = (u_ref[0] - c[0]) / h[0]
     r1 = (u_ref[1] - c[1]) / h[1]
     g[0] = -(H[0, 0] * r0 + H[0, 1] * r1)
     g[1] = -(H[1, 0] * r0 + H[1, 1] * r1)
     if const > 0.0:
-        return 0, const, np.inf
+        return 0, const, np.inf, n_live
     tau = minmax_lp(a, b, np.ones(a.shape[0]), live, -np.inf, z)
-    return 0, const, tau
+    return 0, const, tau, n_live
 
 
 @numba.njit(cache=True)

@@ -15,6 +15,10 @@ run for seconds (DESIGN.md, "Facts measured"). So every solve goes:
    tau* <= FEASIBILITY_TOL (1e-12 of the half box). For n > 2 an LP (HiGHS).
 3. **proxsuite, on a budget**: `max_iter_in = 1`, `max_iter = MAX_ITER`, the
    dense workspace reused across solves (only g, C and the upper bounds change).
+   When no row is live (the usual step: no human near), only the box can bind:
+   in 2-D that QP is solved exactly over the faces (`_qp_kernels.box_qp`) and
+   the answer goes through the certificate of step 4 in place of proxsuite's;
+   should it fail, proxsuite answers as for any other problem.
 4. **Certificate (polish and verify).** The active set is read off proxsuite's
    multipliers (and, failing that, the rows tight at its x); the equality-
    constrained QP on that set is solved exactly, and the result is accepted
@@ -223,7 +227,7 @@ class SafeSetQP:
             self.solves += 1
             return self._solve_nd(u_ref, L, S)
         a, b, nrm, live, z, g = self._a, self._b, self._nrm, self._live, self._z, self._g
-        bad, const, tau = _k.front(
+        bad, const, tau, n_live = _k.front(
             u_ref, L, S, self._c, self._h, self._H, a, b, nrm, live, g, self._z_lp
         )
         if bad:
@@ -231,6 +235,10 @@ class SafeSetQP:
         self.solves += 1
         if tau > FEASIBILITY_TOL:
             return self._least_violation(g, L, S, const, 1)
+        if n_live == 0 and _k.box_qp(
+            self._H, self._Hinv, g, a, b, live, self._zero, PRIMAL_TOL, self._dual_tol, z
+        ):
+            return self._result(z, L, S, SOLVED, 2, False)  # feasibility LP, box QP
         a_l, b_l = a[live], b[live]
         x, y, zb, px_iters = self._proxsuite(g, a_l, b_l)
         iters = 1 + px_iters + 1  # feasibility LP, proxsuite, polish
