@@ -5,7 +5,7 @@ import pytest
 
 from sea_mujoco.config import Config
 from sea_mujoco.control.approach import approach_rows, closest_approach, sea_margin_distance
-from sea_mujoco.control.safety import safe_set
+from sea_mujoco.control.safety import INACTIVE_S, approach_params, approach_tiers, safe_set
 from sea_mujoco.robots.dynamics import B_UNICYCLE, unicycle_f, unicycle_reference
 
 L_AHEAD, T, TAU0, D_MIN = 0.2, 4.0, 0.5, 3.0
@@ -105,6 +105,49 @@ def test_safe_set_under_the_approach_index():
     assert rows.L[1].tolist() == [0.0, 0.0] and rows.S[1] > 0
     sea = safe_set(x_r, Robot, x_h, x_h, np.tile(0.01 * np.eye(4), (3, 1, 1)), cfg, "sea")
     assert sea.margin[0] > cfg.sea_margin_o and np.all(sea.S_resolve[:1] < sea.S[:1])
+
+
+@pytest.mark.parametrize("algorithm", ["ssa", "sea"])
+def test_approach_tiers_gives_the_safe_set_and_its_tiers(algorithm):
+    """The controller's one call: the same SafeSet as `safe_set`, and rows and tiers laid
+    out as K window rows, K present rows and the robot's rows."""
+    cfg, rng = Config(), np.random.default_rng(5)
+
+    class Robot:
+        f = staticmethod(unicycle_f)
+        g = staticmethod(lambda x: B_UNICYCLE)
+        reference = staticmethod(unicycle_reference)
+
+    for _ in range(50):
+        x_r, x_h, rate = _states(rng, 4)
+        x_h[rng.random(4) < 0.2] = np.nan
+        x_pred = x_h + cfg.ts * rate
+        A = rng.normal(size=(4, 4, 4))
+        X = 0.01 * A @ A.transpose(0, 2, 1)
+        learnt = rng.random(4) < 0.5
+        L_lim, S_lim = np.array([[1.0, 0.0], [-1.0, 0.0]]), rng.uniform(0, 5, 2)
+        resolve = bool(rng.random() < 0.5)
+        L, tiers = np.zeros((10, 2)), np.zeros((4, 10))
+        rows, any_active = approach_tiers(
+            x_r[0], Robot, x_h, x_pred, X, learnt, algorithm == "sea",
+            approach_params(cfg, algorithm), L_lim, S_lim, resolve, L, tiers,
+        )  # fmt: skip
+        ref = safe_set(x_r[0], Robot, x_h, x_pred, X, cfg, algorithm, learnt)
+        for a, b in zip(rows, ref, strict=True):
+            np.testing.assert_array_equal(a, b)
+        assert any_active == bool(ref.active.any() or ref.active_now.any())
+        np.testing.assert_array_equal(L, np.vstack([ref.L, ref.L_now, L_lim]))
+        first = ref.S_resolve if resolve else ref.S
+        off = np.full(4, INACTIVE_S)
+        np.testing.assert_array_equal(
+            tiers,
+            [
+                np.concatenate([first, ref.S_now, S_lim]),
+                np.concatenate([ref.S, ref.S_now, S_lim]),
+                np.concatenate([first, off, S_lim]),
+                np.concatenate([ref.S, off, S_lim]),
+            ],
+        )
 
 
 def test_reference_of_one_state_equals_its_row_among_many():

@@ -15,7 +15,13 @@ import numpy as np
 from sea_mujoco.config import SAFE_SET_ALGORITHMS, Config
 from sea_mujoco.control.belief import BeliefBank
 from sea_mujoco.control.qp import SOLVED, QPResult, SafeSetQP
-from sea_mujoco.control.safety import INACTIVE_S, SafeSet, safe_set
+from sea_mujoco.control.safety import (
+    INACTIVE_S,
+    SafeSet,
+    approach_params,
+    approach_tiers,
+    safe_set,
+)
 from sea_mujoco.errors import ConfigError, MeasurementError
 
 #: QP status reported when no filter runs (algorithm "none").
@@ -96,6 +102,7 @@ class SafetyController:
             raise ConfigError(f"human_goals must have shape ({n_humans}, 2), got {goals.shape}")
         self.cfg, self.algorithm, self.n_humans = cfg, algorithm, int(n_humans)
         self.human_goals = goals
+        self._prm = approach_params(cfg, algorithm) if algorithm != "none" else None
         # The approach index adds the present-distance rows and the speed limit.
         n_rows = 2 * self.n_humans + 2 if cfg.index == "approach" else self.n_humans
         self.qp = SafeSetQP(cfg.Q, cfg.u_min, cfg.u_max, n_rows)
@@ -128,7 +135,8 @@ class SafetyController:
         self._rows_for(n_rows, lo.size)
 
     def _rows_for(self, n_rows: int, n_u: int) -> None:
-        """Workspaces of the approach index's rows L (n_rows, n_u) and its tiers of S."""
+        """Workspaces of the approach index's rows L (n_rows, n_u) and its tiers of S
+        (`safety.approach_tiers`)."""
         self._L = np.zeros((n_rows, n_u))
         self._tiers = np.full((4, n_rows), INACTIVE_S)
 
@@ -160,33 +168,6 @@ class SafetyController:
         self._u_cl = np.zeros((self.n_humans, 6))  # u_H^cl = [x_R, G_H] (10) per human
         self._u_cl[:, 4:] = self.human_goals
         self._belief = None  # the latest BeliefBank update (prediction of every human)
-
-    def _approach_rows(
-        self,
-        rows: SafeSet,
-        L_lim: np.ndarray,
-        S_lim: np.ndarray,  # noqa: N803
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """L, S for the approach index: its certified rows, the present-distance rows
-        and the robot's own rows, with the tightest right-hand sides that still fit.
-
-        Rows: K window rows, K present-distance rows, the robot's rows (speed
-        |v| <= v_max; the car's steering angle).
-        Tried in order, the first feasible wins: S_resolve with the present rows,
-        S with them, S_resolve alone, then S alone (the certified safe set (6),
-        which the QP gets whatever happens, feasible or not). Rows left out are
-        0 u <= INACTIVE_S.
-        """
-        K = self.n_humans  # noqa: N806
-        L, tiers = self._L, self._tiers  # noqa: N806 - tiers: (4, 2K + r), the certified last
-        L[:K], L[K : 2 * K], L[2 * K :] = rows.L, rows.L_now, L_lim
-        tiers[0::2, :K] = rows.S_resolve if self.cfg.approach_resolve else rows.S
-        tiers[1::2, :K] = rows.S
-        tiers[:2, K : 2 * K] = rows.S_now
-        tiers[:, 2 * K :] = S_lim
-        if not (rows.active.any() or rows.active_now.any()):
-            return L, tiers[3]
-        return L, tiers[self.qp.first_feasible(L, tiers[:3])]
 
     def step(
         self, x_r: np.ndarray, robot: ControlAffine, y_h: np.ndarray, u_ref: np.ndarray
@@ -265,10 +246,15 @@ class SafetyController:
                 b.accepted,
             )  # fmt: skip
         learnt = b.age * cfg.ts > cfg.accel_after
-        rows = safe_set(x_r, robot, x_post, x_pred, b.covariance, cfg, self.algorithm, learnt)
-        if cfg.index == "approach":
-            L, S = self._approach_rows(rows, *self._limit_rows(x_r))  # noqa: N806
+        if cfg.index == "approach":  # the rows, then the first tier that fits (approach_tiers)
+            L, tiers = self._L, self._tiers  # noqa: N806
+            rows, any_active = approach_tiers(
+                x_r, robot, x_post, x_pred, b.covariance, learnt, self.algorithm == "sea",
+                self._prm, *self._limit_rows(x_r), cfg.approach_resolve, L, tiers,
+            )  # fmt: skip
+            S = tiers[self.qp.first_feasible(L, tiers[:3])] if any_active else tiers[3]  # noqa: N806
         else:
+            rows = safe_set(x_r, robot, x_post, x_pred, b.covariance, cfg, self.algorithm, learnt)
             L, S = rows.L, rows.S  # noqa: N806
         result: QPResult = self.qp.solve(u_ref, L, S)
         du = result.u - u_box

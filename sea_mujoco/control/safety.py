@@ -197,33 +197,97 @@ def safe_set(
     """
     if algorithm not in ("ssa", "sea"):
         raise ValueError(f"algorithm must be 'ssa' or 'sea', got {algorithm!r}")
-    f_r, g_r = robot.f(x_r), robot.g(x_r)
     if cfg.index == "paper":
+        f_r, g_r = robot.f(x_r), robot.g(x_r)
         return paper_safe_set(x_r, f_r, g_r, x_post, x_pred, X_pred, cfg, algorithm, robot)
     K = x_post.shape[0]  # noqa: N806
-    robot_side = [  # one robot for all K rows: each array with a leading axis of 1
-        np.ascontiguousarray(a, dtype=float)
-        for a in (*robot.reference(x_r[None], cfg.lookahead), f_r[None], g_r[None])
-    ]
-    sea = algorithm == "sea"
     learnt = np.ones(K, dtype=np.bool_) if learnt is None else np.asarray(learnt, dtype=np.bool_)
-    nu = robot_side[5].shape[2]
-    out = [np.empty(K) for _ in range(7)] + [np.empty((K, nu)), np.empty((K, nu))]
-    known, active, active_now = (np.empty(K, dtype=np.bool_) for _ in range(3))
+    side = _robot_side(x_r, robot, cfg.lookahead)
+    out = _new_rows(K, side[5].shape[2])
     _approach_set(
-        *robot_side,
-        np.ascontiguousarray(x_post, dtype=float),
-        np.ascontiguousarray(x_pred, dtype=float),
-        np.ascontiguousarray(X_pred, dtype=float),
-        learnt,
-        sea,
-        np.array([
-            cfg.ts, cfg.human_accel_max, cfg.sea_margin_o if sea else cfg.ssa_margin,
-            cfg.d_min, cfg.lookahead, cfg.horizon, cfg.tau_min, cfg.approach_eta, INACTIVE_S,
-        ]),
-        *out, known, active, active_now,
+        *side, *_human_side(x_post, x_pred, X_pred), learnt, algorithm == "sea",
+        approach_params(cfg, algorithm), *out,
     )  # fmt: skip
-    phi, margin, d_star, S, S_resolve, S_now, _, L, L_now = out  # noqa: N806
+    return _as_safe_set(out)
+
+
+def approach_params(cfg: Config, algorithm: str) -> np.ndarray:
+    """The parameters `prm` of the approach index's kernels for `algorithm` ("ssa", "sea").
+
+    prm = [T_s, human_accel_max, margin, d_min, l, T, tau_0, eta, INACTIVE_S]; the
+    margin is SEA's bound for other uncertainties or SSA's constant.
+    """
+    sea = algorithm == "sea"
+    return np.array([
+        cfg.ts, cfg.human_accel_max, cfg.sea_margin_o if sea else cfg.ssa_margin,
+        cfg.d_min, cfg.lookahead, cfg.horizon, cfg.tau_min, cfg.approach_eta, INACTIVE_S,
+    ])  # fmt: skip
+
+
+def approach_tiers(
+    x_r: np.ndarray,
+    robot,
+    x_post: np.ndarray,
+    x_pred: np.ndarray,
+    X_pred: np.ndarray,  # noqa: N803
+    learnt: np.ndarray,
+    sea: bool,
+    prm: np.ndarray,
+    L_lim: np.ndarray,  # noqa: N803
+    S_lim: np.ndarray,  # noqa: N803
+    resolve: bool,
+    L: np.ndarray,  # noqa: N803
+    tiers: np.ndarray,
+) -> tuple[SafeSet, bool]:
+    """The approach index's `SafeSet` (as `safe_set`) and the QP's rows and tiers, in one call.
+
+    Args:
+        x_r, robot, x_post, x_pred, X_pred, learnt: as in `safe_set`; sea: SEA
+            (else SSA); prm: `approach_params`.
+        L_lim, S_lim: the robot's own rows (r, n_u), (r,).
+        resolve: the first and third tiers take S_resolve for the window rows.
+        L: filled with the rows (2K + r, n_u): K window rows, K present-distance
+            rows, the robot's rows.
+        tiers: filled with the right-hand sides (4, 2K + r), tried in order:
+            S_resolve (or S) with the present rows, S with them, S_resolve (or S)
+            alone, S alone (the certified safe set (6)); rows left out are
+            0 u <= INACTIVE_S.
+    Returns:
+        (the SafeSet, whether any window or present row is active).
+    """
+    side = _robot_side(x_r, robot, float(prm[4]))  # prm[4]: the look-ahead l
+    out = _new_rows(x_post.shape[0], side[5].shape[2])
+    any_active = _approach_tiers(
+        *side, *_human_side(x_post, x_pred, X_pred), np.asarray(learnt, dtype=np.bool_), sea,
+        prm, *out, np.ascontiguousarray(L_lim, dtype=float),
+        np.ascontiguousarray(S_lim, dtype=float), resolve, L, tiers,
+    )  # fmt: skip
+    return _as_safe_set(out), any_active
+
+
+def _robot_side(x_r: np.ndarray, robot, lookahead: float) -> list[np.ndarray]:
+    """p_ref, v_ref, J_p, J_v, f, g of one robot, each with a leading axis of 1 (all K rows)."""
+    return [
+        np.ascontiguousarray(a, dtype=float)
+        for a in (*robot.reference(x_r[None], lookahead), robot.f(x_r)[None], robot.g(x_r)[None])
+    ]
+
+
+def _human_side(*arrays: np.ndarray) -> list[np.ndarray]:
+    """x_post, x_pred, X_pred as the kernels take them (contiguous floats)."""
+    return [np.ascontiguousarray(a, dtype=float) for a in arrays]
+
+
+def _new_rows(K: int, nu: int) -> tuple[np.ndarray, ...]:  # noqa: N803
+    """The outputs of `_approach_set` for K humans and nu inputs (fresh arrays)."""
+    flat = np.empty((7, K))
+    known, active, active_now = np.empty((3, K), dtype=np.bool_)
+    return (*flat, np.empty((K, nu)), np.empty((K, nu)), known, active, active_now)
+
+
+def _as_safe_set(out: tuple[np.ndarray, ...]) -> SafeSet:
+    """The `SafeSet` of `_approach_set`'s outputs."""
+    phi, margin, d_star, S, S_resolve, S_now, _, L, L_now, _, active, active_now = out  # noqa: N806
     return SafeSet(L, S, phi, margin, d_star, active, S_resolve, L_now, S_now, active_now)
 
 
@@ -282,6 +346,34 @@ def _approach_set(  # noqa: C901
             S_now[j] = off
         if not known[j]:
             phi[j], margin[j], d_star[j] = -np.inf, np.nan, np.nan
+
+
+@numba.njit(cache=True)
+def _approach_tiers(
+    p_ref, v_ref, J_p, J_v, f, g, x_post, x_pred, X_pred, learnt, sea, prm,  # noqa: N803
+    phi, margin, d_star, S, S_res, S_now, phi_now, L_win, L_now,  # noqa: N803
+    known, active, active_now, L_lim, S_lim, resolve, L, tiers,  # noqa: N803
+):  # fmt: skip
+    """`_approach_set`, then the rows L and tiers of `approach_tiers`; returns whether any
+    window or present row is active."""
+    _approach_set(
+        p_ref, v_ref, J_p, J_v, f, g, x_post, x_pred, X_pred, learnt, sea, prm,
+        phi, margin, d_star, S, S_res, S_now, phi_now, L_win, L_now, known, active, active_now,
+    )  # fmt: skip
+    K, r = S.shape[0], S_lim.shape[0]  # noqa: N806
+    any_active = False
+    for j in range(K):
+        any_active |= active[j] or active_now[j]
+        L[j], L[K + j] = L_win[j], L_now[j]
+        first = S_res[j] if resolve else S[j]
+        tiers[0, j], tiers[1, j], tiers[2, j], tiers[3, j] = first, S[j], first, S[j]
+        tiers[0, K + j], tiers[1, K + j] = S_now[j], S_now[j]
+        tiers[2, K + j], tiers[3, K + j] = prm[8], prm[8]
+    for i in range(r):
+        L[2 * K + i] = L_lim[i]
+        for t in range(4):
+            tiers[t, 2 * K + i] = S_lim[i]
+    return any_active
 
 
 @numba.njit(cache=True)
