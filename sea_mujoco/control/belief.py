@@ -313,14 +313,13 @@ class BeliefBank:
             raise MeasurementError(f"y must have shape ({K}, {n}), got {y.shape}")
         if u.shape != (K, m):
             raise MeasurementError(f"u must have shape ({K}, {m}), got {u.shape}")
-        if not np.isfinite(u.sum()):
-            raise MeasurementError(f"u must be finite, got {u}")
         post, err, acc = np.empty((K, n)), np.empty((K, n)), np.empty(K, dtype=np.bool_)
-        _bank_update(
+        if not _bank_update(
             self.C, self._F, self._X, self._E, self._dth, self._rate, self._phi, self._flags,
             self._mean, self._cov, self._W, self._params, y, u, post, err, acc,
             self._unseen, self._age, self._forget, *self._prior,
-        )  # fmt: skip
+        ):  # fmt: skip
+            raise MeasurementError(f"u must be finite, got {u}")
         return BankStep(post, self._mean.copy(), self._cov.copy(), err, acc, self._age.copy())
 
 
@@ -345,9 +344,14 @@ def _bank_update(  # noqa: C901
 
     Before it, an agent unseen for more than `forget` updates (>= 0) restarts
     from the prior (C0, F0, X0), as `BeliefBank.reset` does; `age` counts the
-    measurements each agent learnt from since its prior.
+    measurements each agent learnt from since its prior. Returns False, having
+    changed nothing, when some u is not finite.
     """
     K, n, p = C.shape
+    for j in range(K):
+        for a in range(p - n):
+            if not np.isfinite(u[j, a]):
+                return False
     k = n * p
     lam, gmax, dfloor, beta = params[0], params[1], params[2], params[3]
     Fphi = np.empty(p)
@@ -420,15 +424,17 @@ def _bank_update(  # noqa: C901
                 dd[r] = dth[j, i, a]
                 for jj in range(n):
                     wv[r, jj] = Xphi[i, a, jj] - 0.5 * cov[j, i, jj] * g[a]
-            for r in range(k):
-                i, a = r // p, r % p
-                for c in range(r, k):
-                    jj, b = c // p, c % p
-                    v = X[j, r, c] - (
-                        wv[r, jj] * g[b] - er[r] * dd[c] + wv[c, i] * g[a] - er[c] * dd[r]
-                    )
-                    X[j, r, c] = v
-                    X[j, c, r] = v
+            for i in range(n):
+                for a in range(p):
+                    r = i * p + a
+                    for jj in range(i, n):  # c = jj p + b >= r
+                        for b in range(a if jj == i else 0, p):
+                            c = jj * p + b
+                            v = X[j, r, c] - (
+                                wv[r, jj] * g[b] - er[r] * dd[c] + wv[c, i] * g[a] - er[c] * dd[r]
+                            )
+                            X[j, r, c] = v
+                            X[j, c, r] = v
             if beta > 0.0:
                 for i in range(n):
                     for a in range(p):
@@ -481,3 +487,4 @@ def _bank_update(  # noqa: C901
                 cov[j, jj, i] = avg
         flags[j, 0] = accepted
         flags[j, 1] = True
+    return True
