@@ -12,7 +12,7 @@ a_j z <= b_j. The box faces are the constraints +-z_i <= 1. A constraint is
 - `enumerate_qp`: the exact QP by enumeration of every active set of at most
   two constraints; the feasible candidate of least cost is the optimum.
 - `polish`: the certificate of a proxsuite answer (see `sea_mujoco.control.qp`).
-- `box_qp`: the QP when no row is live, exactly and certified, without proxsuite.
+- `box_qp`: the QP when no row is live, certified, without proxsuite.
 """
 
 from __future__ import annotations
@@ -347,17 +347,27 @@ def polish(H, g, a, b, live, x, y, zb, tol, dual_tol, z_out):  # noqa: N803, C90
 
 
 @numba.njit(cache=True)
-def box_qp(H, Hinv, g, a, b, live, zero, tol, dual_tol, z_out):  # noqa: N803
+def box_qp(H, g, a, b, zero, live, tol, dual_tol, z_out):  # noqa: N803
     """The QP when no row is live (the box alone can bind), without proxsuite.
 
-    The exact optimum over the faces (`enumerate_qp` with no live row) is put
-    through the certificate (`polish`) as a proxsuite answer is, with zero
-    multipliers: its tight faces are the candidates. Returns whether it was certified.
+    Each active set of faces (none, one, or one of each coordinate) is put
+    through the certificate's own check (`_verify`); the first KKT point found
+    is the optimum, the problem being strictly convex. Returns whether one passed.
     """
-    x = np.empty(2)
-    if not enumerate_qp(H, Hinv, g, a, b, zero, live, tol, x):
-        return False
-    return polish(H, g, a, b, live, x, zero, np.zeros(2), tol, dual_tol, z_out)
+    P, q, _ = _constraints(a, b, zero, live)  # the 4 faces: z0 <= 1, -z0 <= 1, z1 <= 1, -z1 <= 1
+    act = np.empty(2, dtype=np.int64)
+    if _verify(H, g, P, q, act, 0, tol, dual_tol, z_out):
+        return True
+    for f in range(4):
+        act[0] = f
+        if _verify(H, g, P, q, act, 1, tol, dual_tol, z_out):
+            return True
+    for f0 in range(2):  # a corner: a face of z0, then one of z1
+        for f1 in range(2, 4):
+            act[0], act[1] = f0, f1
+            if _verify(H, g, P, q, act, 2, tol, dual_tol, z_out):
+                return True
+    return False
 
 
 @numba.njit(cache=True)

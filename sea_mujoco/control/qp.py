@@ -16,9 +16,9 @@ run for seconds (DESIGN.md, "Facts measured"). So every solve goes:
 3. **proxsuite, on a budget**: `max_iter_in = 1`, `max_iter = MAX_ITER`, the
    dense workspace reused across solves (only g, C and the upper bounds change).
    When no row is live (the usual step: no human near), only the box can bind:
-   in 2-D that QP is solved exactly over the faces (`_qp_kernels.box_qp`) and
-   the answer goes through the certificate of step 4 in place of proxsuite's;
-   should it fail, proxsuite answers as for any other problem.
+   in 2-D the active sets of faces are tried by the certificate's own KKT
+   check (step 4) instead (`_qp_kernels.box_qp`); should none pass, proxsuite
+   answers as for any other problem.
 4. **Certificate (polish and verify).** The active set is read off proxsuite's
    multipliers (and, failing that, the rows tight at its x); the equality-
    constrained QP on that set is solved exactly, and the result is accepted
@@ -236,7 +236,7 @@ class SafeSetQP:
         if tau > FEASIBILITY_TOL:
             return self._least_violation(g, L, S, const, 1)
         if n_live == 0 and _k.box_qp(
-            self._H, self._Hinv, g, a, b, live, self._zero, PRIMAL_TOL, self._dual_tol, z
+            self._H, g, a, b, self._zero, live, PRIMAL_TOL, self._dual_tol, z
         ):
             return self._result(z, L, S, SOLVED, 2, False)  # feasibility LP, box QP
         a_l, b_l = a[live], b[live]
