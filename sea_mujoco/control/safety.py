@@ -280,9 +280,9 @@ def _human_side(*arrays: np.ndarray) -> list[np.ndarray]:
 
 def _new_rows(K: int, nu: int) -> tuple[np.ndarray, ...]:  # noqa: N803
     """The outputs of `_approach_set` for K humans and nu inputs (fresh arrays)."""
-    flat = np.empty((7, K))
-    known, active, active_now = np.empty((3, K), dtype=np.bool_)
-    return (*flat, np.empty((K, nu)), np.empty((K, nu)), known, active, active_now)
+    e, flag = np.empty, np.bool_
+    return (e(K), e(K), e(K), e(K), e(K), e(K), e(K), e((K, nu)), e((K, nu)),
+            e(K, flag), e(K, flag), e(K, flag))  # fmt: skip
 
 
 def _as_safe_set(out: tuple[np.ndarray, ...]) -> SafeSet:
