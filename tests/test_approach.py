@@ -124,12 +124,13 @@ def test_approach_tiers_gives_the_safe_set_and_its_tiers(algorithm):
         x_pred = x_h + cfg.ts * rate
         A = rng.normal(size=(4, 4, 4))
         X = 0.01 * A @ A.transpose(0, 2, 1)
-        learnt = rng.random(4) < 0.5
+        age = rng.integers(0, 20, 4)
+        learnt = age * cfg.ts > cfg.accel_after
         L_lim, S_lim = np.array([[1.0, 0.0], [-1.0, 0.0]]), rng.uniform(0, 5, 2)
         resolve = bool(rng.random() < 0.5)
         L, tiers = np.zeros((10, 2)), np.zeros((4, 10))
         rows, any_active = approach_tiers(
-            x_r[0], Robot, x_h, x_pred, X, learnt, algorithm == "sea",
+            x_r[0], Robot, x_h, x_pred, X, age, cfg.accel_after, algorithm == "sea",
             approach_params(cfg, algorithm), L_lim, S_lim, resolve, L, tiers,
         )  # fmt: skip
         ref = safe_set(x_r[0], Robot, x_h, x_pred, X, cfg, algorithm, learnt)

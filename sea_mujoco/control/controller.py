@@ -6,10 +6,10 @@ control-affine f, g) and the humans only through measurements.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import NamedTuple, Protocol
 
+import numba
 import numpy as np
 
 from sea_mujoco.config import SAFE_SET_ALGORITHMS, Config
@@ -224,7 +224,7 @@ class SafetyController:
         x_r = np.asarray(x_r, dtype=float)
         u_ref = np.asarray(u_ref, dtype=float)
         n_x, n_u = self._n_x, self._lo.size
-        if x_r.shape == (n_x,) and u_ref.shape == (n_u,) and math.isfinite(x_r.sum() + u_ref.sum()):
+        if x_r.shape == (n_x,) and u_ref.shape == (n_u,) and _all_finite(x_r, u_ref):
             return x_r, u_ref
         if x_r.shape != (n_x,) or not np.isfinite(x_r.sum()):
             raise MeasurementError(f"robot state must be {n_x} finite numbers, got {x_r}")
@@ -239,31 +239,31 @@ class SafetyController:
         if elapsed > 0.0:  # both estimates move on along the predicted rate (same rate)
             shift = (elapsed / cfg.ts) * (x_pred - x_post)
             x_post, x_pred = x_post + shift, x_pred + shift
-        u_box = np.minimum(np.maximum(u_ref, self._lo), self._hi)
         if self.algorithm == "none":
+            u_box = np.minimum(np.maximum(u_ref, self._lo), self._hi)
             return ControlStep(
                 u_box, u_ref, UNFILTERED, 0.0, 0.0, None, x_post, x_pred, b.covariance, b.error,
                 b.accepted,
             )  # fmt: skip
-        learnt = b.age * cfg.ts > cfg.accel_after
         if cfg.index == "approach":  # the rows, then the first tier that fits (approach_tiers)
             L, tiers = self._L, self._tiers  # noqa: N806
             rows, any_active = approach_tiers(
-                x_r, robot, x_post, x_pred, b.covariance, learnt, self.algorithm == "sea",
-                self._prm, *self._limit_rows(x_r), cfg.approach_resolve, L, tiers,
+                x_r, robot, x_post, x_pred, b.covariance, b.age, cfg.accel_after,
+                self.algorithm == "sea", self._prm, *self._limit_rows(x_r), cfg.approach_resolve,
+                L, tiers,
             )  # fmt: skip
             S = tiers[self.qp.first_feasible(L, tiers[:3])] if any_active else tiers[3]  # noqa: N806
         else:
+            learnt = b.age * cfg.ts > cfg.accel_after
             rows = safe_set(x_r, robot, x_post, x_pred, b.covariance, cfg, self.algorithm, learnt)
             L, S = rows.L, rows.S  # noqa: N806
         result: QPResult = self.qp.solve(u_ref, L, S)
-        du = result.u - u_box
         return ControlStep(
             result.u,
             u_ref,
             result.status,
             result.violation,
-            math.sqrt(du @ du),
+            _intervention(result.u, u_ref, self._lo, self._hi),
             rows,
             x_post,
             x_pred,
@@ -272,6 +272,28 @@ class SafetyController:
             b.accepted,
             result.fallback,
         )
+
+
+@numba.njit(cache=True)
+def _all_finite(x: np.ndarray, y: np.ndarray) -> bool:
+    """Whether every entry of x and of y is finite."""
+    for v in x:
+        if not np.isfinite(v):
+            return False
+    for v in y:
+        if not np.isfinite(v):
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def _intervention(u: np.ndarray, u_ref: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
+    """|u - clip(u_ref, lo, hi)|: the filter's own change of u_ref (saturation excluded)."""
+    s = 0.0
+    for i in range(u.size):
+        d = u[i] - min(max(u_ref[i], lo[i]), hi[i])
+        s += d * d
+    return np.sqrt(s)
 
 
 __all__ = ["SOLVED", "UNFILTERED", "ControlStep", "SafetyController", "human_prior"]

@@ -230,7 +230,8 @@ def approach_tiers(
     x_post: np.ndarray,
     x_pred: np.ndarray,
     X_pred: np.ndarray,  # noqa: N803
-    learnt: np.ndarray,
+    age: np.ndarray,
+    accel_after: float,
     sea: bool,
     prm: np.ndarray,
     L_lim: np.ndarray,  # noqa: N803
@@ -242,8 +243,10 @@ def approach_tiers(
     """The approach index's `SafeSet` (as `safe_set`) and the QP's rows and tiers, in one call.
 
     Args:
-        x_r, robot, x_post, x_pred, X_pred, learnt: as in `safe_set`; sea: SEA
-            (else SSA); prm: `approach_params`.
+        x_r, robot, x_post, x_pred, X_pred: as in `safe_set`.
+        age: (K,) int, the measurements each belief learnt from: the rows take a
+            human as learnt (see `safe_set`) where age T_s > accel_after (s).
+        sea: SEA (else SSA); prm: `approach_params`.
         L_lim, S_lim: the robot's own rows (r, n_u), (r,).
         resolve: the first and third tiers take S_resolve for the window rows.
         L: filled with the rows (2K + r, n_u): K window rows, K present-distance
@@ -258,8 +261,8 @@ def approach_tiers(
     side = _robot_side(x_r, robot, float(prm[4]))  # prm[4]: the look-ahead l
     out = _new_rows(x_post.shape[0], side[5].shape[2])
     any_active = _approach_tiers(
-        *side, *_human_side(x_post, x_pred, X_pred), np.asarray(learnt, dtype=np.bool_), sea,
-        prm, *out, np.ascontiguousarray(L_lim, dtype=float),
+        *side, *_human_side(x_post, x_pred, X_pred), np.asarray(age, dtype=np.int64),
+        float(accel_after), sea, prm, *out, np.ascontiguousarray(L_lim, dtype=float),
         np.ascontiguousarray(S_lim, dtype=float), resolve, L, tiers,
     )  # fmt: skip
     return _as_safe_set(out), any_active
@@ -350,12 +353,13 @@ def _approach_set(  # noqa: C901
 
 @numba.njit(cache=True)
 def _approach_tiers(
-    p_ref, v_ref, J_p, J_v, f, g, x_post, x_pred, X_pred, learnt, sea, prm,  # noqa: N803
+    p_ref, v_ref, J_p, J_v, f, g, x_post, x_pred, X_pred, age, accel_after, sea, prm,  # noqa: N803
     phi, margin, d_star, S, S_res, S_now, phi_now, L_win, L_now,  # noqa: N803
     known, active, active_now, L_lim, S_lim, resolve, L, tiers,  # noqa: N803
 ):  # fmt: skip
     """`_approach_set`, then the rows L and tiers of `approach_tiers`; returns whether any
     window or present row is active."""
+    learnt = age * prm[0] > accel_after  # prm[0]: T_s
     _approach_set(
         p_ref, v_ref, J_p, J_v, f, g, x_post, x_pred, X_pred, learnt, sea, prm,
         phi, margin, d_star, S, S_res, S_now, phi_now, L_win, L_now, known, active, active_now,
