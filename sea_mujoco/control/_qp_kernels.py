@@ -347,27 +347,28 @@ def polish(H, g, a, b, live, x, y, zb, tol, dual_tol, z_out):  # noqa: N803, C90
 
 
 @numba.njit(cache=True)
-def box_qp(H, g, a, b, zero, live, tol, dual_tol, z_out):  # noqa: N803
+def box_qp(H, g, a, b, zero, live, tol, dual_tol, z, c, h, lb, ub, L, S, u, slack):  # noqa: N803
     """The QP when no row is live (the box alone can bind), without proxsuite.
 
     Each active set of faces (none, one, or one of each coordinate) is put
     through the certificate's own check (`_verify`); the first KKT point found
-    is the optimum, the problem being strictly convex. Returns whether one passed.
+    is the optimum, the problem being strictly convex. Returns whether one
+    passed; if so, z is the answer and u, slack are filled as by `finish`.
     """
     P, q, _ = _constraints(a, b, zero, live)  # the 4 faces: z0 <= 1, -z0 <= 1, z1 <= 1, -z1 <= 1
     act = np.empty(2, dtype=np.int64)
-    if _verify(H, g, P, q, act, 0, tol, dual_tol, z_out):
-        return True
+    ok = _verify(H, g, P, q, act, 0, tol, dual_tol, z)
     for f in range(4):
-        act[0] = f
-        if _verify(H, g, P, q, act, 1, tol, dual_tol, z_out):
-            return True
-    for f0 in range(2):  # a corner: a face of z0, then one of z1
-        for f1 in range(2, 4):
-            act[0], act[1] = f0, f1
-            if _verify(H, g, P, q, act, 2, tol, dual_tol, z_out):
-                return True
-    return False
+        if not ok:
+            act[0] = f
+            ok = _verify(H, g, P, q, act, 1, tol, dual_tol, z)
+    for f in range(4):  # a corner: a face of z0 and one of z1
+        if not ok:
+            act[0], act[1] = f // 2, 2 + f % 2
+            ok = _verify(H, g, P, q, act, 2, tol, dual_tol, z)
+    if ok:
+        finish(z, c, h, lb, ub, L, S, u, slack)
+    return ok
 
 
 @numba.njit(cache=True)

@@ -235,10 +235,13 @@ class SafeSetQP:
         self.solves += 1
         if tau > FEASIBILITY_TOL:
             return self._least_violation(g, L, S, const, 1)
-        if n_live == 0 and _k.box_qp(
-            self._H, g, a, b, self._zero, live, PRIMAL_TOL, self._dual_tol, z
-        ):
-            return self._result(z, L, S, SOLVED, 2, False)  # feasibility LP, box QP
+        if n_live == 0:
+            u, slack = np.empty(2), np.empty(k)
+            if _k.box_qp(
+                self._H, g, a, b, self._zero, live, PRIMAL_TOL, self._dual_tol, z,
+                self._c, self._h, self.u_min, self.u_max, L, S, u, slack,
+            ):  # fmt: skip
+                return QPResult(u, SOLVED, 0.0, slack, 2, False)  # feasibility LP, box QP
         a_l, b_l = a[live], b[live]
         x, y, zb, px_iters = self._proxsuite(g, a_l, b_l)
         iters = 1 + px_iters + 1  # feasibility LP, proxsuite, polish
