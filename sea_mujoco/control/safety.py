@@ -203,12 +203,14 @@ def safe_set(
     K = x_post.shape[0]  # noqa: N806
     learnt = np.ones(K, dtype=np.bool_) if learnt is None else np.asarray(learnt, dtype=np.bool_)
     side = _robot_side(x_r, robot, cfg.lookahead)
-    out = _new_rows(K, side[5].shape[2])
+    rows = _new_rows(K, side[5].shape[2])
+    humans = (np.ascontiguousarray(a, dtype=float) for a in (x_post, x_pred, X_pred))
     _approach_set(
-        *side, *_human_side(x_post, x_pred, X_pred), learnt, algorithm == "sea",
-        approach_params(cfg, algorithm), *out,
+        *side, *humans, learnt, algorithm == "sea", approach_params(cfg, algorithm),
+        rows.phi, rows.margin, rows.d_star, rows.S, rows.S_resolve, rows.S_now, np.empty(K),
+        rows.L, rows.L_now, np.empty(K, dtype=np.bool_), rows.active, rows.active_now,
     )  # fmt: skip
-    return _as_safe_set(out)
+    return rows
 
 
 def approach_params(cfg: Config, algorithm: str) -> np.ndarray:
@@ -243,9 +245,11 @@ def approach_tiers(
     """The approach index's `SafeSet` (as `safe_set`) and the QP's rows and tiers, in one call.
 
     Args:
-        x_r, robot, x_post, x_pred, X_pred: as in `safe_set`.
-        age: (K,) int, the measurements each belief learnt from: the rows take a
-            human as learnt (see `safe_set`) where age T_s > accel_after (s).
+        x_r, robot: as in `safe_set`.
+        x_post, x_pred, X_pred: as in `safe_set`, C-contiguous float arrays (as
+            `BeliefBank.update` gives them).
+        age: (K,) int64, the measurements each belief learnt from: the rows take
+            a human as learnt (see `safe_set`) where age T_s > accel_after (s).
         sea: SEA (else SSA); prm: `approach_params`.
         L_lim, S_lim: the robot's own rows (r, n_u), (r,).
         resolve: the first and third tiers take S_resolve for the window rows.
@@ -259,13 +263,14 @@ def approach_tiers(
         (the SafeSet, whether any window or present row is active).
     """
     side = _robot_side(x_r, robot, float(prm[4]))  # prm[4]: the look-ahead l
-    out = _new_rows(x_post.shape[0], side[5].shape[2])
+    rows = _new_rows(x_post.shape[0], side[5].shape[2])
     any_active = _approach_tiers(
-        *side, *_human_side(x_post, x_pred, X_pred), np.asarray(age, dtype=np.int64),
-        float(accel_after), sea, prm, *out, np.ascontiguousarray(L_lim, dtype=float),
+        *side, x_post, x_pred, X_pred, age, float(accel_after), sea, prm,
+        rows.phi, rows.margin, rows.d_star, rows.S, rows.S_resolve, rows.S_now, rows.L,
+        rows.L_now, rows.active, rows.active_now, np.ascontiguousarray(L_lim, dtype=float),
         np.ascontiguousarray(S_lim, dtype=float), resolve, L, tiers,
     )  # fmt: skip
-    return _as_safe_set(out), any_active
+    return rows, any_active
 
 
 def _robot_side(x_r: np.ndarray, robot, lookahead: float) -> list[np.ndarray]:
@@ -276,22 +281,11 @@ def _robot_side(x_r: np.ndarray, robot, lookahead: float) -> list[np.ndarray]:
     ]
 
 
-def _human_side(*arrays: np.ndarray) -> list[np.ndarray]:
-    """x_post, x_pred, X_pred as the kernels take them (contiguous floats)."""
-    return [np.ascontiguousarray(a, dtype=float) for a in arrays]
-
-
-def _new_rows(K: int, nu: int) -> tuple[np.ndarray, ...]:  # noqa: N803
-    """The outputs of `_approach_set` for K humans and nu inputs (fresh arrays)."""
+def _new_rows(K: int, nu: int) -> SafeSet:  # noqa: N803
+    """A `SafeSet` of fresh arrays (the approach index's) for K humans and nu inputs."""
     e, flag = np.empty, np.bool_
-    return (e(K), e(K), e(K), e(K), e(K), e(K), e(K), e((K, nu)), e((K, nu)),
-            e(K, flag), e(K, flag), e(K, flag))  # fmt: skip
-
-
-def _as_safe_set(out: tuple[np.ndarray, ...]) -> SafeSet:
-    """The `SafeSet` of `_approach_set`'s outputs."""
-    phi, margin, d_star, S, S_resolve, S_now, _, L, L_now, _, active, active_now = out  # noqa: N806
-    return SafeSet(L, S, phi, margin, d_star, active, S_resolve, L_now, S_now, active_now)
+    return SafeSet(e((K, nu)), e(K), e(K), e(K), e(K), e(K, flag), e(K), e((K, nu)), e(K),
+                   e(K, flag))  # fmt: skip
 
 
 @numba.njit(cache=True)
@@ -354,17 +348,19 @@ def _approach_set(  # noqa: C901
 @numba.njit(cache=True)
 def _approach_tiers(
     p_ref, v_ref, J_p, J_v, f, g, x_post, x_pred, X_pred, age, accel_after, sea, prm,  # noqa: N803
-    phi, margin, d_star, S, S_res, S_now, phi_now, L_win, L_now,  # noqa: N803
-    known, active, active_now, L_lim, S_lim, resolve, L, tiers,  # noqa: N803
+    phi, margin, d_star, S, S_res, S_now, L_win, L_now, active, active_now,  # noqa: N803
+    L_lim, S_lim, resolve, L, tiers,  # noqa: N803
 ):  # fmt: skip
     """`_approach_set`, then the rows L and tiers of `approach_tiers`; returns whether any
     window or present row is active."""
+    K = S.shape[0]  # noqa: N806
     learnt = age * prm[0] > accel_after  # prm[0]: T_s
+    phi_now, known = np.empty(K), np.empty(K, dtype=np.bool_)
     _approach_set(
         p_ref, v_ref, J_p, J_v, f, g, x_post, x_pred, X_pred, learnt, sea, prm,
         phi, margin, d_star, S, S_res, S_now, phi_now, L_win, L_now, known, active, active_now,
     )  # fmt: skip
-    K, r = S.shape[0], S_lim.shape[0]  # noqa: N806
+    r = S_lim.shape[0]
     any_active = False
     for j in range(K):
         any_active |= active[j] or active_now[j]
