@@ -424,17 +424,19 @@ def _bank_update(  # noqa: C901
                 dd[r] = dth[j, i, a]
                 for jj in range(n):
                     wv[r, jj] = Xphi[i, a, jj] - 0.5 * cov[j, i, jj] * g[a]
+            Xj = X[j]  # noqa: N806
             for i in range(n):
                 for a in range(p):
                     r = i * p + a
+                    e_r, d_r, g_a, row = er[r], dd[r], g[a], Xj[r]
                     for jj in range(i, n):  # c = jj p + b >= r
+                        w_rj = wv[r, jj]
                         for b in range(a if jj == i else 0, p):
                             c = jj * p + b
-                            v = X[j, r, c] - (
-                                wv[r, jj] * g[b] - er[r] * dd[c] + wv[c, i] * g[a] - er[c] * dd[r]
-                            )
-                            X[j, r, c] = v
-                            X[j, c, r] = v
+                            row[c] -= w_rj * g[b] - e_r * dd[c] + wv[c, i] * g_a - er[c] * d_r
+            for r in range(k):  # the lower triangle: the mirror
+                for c in range(r + 1, k):
+                    Xj[c, r] = Xj[r, c]
             if beta > 0.0:
                 for i in range(n):
                     for a in range(p):
