@@ -275,10 +275,10 @@ def approach_tiers(
 
 def _robot_side(x_r: np.ndarray, robot, lookahead: float) -> list[np.ndarray]:
     """p_ref, v_ref, J_p, J_v, f, g of one robot, each with a leading axis of 1 (all K rows)."""
-    return [
-        np.ascontiguousarray(a, dtype=float)
-        for a in (*robot.reference(x_r[None], lookahead), robot.f(x_r)[None], robot.g(x_r)[None])
-    ]
+    p_ref, v_ref, J_p, J_v = robot.reference(x_r[None], lookahead)  # noqa: N806
+    c = np.ascontiguousarray
+    return [c(p_ref, float), c(v_ref, float), c(J_p, float), c(J_v, float),
+            c(robot.f(x_r)[None], float), c(robot.g(x_r)[None], float)]  # fmt: skip
 
 
 def _new_rows(K: int, nu: int) -> SafeSet:  # noqa: N803
