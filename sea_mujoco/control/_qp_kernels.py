@@ -372,34 +372,39 @@ def box_qp(H, g, a, b, zero, live, tol, dual_tol, z, c, h, lb, ub, L, S, u, slac
 
 
 @numba.njit(cache=True)
-def front(u_ref, L, S, c, h, H, a, b, nrm, live, g, z):  # noqa: N803
-    """Check the data, scale it (`prepare`), build g and decide feasibility (`minmax_lp`).
+def front(u_ref, L, S, c, h, H, lb, ub, tol, dual_tol, a, b, nrm, live, g, z_lp, z, u, slack):  # noqa: N803
+    """Check the data, scale it (`prepare`), build g and decide feasibility (`minmax_lp`);
+    with no live row, answer at once (`box_qp`).
 
-    Returns (bad, const, tau, n_live): bad = 0, or 1, 2, 3 when u_ref, L or S is not
+    Returns (bad, const, tau, boxed): bad = 0, or 1, 2, 3 when u_ref, L or S is not
     finite; const the unavoidable violation; tau the normalised least largest
-    violation (+inf when const > 0, the LP being pointless then); n_live the
-    number of live rows.
+    violation (+inf when const > 0, the LP being pointless then); boxed: no row
+    was live and `box_qp` answered (z, u, slack filled).
     """
     for i in range(u_ref.size):
         if not np.isfinite(u_ref[i]):
-            return 1, 0.0, 0.0, 0
+            return 1, 0.0, 0.0, False
     for j in range(L.shape[0]):
         if not (np.isfinite(L[j, 0]) and np.isfinite(L[j, 1])):
-            return 2, 0.0, 0.0, 0
+            return 2, 0.0, 0.0, False
         if not np.isfinite(S[j]):
-            return 3, 0.0, 0.0, 0
+            return 3, 0.0, 0.0, False
     const = prepare(L, S, c, h, a, b, nrm, live)
-    n_live = 0
-    for j in range(L.shape[0]):
-        n_live += live[j]
     r0 = (u_ref[0] - c[0]) / h[0]
     r1 = (u_ref[1] - c[1]) / h[1]
     g[0] = -(H[0, 0] * r0 + H[0, 1] * r1)
     g[1] = -(H[1, 0] * r0 + H[1, 1] * r1)
     if const > 0.0:
-        return 0, const, np.inf, n_live
-    tau = minmax_lp(a, b, np.ones(a.shape[0]), live, -np.inf, z)
-    return 0, const, tau, n_live
+        return 0, const, np.inf, False
+    tau = minmax_lp(a, b, np.ones(a.shape[0]), live, -np.inf, z_lp)
+    n_live = 0
+    for j in range(L.shape[0]):
+        n_live += live[j]
+    if n_live == 0:  # the box alone binds
+        zero = np.zeros(L.shape[0])
+        boxed = box_qp(H, g, a, b, zero, live, tol, dual_tol, z, c, h, lb, ub, L, S, u, slack)
+        return 0, const, tau, boxed
+    return 0, const, tau, False
 
 
 @numba.njit(cache=True)

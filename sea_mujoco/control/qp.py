@@ -227,21 +227,18 @@ class SafeSetQP:
             self.solves += 1
             return self._solve_nd(u_ref, L, S)
         a, b, nrm, live, z, g = self._a, self._b, self._nrm, self._live, self._z, self._g
-        bad, const, tau, n_live = _k.front(
-            u_ref, L, S, self._c, self._h, self._H, a, b, nrm, live, g, self._z_lp
-        )
+        u, slack = np.empty(2), np.empty(k)
+        bad, const, tau, boxed = _k.front(
+            u_ref, L, S, self._c, self._h, self._H, self.u_min, self.u_max, PRIMAL_TOL,
+            self._dual_tol, a, b, nrm, live, g, self._z_lp, z, u, slack,
+        )  # fmt: skip
         if bad:
             _name_non_finite(u_ref, L, S)
         self.solves += 1
+        if boxed:
+            return QPResult(u, SOLVED, 0.0, slack, 2, False)  # feasibility, box QP
         if tau > FEASIBILITY_TOL:
             return self._least_violation(g, L, S, const, 1)
-        if n_live == 0:
-            u, slack = np.empty(2), np.empty(k)
-            if _k.box_qp(
-                self._H, g, a, b, self._zero, live, PRIMAL_TOL, self._dual_tol, z,
-                self._c, self._h, self.u_min, self.u_max, L, S, u, slack,
-            ):  # fmt: skip
-                return QPResult(u, SOLVED, 0.0, slack, 2, False)  # feasibility LP, box QP
         a_l, b_l = a[live], b[live]
         x, y, zb, px_iters = self._proxsuite(g, a_l, b_l)
         iters = 1 + px_iters + 1  # feasibility LP, proxsuite, polish
