@@ -245,7 +245,8 @@ class SafetyController:
                 u_box, u_ref, UNFILTERED, 0.0, 0.0, None, x_post, x_pred, b.covariance, b.error,
                 b.accepted,
             )  # fmt: skip
-        if cfg.index == "approach":  # the rows, then the first tier that fits (approach_tiers)
+        if cfg.index == "approach":  # the first tier that fits wins; the last, the certified
+            # safe set (6), is the QP's whatever happens, feasible or not (approach_tiers)
             L, tiers = self._L, self._tiers  # noqa: N806
             rows, any_active = approach_tiers(
                 x_r, robot, x_post, x_pred, b.covariance, b.age, cfg.accel_after,
