@@ -12,6 +12,7 @@ a_j z <= b_j. The box faces are the constraints +-z_i <= 1. A constraint is
 - `enumerate_qp`: the exact QP by enumeration of every active set of at most
   two constraints; the feasible candidate of least cost is the optimum.
 - `polish`: the certificate of a proxsuite answer (see `sea_mujoco.control.qp`).
+- `box_qp`: the QP when no row is live, certified, without proxsuite.
 """
 
 from __future__ import annotations
@@ -346,30 +347,64 @@ def polish(H, g, a, b, live, x, y, zb, tol, dual_tol, z_out):  # noqa: N803, C90
 
 
 @numba.njit(cache=True)
-def front(u_ref, L, S, c, h, H, a, b, nrm, live, g, z):  # noqa: N803
-    """Check the data, scale it (`prepare`), build g and decide feasibility (`minmax_lp`).
+def box_qp(H, g, a, b, zero, live, tol, dual_tol, z, c, h, lb, ub, L, S, u, slack):  # noqa: N803
+    """The QP when no row is live (the box alone can bind), without proxsuite.
 
-    Returns (bad, const, tau): bad = 0, or 1, 2, 3 when u_ref, L or S is not
+    Each active set of faces (none, one, or one of each coordinate) is put
+    through the certificate's own check (`_verify`); the first KKT point found
+    is the optimum, the problem being strictly convex. Returns whether one
+    passed; if so, z is the answer and u, slack are filled as by `finish`.
+    """
+    P, q, _ = _constraints(a, b, zero, live)  # the 4 faces: z0 <= 1, -z0 <= 1, z1 <= 1, -z1 <= 1
+    act = np.empty(2, dtype=np.int64)
+    ok = _verify(H, g, P, q, act, 0, tol, dual_tol, z)
+    for f in range(4):
+        if not ok:
+            act[0] = f
+            ok = _verify(H, g, P, q, act, 1, tol, dual_tol, z)
+    for f in range(4):  # a corner: a face of z0 and one of z1
+        if not ok:
+            act[0], act[1] = f // 2, 2 + f % 2
+            ok = _verify(H, g, P, q, act, 2, tol, dual_tol, z)
+    if ok:
+        finish(z, c, h, lb, ub, L, S, u, slack)
+    return ok
+
+
+@numba.njit(cache=True)
+def front(u_ref, L, S, c, h, H, lb, ub, tol, dual_tol, a, b, nrm, live, g, z_lp, z, u, slack):  # noqa: N803
+    """Check the data, scale it (`prepare`), build g and decide feasibility (`minmax_lp`);
+    with no live row, answer at once (`box_qp`).
+
+    Returns (bad, const, tau, boxed): bad = 0, or 1, 2, 3 when u_ref, L or S is not
     finite; const the unavoidable violation; tau the normalised least largest
-    violation (+inf when const > 0, the LP being pointless then).
+    violation (+inf when const > 0, the LP being pointless then); boxed: no row
+    was live and `box_qp` answered (z, u, slack filled).
     """
     for i in range(u_ref.size):
         if not np.isfinite(u_ref[i]):
-            return 1, 0.0, 0.0
+            return 1, 0.0, 0.0, False
     for j in range(L.shape[0]):
         if not (np.isfinite(L[j, 0]) and np.isfinite(L[j, 1])):
-            return 2, 0.0, 0.0
+            return 2, 0.0, 0.0, False
         if not np.isfinite(S[j]):
-            return 3, 0.0, 0.0
+            return 3, 0.0, 0.0, False
     const = prepare(L, S, c, h, a, b, nrm, live)
     r0 = (u_ref[0] - c[0]) / h[0]
     r1 = (u_ref[1] - c[1]) / h[1]
     g[0] = -(H[0, 0] * r0 + H[0, 1] * r1)
     g[1] = -(H[1, 0] * r0 + H[1, 1] * r1)
     if const > 0.0:
-        return 0, const, np.inf
-    tau = minmax_lp(a, b, np.ones(a.shape[0]), live, -np.inf, z)
-    return 0, const, tau
+        return 0, const, np.inf, False
+    tau = minmax_lp(a, b, np.ones(a.shape[0]), live, -np.inf, z_lp)
+    n_live = 0
+    for j in range(L.shape[0]):
+        n_live += live[j]
+    if n_live == 0:  # the box alone binds
+        zero = np.zeros(L.shape[0])
+        boxed = box_qp(H, g, a, b, zero, live, tol, dual_tol, z, c, h, lb, ub, L, S, u, slack)
+        return 0, const, tau, boxed
+    return 0, const, tau, False
 
 
 @numba.njit(cache=True)

@@ -6,16 +6,22 @@ control-affine f, g) and the humans only through measurements.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import NamedTuple, Protocol
 
+import numba
 import numpy as np
 
 from sea_mujoco.config import SAFE_SET_ALGORITHMS, Config
 from sea_mujoco.control.belief import BeliefBank
 from sea_mujoco.control.qp import SOLVED, QPResult, SafeSetQP
-from sea_mujoco.control.safety import INACTIVE_S, SafeSet, safe_set
+from sea_mujoco.control.safety import (
+    INACTIVE_S,
+    SafeSet,
+    approach_params,
+    approach_tiers,
+    safe_set,
+)
 from sea_mujoco.errors import ConfigError, MeasurementError
 
 #: QP status reported when no filter runs (algorithm "none").
@@ -54,7 +60,7 @@ class ControlStep(NamedTuple):
     error: np.ndarray  # a-priori errors y_j(k) - x_hat_j(k|k-1), (K, 4)
     accepted: np.ndarray  # (K,) bool: the measurement of j was used
     fallback: bool = False  # the QP's certificate failed: an exact method answered
-    braking: bool = False  # the rows are the braking backup's (approach index, `_backup_rows`)
+    braking: bool = False  # the rows are the braking backup's (approach index, `_approach`)
 
 
 def human_prior(ts: float) -> np.ndarray:
@@ -97,6 +103,11 @@ class SafetyController:
             raise ConfigError(f"human_goals must have shape ({n_humans}, 2), got {goals.shape}")
         self.cfg, self.algorithm, self.n_humans = cfg, algorithm, int(n_humans)
         self.human_goals = goals
+        filtered = algorithm != "none"
+        self._prm = approach_params(cfg, algorithm) if filtered else None
+        self._prm_brake = (  # the braking backup's (Config.approach_brake; 0: none)
+            approach_params(cfg, algorithm, True) if filtered and cfg.approach_brake > 0 else None
+        )
         # The approach index adds the present-distance rows and the speed limit.
         n_rows = 2 * self.n_humans + 2 if cfg.index == "approach" else self.n_humans
         self.qp = SafeSetQP(cfg.Q, cfg.u_min, cfg.u_max, n_rows)
@@ -129,12 +140,11 @@ class SafetyController:
         self._rows_for(n_rows, lo.size)
 
     def _rows_for(self, n_rows: int, n_u: int) -> None:
-        """Workspaces of the approach index's rows L (n_rows, n_u) and its tiers of S,
-        and of the braking backup's (`_backup_rows`)."""
-        self._L = np.zeros((n_rows, n_u))
+        """Workspaces of the approach index's rows L (n_rows, n_u) and its tiers of S
+        (`safety.approach_tiers`), for the velocity held and for the braking backup."""
+        self._L, self._L_brake = np.zeros((n_rows, n_u)), np.zeros((n_rows, n_u))
         self._tiers = np.full((4, n_rows), INACTIVE_S)
-        self._L_brake = np.zeros((n_rows, n_u))
-        self._tiers_brake = np.full((2, n_rows), INACTIVE_S)
+        self._tiers_brake = np.full((4, n_rows), INACTIVE_S)
 
     def _limit_rows(self, x_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The robot's own rows; the paper's vehicle: |v + v_dot T_s| <= v_max."""
@@ -164,58 +174,6 @@ class SafetyController:
         self._u_cl = np.zeros((self.n_humans, 6))  # u_H^cl = [x_R, G_H] (10) per human
         self._u_cl[:, 4:] = self.human_goals
         self._belief = None  # the latest BeliefBank update (prediction of every human)
-
-    def _approach_rows(
-        self,
-        rows: SafeSet,
-        L_lim: np.ndarray,
-        S_lim: np.ndarray,  # noqa: N803
-    ) -> tuple[np.ndarray, np.ndarray, bool]:
-        """L, S for the approach index: its certified rows, the present-distance rows
-        and the robot's own rows, with the tightest right-hand sides that still fit;
-        and whether they fit at all (False: the certified rows leave the set empty).
-
-        Rows: K window rows, K present-distance rows, the robot's rows (speed
-        |v| <= v_max; the car's steering angle).
-        Tried in order, the first feasible wins: S_resolve with the present rows,
-        S with them, S_resolve alone, then S alone (the certified safe set (6),
-        which the QP gets whatever happens, feasible or not). Rows left out are
-        0 u <= INACTIVE_S.
-        """
-        K = self.n_humans  # noqa: N806
-        L, tiers = self._L, self._tiers  # noqa: N806 - tiers: (4, 2K + r), the certified last
-        L[:K], L[K : 2 * K], L[2 * K :] = rows.L, rows.L_now, L_lim
-        tiers[0::2, :K] = rows.S_resolve if self.cfg.approach_resolve else rows.S
-        tiers[1::2, :K] = rows.S
-        tiers[:2, K : 2 * K] = rows.S_now
-        tiers[:, 2 * K :] = S_lim
-        if not (rows.active.any() or rows.active_now.any()):
-            return L, tiers[3], True
-        tier = self.qp.first_feasible(L, tiers[:3])
-        return L, tiers[tier], tier < 3 or self.qp.first_feasible(L, tiers[3:]) == 0
-
-    def _backup_rows(
-        self,
-        rows: SafeSet,
-        L_lim: np.ndarray,
-        S_lim: np.ndarray,  # noqa: N803
-    ) -> tuple[np.ndarray, np.ndarray] | None:
-        """L, S of the braking backup (`safe_set(..., braking=True)`), or None where its
-        certified rows leave the set empty too.
-
-        The index is safe while either backup is (the union of their safe sets), so
-        where the velocity held leaves no safe control, keeping the braking backup's
-        phi_dot <= -eta is a projection onto a certified safe set. Rows: K window
-        rows (S_resolve, else S), the present-distance rows left out, the robot's own.
-        """
-        K = self.n_humans  # noqa: N806
-        L, tiers = self._L_brake, self._tiers_brake  # noqa: N806
-        L[:K], L[2 * K :] = rows.L, L_lim
-        tiers[0, :K] = rows.S_resolve if self.cfg.approach_resolve else rows.S
-        tiers[1, :K] = rows.S
-        tiers[:, 2 * K :] = S_lim
-        tier = self.qp.first_feasible(L, tiers)
-        return (L, tiers[tier]) if tier < 2 else None
 
     def step(
         self, x_r: np.ndarray, robot: ControlAffine, y_h: np.ndarray, u_ref: np.ndarray
@@ -272,7 +230,7 @@ class SafetyController:
         x_r = np.asarray(x_r, dtype=float)
         u_ref = np.asarray(u_ref, dtype=float)
         n_x, n_u = self._n_x, self._lo.size
-        if x_r.shape == (n_x,) and u_ref.shape == (n_u,) and math.isfinite(x_r.sum() + u_ref.sum()):
+        if x_r.shape == (n_x,) and u_ref.shape == (n_u,) and _all_finite(x_r, u_ref):
             return x_r, u_ref
         if x_r.shape != (n_x,) or not np.isfinite(x_r.sum()):
             raise MeasurementError(f"robot state must be {n_x} finite numbers, got {x_r}")
@@ -287,35 +245,26 @@ class SafetyController:
         if elapsed > 0.0:  # both estimates move on along the predicted rate (same rate)
             shift = (elapsed / cfg.ts) * (x_pred - x_post)
             x_post, x_pred = x_post + shift, x_pred + shift
-        u_box = np.minimum(np.maximum(u_ref, self._lo), self._hi)
         if self.algorithm == "none":
+            u_box = np.minimum(np.maximum(u_ref, self._lo), self._hi)
             return ControlStep(
                 u_box, u_ref, UNFILTERED, 0.0, 0.0, None, x_post, x_pred, b.covariance, b.error,
                 b.accepted,
             )  # fmt: skip
-        learnt = b.age * cfg.ts > cfg.accel_after
-        rows = safe_set(x_r, robot, x_post, x_pred, b.covariance, cfg, self.algorithm, learnt)
         braking = False
         if cfg.index == "approach":
-            limits = self._limit_rows(x_r)
-            L, S, fits = self._approach_rows(rows, *limits)  # noqa: N806
-            if not fits and cfg.approach_brake > 0.0:
-                backup = safe_set(
-                    x_r, robot, x_post, x_pred, b.covariance, cfg, self.algorithm, learnt, True
-                )
-                found = self._backup_rows(backup, *limits)
-                if found is not None:
-                    (L, S), rows, braking = found, backup, True  # noqa: N806
+            L, S, rows, braking = self._approach(x_r, robot, x_post, x_pred)  # noqa: N806
         else:
+            learnt = b.age * cfg.ts > cfg.accel_after
+            rows = safe_set(x_r, robot, x_post, x_pred, b.covariance, cfg, self.algorithm, learnt)
             L, S = rows.L, rows.S  # noqa: N806
         result: QPResult = self.qp.solve(u_ref, L, S)
-        du = result.u - u_box
         return ControlStep(
             result.u,
             u_ref,
             result.status,
             result.violation,
-            math.sqrt(du @ du),
+            _intervention(result.u, u_ref, self._lo, self._hi),
             rows,
             x_post,
             x_pred,
@@ -325,6 +274,63 @@ class SafetyController:
             result.fallback,
             braking,
         )
+
+    def _approach(
+        self, x_r: np.ndarray, robot: ControlAffine, x_post: np.ndarray, x_pred: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, SafeSet, bool]:
+        """(L, S, the SafeSet, braking) of the approach index for the QP.
+
+        The tiers of `safety.approach_tiers` are tried in order and the first that
+        fits wins; the last, the certified safe set (6), is the QP's whatever
+        happens, feasible or not. Where even it leaves the set empty, the braking
+        backup's tiers are tried the same way (`Config.approach_brake`): the index
+        is safe while either backup is (the union of their safe sets), so keeping
+        the braking backup's phi_dot <= -eta is a projection onto a certified safe
+        set too. braking says that its rows were taken.
+        """
+        b, cfg, qp = self._belief, self.cfg, self.qp
+        sea, limits = self.algorithm == "sea", self._limit_rows(x_r)
+        L, tiers = self._L, self._tiers  # noqa: N806
+        rows, any_active = approach_tiers(
+            x_r, robot, x_post, x_pred, b.covariance, b.age, cfg.accel_after, sea, self._prm,
+            *limits, cfg.approach_resolve, L, tiers,
+        )  # fmt: skip
+        if not any_active:
+            return L, tiers[3], rows, False
+        tier = qp.first_feasible(L, tiers[:3])
+        if tier < 3 or self._prm_brake is None or qp.first_feasible(L, tiers[3:]) == 0:
+            return L, tiers[tier], rows, False
+        L_b, tiers_b = self._L_brake, self._tiers_brake  # noqa: N806
+        backup, _ = approach_tiers(
+            x_r, robot, x_post, x_pred, b.covariance, b.age, cfg.accel_after, sea,
+            self._prm_brake, *limits, cfg.approach_resolve, L_b, tiers_b,
+        )  # fmt: skip
+        tier_b = qp.first_feasible(L_b, tiers_b)
+        if tier_b < 4:
+            return L_b, tiers_b[tier_b], backup, True
+        return L, tiers[3], rows, False
+
+
+@numba.njit(cache=True)
+def _all_finite(x: np.ndarray, y: np.ndarray) -> bool:
+    """Whether every entry of x and of y is finite."""
+    for v in x:
+        if not np.isfinite(v):
+            return False
+    for v in y:
+        if not np.isfinite(v):
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def _intervention(u: np.ndarray, u_ref: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
+    """|u - clip(u_ref, lo, hi)|: the filter's own change of u_ref (saturation excluded)."""
+    s = 0.0
+    for i in range(u.size):
+        d = u[i] - min(max(u_ref[i], lo[i]), hi[i])
+        s += d * d
+    return np.sqrt(s)
 
 
 __all__ = ["SOLVED", "UNFILTERED", "ControlStep", "SafetyController", "human_prior"]

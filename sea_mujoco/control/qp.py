@@ -15,6 +15,10 @@ run for seconds (DESIGN.md, "Facts measured"). So every solve goes:
    tau* <= FEASIBILITY_TOL (1e-12 of the half box). For n > 2 an LP (HiGHS).
 3. **proxsuite, on a budget**: `max_iter_in = 1`, `max_iter = MAX_ITER`, the
    dense workspace reused across solves (only g, C and the upper bounds change).
+   When no row is live (the usual step: no human near), only the box can bind:
+   in 2-D the active sets of faces are tried by the certificate's own KKT
+   check (step 4) instead (`_qp_kernels.box_qp`); should none pass, proxsuite
+   answers as for any other problem.
 4. **Certificate (polish and verify).** The active set is read off proxsuite's
    multipliers (and, failing that, the rows tight at its x); the equality-
    constrained QP on that set is solved exactly, and the result is accepted
@@ -223,12 +227,16 @@ class SafeSetQP:
             self.solves += 1
             return self._solve_nd(u_ref, L, S)
         a, b, nrm, live, z, g = self._a, self._b, self._nrm, self._live, self._z, self._g
-        bad, const, tau = _k.front(
-            u_ref, L, S, self._c, self._h, self._H, a, b, nrm, live, g, self._z_lp
-        )
+        u, slack = np.empty(2), np.empty(k)
+        bad, const, tau, boxed = _k.front(
+            u_ref, L, S, self._c, self._h, self._H, self.u_min, self.u_max, PRIMAL_TOL,
+            self._dual_tol, a, b, nrm, live, g, self._z_lp, z, u, slack,
+        )  # fmt: skip
         if bad:
             _name_non_finite(u_ref, L, S)
         self.solves += 1
+        if boxed:
+            return QPResult(u, SOLVED, 0.0, slack, 2, False)  # feasibility, box QP
         if tau > FEASIBILITY_TOL:
             return self._least_violation(g, L, S, const, 1)
         a_l, b_l = a[live], b[live]
