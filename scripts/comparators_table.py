@@ -22,14 +22,15 @@ import time
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from sea_mujoco.config import ALGORITHMS, Config  # noqa: E402
+from sea_mujoco.config import ALGORITHMS  # noqa: E402
 from sea_mujoco.experiments.filter import run_filtered_episode  # noqa: E402
 from sea_mujoco.experiments.metrics import aggregate, json_safe  # noqa: E402
+from sea_mujoco.robots.defaults import robot_config  # noqa: E402
 
 
 def _one(job):
     domain, task, algo, seed = job
-    return job, run_filtered_episode(domain, task, algo, "goal", seed, Config())
+    return job, run_filtered_episode(domain, task, algo, "goal", seed, robot_config(domain))
 
 
 def _cell(x, fmt="{:.2f}"):

@@ -24,14 +24,14 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np  # noqa: E402
 
 from sea_mujoco import suite  # noqa: E402
-from sea_mujoco.config import Config  # noqa: E402
 from sea_mujoco.experiments.filter import run_filtered_episode  # noqa: E402
 from sea_mujoco.experiments.metrics import pooled_feasible_fraction  # noqa: E402
+from sea_mujoco.robots.defaults import robot_config  # noqa: E402
 
 
 def _one(job):
     domain, task, policy, algo, seed, index, changes = job
-    cfg = Config(**changes) if index == "approach" else Config.paper(**changes)
+    cfg = robot_config(domain, changes, index)  # the robot's defaults, then --set
     return job, run_filtered_episode(domain, task, algo, policy, seed, cfg)
 
 

@@ -4,13 +4,13 @@ Usage: python scripts/robots_table.py [--seeds N] [--workers W] [--domains a,b]
        [--samples S] [--out FILE.json] [--table-from FILE.json]
 
 For each domain of `sea_mujoco.suite` (one robot per kinematic class: unicycle,
-diff_drive, holonomic, car), the certificate of the default approach index
-(`control.synthesis.certify` on S sampled states and the two stress families,
-with the robot's own box, limit rows and speed limit), then every task under
-SEA with the goal policy over seeds 0..N-1. Prints a Markdown table per
-(domain, task): collision events (at fault), the pooled feasible fraction, the
-goals reached and the smallest distance. The README's "Bring your own robot"
-table comes from this script (--seeds 20).
+diff_drive, holonomic, car), the certificate of the robot's own approach index
+(its defaults, `robots.defaults.robot_config`; `control.synthesis.certify` on S
+sampled states and the two stress families, with the robot's own box, limit rows
+and speed limit), then every task under SEA with the goal policy over seeds 0..N-1.
+Prints a Markdown table per (domain, task): collision events (at fault), the
+pooled feasible fraction, the goals reached and the smallest distance. The
+README's "Bring your own robot" table comes from this script (--seeds 20).
 """
 
 from __future__ import annotations
@@ -25,7 +25,6 @@ from pathlib import Path
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from sea_mujoco import suite  # noqa: E402
-from sea_mujoco.config import Config  # noqa: E402
 from sea_mujoco.control.synthesis import (  # noqa: E402
     Envelope,
     adversarial_states,
@@ -34,12 +33,13 @@ from sea_mujoco.control.synthesis import (  # noqa: E402
 )
 from sea_mujoco.experiments.filter import run_filtered_episode  # noqa: E402
 from sea_mujoco.experiments.metrics import pooled_feasible_fraction  # noqa: E402
+from sea_mujoco.robots.defaults import robot_config  # noqa: E402
 from sea_mujoco.world.scene import World  # noqa: E402
 
 
 def certificate(domain: str, samples: int) -> dict:
-    """Feasible fraction of the default index for this robot: sampled and stress states."""
-    cfg = Config()
+    """Feasible fraction of the robot's own index (its defaults): sampled and stress states."""
+    cfg = robot_config(domain)
     robot = World(domain, 1, cfg).robot
     envelope = Envelope()
     out = {}
@@ -53,7 +53,7 @@ def certificate(domain: str, samples: int) -> dict:
 
 def _one(job):
     domain, task, seed = job
-    return job, run_filtered_episode(domain, task, "sea", "goal", seed, Config())
+    return job, run_filtered_episode(domain, task, "sea", "goal", seed, robot_config(domain))
 
 
 def table(rows: list[dict], certificates: dict) -> str:

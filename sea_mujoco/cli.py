@@ -22,6 +22,7 @@ from sea_mujoco import __version__, usage
 from sea_mujoco.config import ALGORITHMS, Config
 from sea_mujoco.errors import ConfigError, SeaMujocoError
 from sea_mujoco.files import read_toml, write_text
+from sea_mujoco.robots.defaults import robot_config
 
 EXAMPLES = {
     "run": "example: sea-mujoco run --robot unicycle --scenario crossing --algo sea --out out/run\n"
@@ -50,22 +51,22 @@ EXAMPLES = {
 }
 
 
-def load_config(path: str | None, index: str | None = None) -> Config:
+def load_config(path: str | None, index: str | None = None, robot: str | None = None) -> Config:
     """The config from a TOML file (every key a Config field), or the defaults.
 
     index "paper" starts from `Config.paper()` (the paper's index and set-up),
-    "approach" (or None) from `Config()`; the file's values override either.
+    "approach" (or None) from `Config()`; then come `robot`'s own defaults (its
+    safety_index.json, `robots.defaults.robot_config`), then the file's values.
 
     Raises:
         SeaMujocoError: the file is missing, not TOML, or holds a bad value; the
-            message names the file.
+            message names the file (a broken safety_index.json: that file).
     """
-    base = Config.paper if index == "paper" else Config
+    base = robot_config(robot, index=index)  # a broken safety_index.json names itself
     if path is None:
-        return base()
-    values = _config_file_values(path)
+        return base
     try:
-        return base(**values)
+        return base.updated(_config_file_values(path))
     except ConfigError as exc:
         raise ConfigError(f"config file {path!r}: {exc}") from None
 
@@ -84,7 +85,9 @@ def _config_file_values(path: str) -> dict:
 
 
 def _config(args: argparse.Namespace) -> Config:
-    return load_config(args.config, getattr(args, "index", None))
+    """The command's config: --index, the --robot's (or --domain's) defaults, --config."""
+    robot = getattr(args, "robot", None) or getattr(args, "domain", None)
+    return load_config(args.config, getattr(args, "index", None), robot)
 
 
 def _write_json(path: str | Path, value) -> None:
@@ -395,11 +398,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     experiment = sweep.load_experiment(args.experiment)
     if args.ray:
         sweep.import_ray()  # the clear error, before any work
-    base = None  # the experiment's index, then its [config] and [grid]
-    if args.config or args.index:
-        base = load_config(args.config, args.index or experiment.index)
+    # The index, each robot's defaults, --config, then the file's [config] and [grid].
+    if args.index:
+        experiment = dataclasses.replace(experiment, index=args.index)
+    if args.config:
+        config = {**_config_file_values(args.config), **experiment.config}
+        experiment = dataclasses.replace(experiment, config=config)
     out = Path(args.out)
-    rows = sweep.run_sweep(experiment, out, args.workers, args.ray, base, progress=True)
+    rows = sweep.run_sweep(experiment, out, args.workers, args.ray, progress=True)
     paths = sweep.write_outputs(experiment, rows, out)
     cells = sweep.summarize(rows, list(experiment.grid))
     paths["roc"] = sweep_plots.roc(cells, out / "roc.png")

@@ -277,11 +277,19 @@ class Config:
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> Config:
         """Build a config from a mapping (a parsed TOML table); unknown keys are an error."""
-        known = {f.name for f in dataclasses.fields(cls)}
+        return cls().updated(values)
+
+    def updated(self, values: Mapping[str, Any]) -> Config:
+        """A copy with `values` (field name -> value) applied and re-validated.
+
+        Raises:
+            ConfigError: an unknown key (listing the valid ones) or a bad value.
+        """
+        known = {f.name for f in dataclasses.fields(self)}
         unknown = sorted(set(values) - known)
         if unknown:
             raise ConfigError(f"unknown config key(s) {unknown}; valid keys are {sorted(known)}")
-        return cls(**dict(values))
+        return dataclasses.replace(self, **dict(values))
 
     def to_dict(self) -> dict[str, Any]:
         """The config as plain JSON-friendly values."""

@@ -45,6 +45,7 @@ import numpy as np
 from sea_mujoco import suite
 from sea_mujoco.config import Config
 from sea_mujoco.experiments.filter import SafetyFilter
+from sea_mujoco.robots.defaults import robot_config
 
 #: Diagnostics that are wall times, left out of `info`.
 NONDETERMINISTIC = ("controller_us",)
@@ -58,7 +59,7 @@ class SafeHriEnv(gymnasium.Env):
         task: scenario (`suite.TASKS_BY_DOMAIN`).
         filter: "sea", "ssa" or "none".
         render_mode: None or "rgb_array".
-        cfg: controller and task config (default `Config()`).
+        cfg: controller and task config (default: the domain's, `robots.defaults.robot_config`).
         width, height, camera: of rendered frames (pixels; see `render.render`).
         seed: seeds the task's random source (scenarios and sensor noise) before
             the first `reset()`; None draws one from the OS.
@@ -84,7 +85,7 @@ class SafeHriEnv(gymnasium.Env):
                 f"got {render_mode!r}"
             )
         self.domain, self.task_name, self.filter = domain, task, filter
-        self.cfg = cfg or Config()
+        self.cfg = cfg or robot_config(domain)
         self.render_mode = render_mode
         self._size, self._camera = (width, height), camera
         self._renderer = None

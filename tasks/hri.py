@@ -37,6 +37,7 @@ from dm_env import specs
 from sea_mujoco.config import CONTACT_DISTANCE, Config
 from sea_mujoco.experiments.metrics import GOAL_TOLERANCE  # the episode ends there as a success
 from sea_mujoco.robots.base import ResolvedRobot, resolve_robot
+from sea_mujoco.robots.defaults import robot_config
 from sea_mujoco.robots.description import RobotDescription
 from sea_mujoco.world.scenarios import ALL_SCENARIOS, N_HUMANS, SCENARIOS, Scenario
 from sea_mujoco.world.scene import (
@@ -135,8 +136,8 @@ class HriTask(base.Task):
             if n_humans is None:
                 raise ValueError("a scenario function needs n_humans")
             self.scenario_name, self._draw = getattr(scenario, "__name__", "custom"), scenario
-        self.cfg = cfg or Config()
         resolved = resolve_robot(robot)
+        self.cfg = cfg or robot_config(resolved)  # the robot's defaults (robots.defaults)
         self.robot_cls = resolved.cls
         self.description = resolved.description  # its root is named once the world is built
         self.n_humans = int(n_humans)

@@ -45,6 +45,7 @@ from sea_mujoco.errors import ConfigError
 from sea_mujoco.experiments.episode import EpisodeLog, run_episode
 from sea_mujoco.experiments.filter import POLICIES, SafetyFilter, make_policy
 from sea_mujoco.files import read_toml
+from sea_mujoco.robots.defaults import robot_config
 from sea_mujoco.world.humans import (
     HumanMotion,
     InteractiveHuman,
@@ -215,10 +216,9 @@ class Experiment:
         return dataclasses.replace(self, **changes)
 
     def cfg(self) -> Config:
-        """The config: Config() (or Config.paper() with index "paper") with `config` applied."""
-        base = Config.paper if self.index == "paper" else Config
-        Config.from_mapping(self.config)  # names an unknown key
-        return base(**dict(self.config))
+        """The config: the robot's defaults under the index (`robots.defaults.robot_config`:
+        Config() or Config.paper(), then its safety_index.json), with `config` applied."""
+        return robot_config(self.robot, self.config, self.index)
 
     @property
     def human_count(self) -> int:

@@ -8,7 +8,8 @@ tasks = ["crossing", "head_on"]    # suite tasks (or `task = "crossing"`)
 algorithms = ["sea", "ssa", "none"]
 seeds = 20                         # 0..19; or a list [0, 5, 7]; or {start = 100, count = 20}
 policy = "goal"                    # the reference policy: "goal" (43-44) or "random"
-index = "approach"                 # base config: "approach" (Config()) or "paper" (Config.paper())
+index = "approach"                 # base config: "approach" (Config()) or "paper" (Config.paper()),
+                                   # then each robot's safety_index.json (robots.defaults)
 
 [config]                           # fixed Config fields for every episode
 ssa_margin = 0.3
@@ -48,6 +49,7 @@ from sea_mujoco.config import ALGORITHMS, Config
 from sea_mujoco.errors import ConfigError, SeaMujocoError
 from sea_mujoco.experiments.metrics import json_safe, pooled_feasible_fraction, wilson_interval
 from sea_mujoco.files import read_toml
+from sea_mujoco.robots.defaults import robot_config
 
 #: The keys an experiment file may hold (top level), and its tables.
 EXPERIMENT_KEYS = ("robots", "robot", "tasks", "task", "algorithms", "seeds", "policy", "index")
@@ -87,11 +89,12 @@ class Sweep:
             for values in itertools.product(*self.grid.values())
         ]
 
-    def base_config(self, base: Config | None = None) -> Config:
-        """The config before the grid: `base` (or the index's defaults) + the [config] table."""
+    def base_config(self, robot: str | None = None, base: Config | None = None) -> Config:
+        """The config before the grid: `base` (a whole Config, explicit), else `robot`'s
+        defaults under the index (`robots.defaults.robot_config`), + the [config] table."""
         if base is None:
-            base = Config.paper() if self.index == "paper" else Config()
-        return dataclasses.replace(base, **self.config)
+            return robot_config(robot, self.config, self.index)
+        return base.updated(self.config)
 
 
 class EpisodeSpec(NamedTuple):
@@ -234,9 +237,10 @@ def parse_experiment(values: Mapping[str, Any], source: str = "experiment") -> S
         raise ConfigError(f"{source}: field(s) {both} are in both [config] and [grid]")
     experiment = Sweep(robots, tasks, algorithms, seeds, policy, index, tables["config"], grid)
     try:  # every config of the grid is built (and validated) before any work
-        base = experiment.base_config()
-        for point in experiment.grid_points():
-            dataclasses.replace(base, **point)
+        for robot in robots:
+            base = experiment.base_config(robot)
+            for point in experiment.grid_points():
+                dataclasses.replace(base, **point)
     except ConfigError as exc:
         raise ConfigError(f"{source}: {exc}") from None
     return experiment
@@ -254,13 +258,16 @@ def load_experiment(path: str | Path) -> Sweep:
 
 
 def plan(experiment: Sweep, base: Config | None = None) -> list[EpisodeSpec]:
-    """Every episode of the experiment, seeds innermost (robot, task, grid point, algorithm)."""
-    cfg0 = experiment.base_config(base)
+    """Every episode of the experiment, seeds innermost (robot, task, grid point, algorithm).
+
+    Each robot's episodes start from its own defaults (`Sweep.base_config`) unless
+    `base` is given.
+    """
     out = []
     for robot, task, point in itertools.product(
         experiment.robots, experiment.tasks, experiment.grid_points()
     ):
-        cfg = dataclasses.replace(cfg0, **point)
+        cfg = dataclasses.replace(experiment.base_config(robot, base), **point)
         params = tuple(point.items())
         for algo in experiment.algorithms:
             for seed in experiment.seeds:  # the same seeds for every cell: common random numbers

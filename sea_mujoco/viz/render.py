@@ -480,7 +480,7 @@ def record_run(
             robot=robot,
             scenario=scenario,
             duration=duration,
-            config=(cfg or Config()).to_dict(),
+            config=cfg.to_dict() if cfg else {},
         )
     elif duration is not None:
         experiment = experiment.replace(duration=duration)

@@ -38,6 +38,7 @@ from sea_mujoco.robots.base import (
     resolve_robot,
     warn_noise,
 )
+from sea_mujoco.robots.defaults import robot_config
 from sea_mujoco.robots.description import RobotDescription, read_spec
 from sea_mujoco.world.sensing import noisy_range_bearing
 
@@ -129,8 +130,8 @@ def build_world(
         ModelError: a model file is missing or malformed (MuJoCo's message, with the
             file and line), or the robot lacks a part the world needs.
     """
-    cfg = cfg or Config()
     resolved = resolve_robot(robot)
+    cfg = cfg or robot_config(resolved)
     for path in (ARENA_XML, HUMAN_XML):
         if not path.is_file():
             raise ModelError(f"model file {str(path)!r} does not exist")
@@ -242,8 +243,8 @@ class World:
             raise ConfigError(f"n_humans must be an integer >= 1, got {n_humans!r}")
         if decimation is not None and (int(decimation) != decimation or decimation < 1):
             raise ConfigError(f"decimation must be an integer >= 1, got {decimation!r}")
-        self.cfg = cfg or Config()
         resolved = resolve_robot(robot)
+        self.cfg = cfg or robot_config(resolved)
         self.n_humans = int(n_humans)
         self.model, desc = build_world(resolved, self.n_humans, self.cfg)
         if decimation is None:
