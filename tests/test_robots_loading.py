@@ -121,9 +121,9 @@ def test_the_readme_steps_with_a_robot_not_in_models(bot, tmp_path, capsys):
     assert video.stat().st_size > 1000
 
 
-def test_a_base_on_position_servos_runs_unedited(bot):
+def _on_position_servos(bot: Path) -> Path:
     """Menagerie's TidyBot pattern: world-frame slides on stiff position servos, named
-    x, y, yaw in the description; the targets move one period on per control step."""
+    x, y, yaw in the description."""
     _edit(
         bot,
         '<velocity name="move_x" joint="x" kv="3000"/>',
@@ -143,7 +143,12 @@ def test_a_base_on_position_servos_runs_unedited(bot):
     toml.write_text(
         toml.read_text().replace('vx = "move_x"\nvy = "move_y"', 'x = "move_x"\ny = "move_y"')
     )
-    w = World(str(bot), 1, Config())
+    return bot
+
+
+def test_a_base_on_position_servos_runs_unedited(bot):
+    """The targets move one period on per control step (`Holonomic.apply`)."""
+    w = World(str(_on_position_servos(bot)), 1, Config())
     assert w.robot.position_servos
     w.reset(np.array([-5.0, -5.0, 0.0]), HUMAN)
     rates = []
@@ -155,3 +160,15 @@ def test_a_base_on_position_servos_runs_unedited(bot):
     # the mean velocity over a period lags half a period: 0.87 of the acceleration
     np.testing.assert_allclose(np.median(rates, axis=0), [1.0, -0.5, 0.4], rtol=0.15)
     assert np.all(np.abs(w.data.ctrl[:2] - w.data.qpos[:2]) < 0.2)  # targets stay close
+
+
+def test_a_base_on_position_servos_drives_on_the_physics_rate_loop(bot):
+    """The suite's loop reads the state every physics step (the QP at each one): the
+    velocity is still the mean over the last period, so the base drives as its
+    velocity-servo twin (head_on seed 0: at the goal in 26.8 s, 4.36 m clear; when
+    the velocity came from the last two reads it crept 1.4 m and was walked into)."""
+    from sea_mujoco.experiments.filter import run_filtered_episode
+
+    r = run_filtered_episode(str(_on_position_servos(bot)), "head_on", "sea", "goal", 0)
+    assert r["collision_events"] == 0 and r["reached_goal"] and r["min_distance"] > 3.0
+    assert r["feasible_fraction"] >= 0.99 and r["path_length"] > 14.0

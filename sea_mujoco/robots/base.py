@@ -125,6 +125,7 @@ class Robot(abc.ABC):
         self.model = model
         self.description = description or describe_class(type(self))
         cfg = cfg or Config()
+        self.ts = float(cfg.ts)  # the control period T_s (s)
         limits = self.description.limits
         self.v_max = float(limits.get("v_max", cfg.v_max))
         self.a_max = float(limits.get("a_max", cfg.a_max))
@@ -386,7 +387,7 @@ class Holonomic(Robot):
         self._period: tuple[np.ndarray, np.ndarray] | None = None  # (x(k), the targets' base)
         if self.position_servos:
             self._joint_pos = [_sensor_adr(model, f"drive_{r}_pos") for r in self.roles]
-        self._samples: list[tuple[float, np.ndarray]] = []  # (t, [x, y]) at the last two times
+        self._samples: list[tuple[float, np.ndarray]] = []  # (t, [x, y]) over the last period
 
     def reset(self) -> None:
         super().reset()
@@ -420,9 +421,10 @@ class Holonomic(Robot):
         """x_R = [x, y, vx, vy, psi] (m, m/s world frame, rad unwrapped).
 
         With position servos the velocity is the mean over the last control period
-        (the difference of the positions at the last two times it was read): a
-        stiff position servo reaches each target early and waits, so the velocity
-        at the sampling instant is not the one it moves at.
+        T_s (the displacement since the newest read at least T_s old, or since the
+        first read after a reset), however often the state is read (the loop reads
+        it every physics step): a stiff position servo reaches each target early
+        and waits, so the velocity at any one instant is not the one it moves at.
         """
         s = data.sensordata
         p, w = self._pos, self._linvel
@@ -431,12 +433,11 @@ class Holonomic(Robot):
         if self.position_servos:
             t = float(data.time)
             if not self._samples or self._samples[-1][0] != t:
-                self._samples = [*self._samples[-1:], (t, xy)]
-            if len(self._samples) == 2:
-                (t0, p0), (t1, p1) = self._samples
-                v = (p1 - p0) / (t1 - t0)
-            else:
-                v = np.zeros(2)  # at rest after set_pose
+                self._samples.append((t, xy))
+                while len(self._samples) > 2 and self._samples[1][0] <= t - self.ts + 1e-9:
+                    self._samples.pop(0)  # the first stays the newest read >= T_s old
+            t0, p0 = self._samples[0]
+            v = (xy - p0) / (t - t0) if t > t0 else np.zeros(2)  # at rest after set_pose
         return np.array([xy[0], xy[1], v[0], v[1], self._yaw(data)])
 
     @staticmethod
@@ -650,7 +651,6 @@ class Generic(Robot):
             raise ModelError(f"robot {desc.name!r} (generic): actuators {free} need a ctrlrange")
         rng = model.actuator_ctrlrange[self._act]
         self._lo, self._hi = rng[:, 0].copy(), rng[:, 1].copy()
-        self.ts = float((cfg or Config()).ts)
         self.gamma = self._identify()
 
     def _identify(self) -> np.ndarray:
