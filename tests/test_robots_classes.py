@@ -149,17 +149,19 @@ def test_f_is_the_drift_of_one_control_period(robot):
 @pytest.mark.parametrize("domain", ["holonomic", "car"])
 @pytest.mark.parametrize("task", ["crossing", "head_on"])
 def test_sea_keeps_the_new_classes_clear_on_a_seeded_sample(domain, task):
-    """A seeded sample of scripts/robots_table.py (its 20-seed table is in the README).
+    """A seeded sample of scripts/robots_table.py (its 20-seed table is in the README),
+    each robot under its own defaults (its safety_index.json, `robots.defaults`).
 
     feasible_fraction counts a period feasible when every QP of it was (the QP at each
-    physics step, 5 per period on the holonomic base, 25 on the car): the car's
-    crossing measured 0.967 in the one loop (0.98 or more on the control-rate loop
-    this bar was set on); its floor is that measurement, rounded down."""
+    physics step, 5 per period on the holonomic base, 25 on the car). Under Config()
+    the car's crossing measured 0.967 on the one loop and had a floor of 0.96; under
+    its own synthesised index (lookahead 0.3 m, tau_min 0.25 s) it measures 1.0, so
+    every cell has the 0.98 bar again."""
     from sea_mujoco.experiments.filter import run_filtered_episode
 
-    r = run_filtered_episode(domain, task, "sea", "goal", 0, Config())
+    r = run_filtered_episode(domain, task, "sea", "goal", 0)
     assert r["collision_events"] == 0 and r["min_distance"] > 3.0
-    assert r["feasible_fraction"] >= (0.96 if (domain, task) == ("car", "crossing") else 0.98)
+    assert r["feasible_fraction"] >= 0.98
 
 
 @pytest.fixture
