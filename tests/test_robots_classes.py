@@ -106,6 +106,15 @@ def _discrete_g(robot, x, ts, eps=1e-6):
 #: Measured on the contact robots (d x / d u over T_s, linearised at cruise, u = 0):
 #: diff_drive 0.27 T_s on v and 1.43 T_s on theta; car 1.18 T_s on v and 0.45 T_s
 #: on delta. Their wheel and steering servos do not yet realise g within 15%.
+#: What was found (issue 10): the diff drive's chassis has its centre of mass on the
+#: wheel axle, so it pitches freely and its pitch rate adds to the wheels' rolling
+#: (+-5% on v at a constant wheel speed); 6 cm towards the caster gives 1.04 T_s on
+#: v. Its yaw overshoots within the period at the 4 ms timestep (2 ms: 1.08 T_s,
+#: 1 ms: 0.95 T_s on theta). The visual geoms carry the default density (diff drive
+#: 28.9 kg, not its 9.7 kg), and the 20 N m wheel servos exceed traction, so a step
+#: of the target slips and the wheels hop. No one change closed both rows, and at
+#: other cruise states the finite differences through the contacts jump (10 to 1e3
+#: T_s), so the gap is recorded, not tuned away.
 CONTACT_GAP = pytest.mark.xfail(
     strict=True, reason="wheel/steering servos miss g by more than 15% (see CONTACT_GAP)"
 )
