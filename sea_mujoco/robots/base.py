@@ -434,7 +434,7 @@ class Holonomic(Robot):
             t = float(data.time)
             if not self._samples or self._samples[-1][0] != t:
                 self._samples.append((t, xy))
-                while len(self._samples) > 2 and self._samples[1][0] <= t - self.ts + 1e-9:
+                while len(self._samples) > 1 and self._samples[1][0] <= t - self.ts + 1e-9:
                     self._samples.pop(0)  # the first stays the newest read >= T_s old
             t0, p0 = self._samples[0]
             v = (xy - p0) / (t - t0) if t > t0 else np.zeros(2)  # at rest after set_pose
