@@ -106,6 +106,15 @@ def _discrete_g(robot, x, ts, eps=1e-6):
 #: Measured on the contact robots (d x / d u over T_s, linearised at cruise, u = 0):
 #: diff_drive 0.27 T_s on v and 1.43 T_s on theta; car 1.18 T_s on v and 0.45 T_s
 #: on delta. Their wheel and steering servos do not yet realise g within 15%.
+#: What was found (issue 10): the diff drive's chassis has its centre of mass on the
+#: wheel axle, so it pitches freely and its pitch rate adds to the wheels' rolling
+#: (+-5% on v at a constant wheel speed); 6 cm towards the caster gives 1.04 T_s on
+#: v. Its yaw overshoots within the period at the 4 ms timestep (2 ms: 1.08 T_s,
+#: 1 ms: 0.95 T_s on theta). The visual geoms carry the default density (diff drive
+#: 28.9 kg, not its 9.7 kg), and the 20 N m wheel servos exceed traction, so a step
+#: of the target slips and the wheels hop. No one change closed both rows, and at
+#: other cruise states the finite differences through the contacts jump (10 to 1e3
+#: T_s), so the gap is recorded, not tuned away.
 CONTACT_GAP = pytest.mark.xfail(
     strict=True, reason="wheel/steering servos miss g by more than 15% (see CONTACT_GAP)"
 )
@@ -149,17 +158,19 @@ def test_f_is_the_drift_of_one_control_period(robot):
 @pytest.mark.parametrize("domain", ["holonomic", "car"])
 @pytest.mark.parametrize("task", ["crossing", "head_on"])
 def test_sea_keeps_the_new_classes_clear_on_a_seeded_sample(domain, task):
-    """A seeded sample of scripts/robots_table.py (its 20-seed table is in the README).
+    """A seeded sample of scripts/robots_table.py (its 20-seed table is in the README),
+    each robot under its own defaults (its safety_index.json, `robots.defaults`).
 
     feasible_fraction counts a period feasible when every QP of it was (the QP at each
-    physics step, 5 per period on the holonomic base, 25 on the car): the car's
-    crossing measured 0.967 in the one loop (0.98 or more on the control-rate loop
-    this bar was set on); its floor is that measurement, rounded down."""
+    physics step, 5 per period on the holonomic base, 25 on the car). Under Config()
+    the car's crossing measured 0.967 on the one loop and had a floor of 0.96; under
+    its own synthesised index (lookahead 0.3 m, tau_min 0.25 s) it measures 1.0, so
+    every cell has the 0.98 bar again."""
     from sea_mujoco.experiments.filter import run_filtered_episode
 
-    r = run_filtered_episode(domain, task, "sea", "goal", 0, Config())
+    r = run_filtered_episode(domain, task, "sea", "goal", 0)
     assert r["collision_events"] == 0 and r["min_distance"] > 3.0
-    assert r["feasible_fraction"] >= (0.96 if (domain, task) == ("car", "crossing") else 0.98)
+    assert r["feasible_fraction"] >= 0.98
 
 
 @pytest.fixture
