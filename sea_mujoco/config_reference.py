@@ -32,6 +32,7 @@ UNITS = {
     "horizon": "s",
     "tau_min": "s",
     "approach_eta": "m/s",
+    "approach_brake": "m/s^2",
     "approach_resolve": "-",
     "human_accel_max": "m/s^2",
     "accel_after": "s",

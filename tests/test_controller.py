@@ -107,6 +107,15 @@ def test_same_seed_same_run_and_log_roundtrip(tmp_path):
     assert back.algorithm == "sea" and back.meta["seed"] == 3
     with pytest.raises(FileNotFoundError, match="does not exist"):
         EpisodeLog.load(tmp_path / "missing.npz")
+    # a log written before the braking column reads as never braking
+    with np.load(path) as data:
+        old = {k: data[k] for k in data.files if k != "braking"}
+    np.savez(tmp_path / "old.npz", **old)
+    assert not EpisodeLog.load(tmp_path / "old.npz").braking.any()
+    del old["u"]
+    np.savez(tmp_path / "broken.npz", **old)
+    with pytest.raises(ValueError, match=r"missing arrays \['u'\]"):
+        EpisodeLog.load(tmp_path / "broken.npz")
 
 
 def test_approach_index_turns_away_from_a_close_human_and_passes_clear():

@@ -17,14 +17,19 @@ from sea_mujoco.control.synthesis import (
     synthesize,
 )
 from sea_mujoco.robots.base import MODELS_DIR, Unicycle
+from sea_mujoco.robots.defaults import robot_config
 
 
 @pytest.mark.parametrize("robot", ["unicycle", "diff_drive"])
 def test_the_committed_certificate_is_the_default_and_reproduces(robot):
+    """The robot runs under its certificate's parameters (robots.defaults), and the
+    Config defaults are the unicycle's."""
     cert = json.loads((MODELS_DIR / robot / "safety_index.json").read_text())
-    cfg = Config()
+    cfg = robot_config(robot)
     for name, value in cert["parameters"].items():
         assert getattr(cfg, name) == value, name
+        if robot == "unicycle":
+            assert getattr(Config(), name) == value, name
     states = sample_states(cfg, Envelope(**cert["envelope"]), cert["samples"], cert["seed"])
     active, feasible = certify(cfg, states, Unicycle)
     assert feasible[active].mean() == pytest.approx(cert["feasible_fraction"], abs=1e-12)
@@ -35,7 +40,8 @@ def test_the_committed_certificate_is_the_default_and_reproduces(robot):
 
 def test_corner_test_agrees_with_an_exact_2d_feasibility_check():
     """Linear rows: the box corners decide; checked against qp.is_feasible_2d with the
-    speed-limit rows, on 3,000 sampled states."""
+    speed-limit rows, on 3,000 sampled states: feasible where the rows of the velocity
+    held fit, or else those of the braking backup (or it is inactive)."""
     cfg = Config()
     states = sample_states(cfg, Envelope(), 3000, seed=1)
     active, feasible = certify(cfg, states, Unicycle)
@@ -43,15 +49,36 @@ def test_corner_test_agrees_with_an_exact_2d_feasibility_check():
 
     p, v, J_p, J_v = Unicycle.reference(states.x_r, cfg.lookahead)
     g = np.broadcast_to(Unicycle.g(states.x_r), (3000, 4, 2))
-    rows = approach_rows(
-        p, v, J_p, J_v, Unicycle.f(states.x_r), g, states.x_h, states.x_h_dot,
-        states.margin, cfg.d_min, cfg.lookahead, cfg.horizon, cfg.tau_min, cfg.approach_eta,
-    )  # fmt: skip
-    for i in np.nonzero(active)[0]:
+    held, braking = (
+        approach_rows(
+            p,
+            v,
+            J_p,
+            J_v,
+            Unicycle.f(states.x_r),
+            g,
+            states.x_h,
+            states.x_h_dot,
+            states.margin,
+            cfg.d_min,
+            cfg.lookahead,
+            cfg.horizon,
+            cfg.tau_min,
+            cfg.approach_eta,
+            brake=brake,
+        )  # fmt: skip
+        for brake in (0.0, cfg.approach_brake)
+    )
+
+    def fits(rows, i):
         speed = states.x_r[i, 2]
         L = np.array([rows.L[i], [1.0, 0.0], [-1.0, 0.0]])
         S = np.array([rows.S[i], (cfg.v_max - speed) / cfg.ts, (cfg.v_max + speed) / cfg.ts])
-        assert is_feasible_2d(L, S, cfg.u_min, cfg.u_max, tol=1e-9) == feasible[i], i
+        return rows.phi[i] < 0 or is_feasible_2d(L, S, cfg.u_min, cfg.u_max, tol=1e-9)
+
+    assert cfg.approach_brake > 0
+    for i in np.nonzero(active)[0]:
+        assert (fits(held, i) or fits(braking, i)) == feasible[i], i
 
 
 def test_adversarial_families_are_feasible_and_slow_robots_are_flagged():
@@ -70,7 +97,9 @@ def test_synthesize_picks_from_its_grid_and_reports(tmp_path):
     grid = {"lookahead": (0.1, 0.3), "horizon": (5.0,), "tau_min": (0.5, 1.0)}
     result = synthesize(cfg, Unicycle, Envelope(), samples=5000, seed=0, grid=grid)
     assert result["samples"] == 5000 and len(result["candidates"]) == 4
-    assert set(result["parameters"]) == {"lookahead", "horizon", "tau_min", "approach_eta"}
+    assert set(result["parameters"]) == {
+        "lookahead", "horizon", "tau_min", "approach_eta", "approach_brake"
+    }  # fmt: skip
     kept = [c for c in result["candidates"] if "closed_loop" in c]
     assert kept and all(c["closed_loop"]["min_distance"] > 0 for c in kept)
     # tau_0 = 1 s judges the gap 1 s ahead and lets the robot close in: it is not chosen

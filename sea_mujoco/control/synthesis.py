@@ -24,9 +24,11 @@ within `tolerance` of the best (the candidates differ by under 1%) and, of
 those, the ones most feasible on the stress families. The
 certificate alone cannot tell a sound index from one that looks away from a
 close human (a large tau_0 judges the gap 1 s ahead, not now), so the second
-stage runs each kept candidate in closed loop on the paper scenario
-(`experiment.run_paper`, MuJoCo unicycle, SSA and SEA, two noise seeds) and keeps those
-that hold d_min there; the fastest to the goal wins, ties going to the least
+stage runs each kept candidate in closed loop on the paper scenario and a
+head-on walker (SSA and SEA, two noise seeds) and keeps those that hold d_min
+in the first and collide in neither (where none of them does, the other
+candidates are tried in order of their certificate until one does); the
+fastest to the goal wins, ties going to the least
 active. The robot enters through its vectorised f, g and reference point (see
 `dynamics.unicycle_reference`); a Robot instance also brings its own input box,
 limit rows and speed limit, and the closed-loop stage of a holonomic base or a
@@ -252,17 +254,21 @@ GRID = {
 
 
 def closed_loop_check(cfg: Config, seeds: tuple[int, ...] = (0, 1), robot=None) -> dict[str, Any]:
-    """The paper scenario under SSA and SEA: min distance and time to goal.
+    """The paper scenario and a walker head-on, each under SSA and SEA, in closed loop.
 
-    Run in the one loop (`experiment.run_paper`) on the robot's MuJoCo world: the
-    unicycle when `robot` is None, else the Robot instance's own model.
+    Run in the one loop (`experiment.Experiment`) on the robot's MuJoCo world: the
+    unicycle when `robot` is None, else the Robot instance's own model. The
+    head-on run is a collision check: a look-ahead of 0.3 m held d_min in the
+    paper's crossing and let SSA collide head-on with the car (3 events, 2 at
+    fault, in 3 seeds).
 
     Returns:
-        {"min_distance": m over all runs, "holds_d_min": bool, "mean_time_to_goal": s
-        (a run that misses the goal counts as its full 30 s)}.
+        {"min_distance": m over the paper runs, "holds_d_min": bool,
+        "mean_time_to_goal": s (a paper run that misses the goal counts as its full
+        30 s), "head_on_min_distance": m, "head_on_collision_events": count}.
     """
     from sea_mujoco.experiments.episode import metrics
-    from sea_mujoco.experiments.experiment import run_paper
+    from sea_mujoco.experiments.experiment import Experiment
     from sea_mujoco.robots.base import ROBOTS
 
     if robot is None:
@@ -270,15 +276,19 @@ def closed_loop_check(cfg: Config, seeds: tuple[int, ...] = (0, 1), robot=None) 
     else:  # a registered robot by its name, any other by its MJCF
         name = robot.description.name
         spec = name if ROBOTS.get(name) is type(robot) else str(robot.description.xml)
-    dist, times = [], []
-    for algorithm, seed in itertools.product(("ssa", "sea"), seeds):
-        m = metrics(run_paper(cfg, algorithm, seed=seed, robot=spec), cfg)
-        dist.append(m["min_distance"])
-        times.append(m["time_to_goal"] if m["reached_goal"] else m["steps"] * cfg.ts)
+    runs = {"paper": [], "head_on": []}
+    for scenario, algorithm, seed in itertools.product(runs, ("ssa", "sea"), seeds):
+        exp = Experiment(robot=spec, scenario=scenario, config=cfg.to_dict())
+        runs[scenario].append(metrics(exp.run(algorithm, seed)[1], cfg))
+    paper, head_on = runs["paper"], runs["head_on"]
+    dist = min(m["min_distance"] for m in paper)
+    times = [m["time_to_goal"] if m["reached_goal"] else m["steps"] * cfg.ts for m in paper]
     return {
-        "min_distance": float(min(dist)),
-        "holds_d_min": bool(min(dist) >= cfg.d_min),
+        "min_distance": float(dist),
+        "holds_d_min": bool(dist >= cfg.d_min),
         "mean_time_to_goal": float(np.mean(times)),
+        "head_on_min_distance": float(min(m["min_distance"] for m in head_on)),
+        "head_on_collision_events": int(sum(m["collision_events"] for m in head_on)),
     }
 
 
@@ -332,18 +342,32 @@ def synthesize(
     best_adversarial = max(c["adversarial_feasible_fraction"] for c in near)
     near = [c for c in near if c["adversarial_feasible_fraction"] >= best_adversarial]
     instance = robot if _is_instance(robot) else None
+
+    def check(c: dict[str, Any]) -> bool:
+        c["closed_loop"] = loop = closed_loop_check(
+            dataclasses.replace(cfg, **c["parameters"]), robot=instance
+        )
+        return loop["holds_d_min"] and loop["head_on_collision_events"] == 0
+
+    sound = []
     for i, c in enumerate(near):
-        trial = dataclasses.replace(cfg, **c["parameters"])
-        c["closed_loop"] = closed_loop_check(trial, robot=instance)
+        if check(c):
+            sound.append(c)
         if progress is not None:
             progress(i + 1, len(near))
-    sound = [c for c in near if c["closed_loop"]["holds_d_min"]]
+    if not sound:  # the next most feasible candidates, until one is sound in closed loop
+        rest = [c for c in candidates if "closed_loop" not in c]
+        for c in sorted(rest, key=lambda c: -c["feasible_fraction"]):
+            if check(c):
+                sound.append(c)
+                break
     if sound:
         best = min(
             sound, key=lambda c: (c["closed_loop"]["mean_time_to_goal"], c["active_fraction"])
         )
-    else:  # none holds d_min in closed loop: the one that comes closest
-        best = max(near, key=lambda c: c["closed_loop"]["min_distance"])
+    else:  # none is sound in closed loop: the one that comes closest in the crossing
+        tried = [c for c in candidates if "closed_loop" in c]
+        best = max(tried, key=lambda c: c["closed_loop"]["min_distance"])
     chosen = dataclasses.replace(cfg, **best["parameters"])
     active, feasible = certify(chosen, states, robot)
     adversarial = {}

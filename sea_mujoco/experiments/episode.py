@@ -96,13 +96,10 @@ class EpisodeLog:
         names = [f.name for f in dataclasses.fields(cls) if f.name not in ("algorithm", "meta")]
         try:
             with np.load(path, allow_pickle=False) as data:
-                missing = [n for n in [*names, "meta_json"] if n not in data]
-                if "braking" in missing and "t" in data:  # a log written before it
-                    missing.remove("braking")
-                    arrays = {"braking": np.zeros(data["t"].shape, dtype=bool)}
-                else:
-                    arrays = {}
-                arrays.update({n: data[n] for n in names if n not in missing and n in data})
+                arrays = {n: data[n] for n in names if n in data}
+                if "braking" not in arrays and "t" in arrays:  # a log from before it
+                    arrays["braking"] = np.zeros(arrays["t"].shape, dtype=bool)
+                missing = [n for n in [*names, "meta_json"] if n not in arrays and n not in data]
                 meta = {} if missing else json.loads(str(data["meta_json"]))
         except _UNREADABLE as exc:
             raise ValueError(
