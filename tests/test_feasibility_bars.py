@@ -13,7 +13,10 @@ miss it, 0.962-0.986, README):
   makes the row infeasible;
 - head_on + random policy under SSA, and crowd + goal policy under SEA, on the
   diff drive.
-Their floors below are the measured values (rounded down), not goals.
+Their floors below are the measured values (rounded down), not goals. They were
+measured before the braking backup (`Config.approach_brake`) and before the diff
+drive ran under its own re-synthesized parameters; both hold them (20 seeds of the
+physics-rate loop: README).
 
 With the one episode loop (issue 11) the sensors see the humans where they are; the
 suite loop the floors were first measured on saw them one period late. Three SSA

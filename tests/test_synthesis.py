@@ -50,25 +50,11 @@ def test_corner_test_agrees_with_an_exact_2d_feasibility_check():
     p, v, J_p, J_v = Unicycle.reference(states.x_r, cfg.lookahead)
     g = np.broadcast_to(Unicycle.g(states.x_r), (3000, 4, 2))
     held, braking = (
-        approach_rows(
-            p,
-            v,
-            J_p,
-            J_v,
-            Unicycle.f(states.x_r),
-            g,
-            states.x_h,
-            states.x_h_dot,
-            states.margin,
-            cfg.d_min,
-            cfg.lookahead,
-            cfg.horizon,
-            cfg.tau_min,
-            cfg.approach_eta,
-            brake=brake,
-        )  # fmt: skip
+        approach_rows(p, v, J_p, J_v, Unicycle.f(states.x_r), g, states.x_h, states.x_h_dot,
+                      states.margin, cfg.d_min, cfg.lookahead, cfg.horizon, cfg.tau_min,
+                      cfg.approach_eta, brake=brake)
         for brake in (0.0, cfg.approach_brake)
-    )
+    )  # fmt: skip
 
     def fits(rows, i):
         speed = states.x_r[i, 2]
