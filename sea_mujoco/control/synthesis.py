@@ -26,11 +26,12 @@ certificate alone cannot tell a sound index from one that looks away from a
 close human (a large tau_0 judges the gap 1 s ahead, not now), so the second
 stage runs each kept candidate in closed loop on the paper scenario and a
 head-on walker (SSA and SEA, two noise seeds) and keeps those that hold d_min
-in the first and collide in neither (where none of them does, the other
-candidates are tried in order of their certificate until one does); the
-fastest to the goal wins, ties going to the least
-active. The robot enters through its vectorised f, g and reference point (see
-`dynamics.unicycle_reference`); a Robot instance also brings its own input box,
+in both (where none of them does, the other candidates are tried in order of
+their certificate, as feasible on the stress families, until one does; where
+none at all does, the one closest to d_min in both wins); the fastest to the
+goal wins, ties going to the least active. The robot enters through its
+vectorised f, g and reference point (see `dynamics.unicycle_reference`); a
+Robot instance also brings its own input box,
 limit rows and speed limit, and the closed-loop stage of a holonomic base or a
 car runs in its own MuJoCo world (the paper's vehicle runs physics-free).
 """
@@ -258,9 +259,10 @@ def closed_loop_check(cfg: Config, seeds: tuple[int, ...] = (0, 1), robot=None) 
 
     Run in the one loop (`experiment.Experiment`) on the robot's MuJoCo world: the
     unicycle when `robot` is None, else the Robot instance's own model. The
-    head-on run is a collision check: a look-ahead of 0.3 m held d_min in the
-    paper's crossing and let SSA collide head-on with the car (3 events, 2 at
-    fault, in 3 seeds).
+    head-on runs check the same claim on a second encounter: a look-ahead of
+    0.3 m held d_min in the paper's crossing and let SSA collide head-on with
+    the car (3 events, 2 at fault, in 3 seeds); tau_0 = 1 s held it on the diff
+    drive and let SSA within 2.41 m head-on (1.55 m in the suite).
 
     Returns:
         {"min_distance": m over the paper runs, "holds_d_min": bool,
@@ -332,13 +334,17 @@ def synthesize(
         )
     top = max(c["feasible_fraction"] for c in candidates)
     near = [c for c in candidates if c["feasible_fraction"] >= top - tolerance]
-    for c in near:  # the stress families: the worst of their feasible fractions
+
+    def stress(c: dict[str, Any]) -> float:  # the worst feasible fraction of the families
         trial = dataclasses.replace(cfg, **c["parameters"])
-        fractions = [
-            _fraction(*certify(trial, f, robot))
-            for f in adversarial_states(trial, envelope, robot).values()
-        ]
-        c["adversarial_feasible_fraction"] = min(fractions)
+        families = adversarial_states(trial, envelope, robot).values()
+        c["adversarial_feasible_fraction"] = min(
+            _fraction(*certify(trial, f, robot)) for f in families
+        )
+        return c["adversarial_feasible_fraction"]
+
+    for c in near:
+        stress(c)
     best_adversarial = max(c["adversarial_feasible_fraction"] for c in near)
     near = [c for c in near if c["adversarial_feasible_fraction"] >= best_adversarial]
     instance = robot if _is_instance(robot) else None
@@ -347,7 +353,7 @@ def synthesize(
         c["closed_loop"] = loop = closed_loop_check(
             dataclasses.replace(cfg, **c["parameters"]), robot=instance
         )
-        return loop["holds_d_min"] and loop["head_on_collision_events"] == 0
+        return loop["holds_d_min"] and loop["head_on_min_distance"] >= cfg.d_min
 
     sound = []
     for i, c in enumerate(near):
@@ -355,19 +361,25 @@ def synthesize(
             sound.append(c)
         if progress is not None:
             progress(i + 1, len(near))
-    if not sound:  # the next most feasible candidates, until one is sound in closed loop
+    if not sound:  # the next most feasible candidates, as feasible on the stress
+        # families, until one is sound in closed loop
         rest = [c for c in candidates if "closed_loop" not in c]
         for c in sorted(rest, key=lambda c: -c["feasible_fraction"]):
-            if check(c):
+            if stress(c) >= best_adversarial and check(c):
                 sound.append(c)
                 break
     if sound:
         best = min(
             sound, key=lambda c: (c["closed_loop"]["mean_time_to_goal"], c["active_fraction"])
         )
-    else:  # none is sound in closed loop: the one that comes closest in the crossing
+    else:  # none is sound in closed loop: the one that comes closest to d_min in both
         tried = [c for c in candidates if "closed_loop" in c]
-        best = max(tried, key=lambda c: c["closed_loop"]["min_distance"])
+        best = max(
+            tried,
+            key=lambda c: min(
+                c["closed_loop"]["min_distance"], c["closed_loop"]["head_on_min_distance"]
+            ),
+        )
     chosen = dataclasses.replace(cfg, **best["parameters"])
     active, feasible = certify(chosen, states, robot)
     adversarial = {}
