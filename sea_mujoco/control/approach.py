@@ -27,6 +27,14 @@ What the window does not see, the present distance of a human being passed
 closely, has rows of its own (`L_now`, `S_now`) that the controller keeps
 where they fit.
 
+A second backup manoeuvre (`brake` > 0, `Config.approach_brake`) judges the
+path of a robot that keeps its velocity for tau_0 and then brakes at a_b to a
+stop, instead of the velocity held over the window (`_backup`). Braking moves
+that path back for every human, so where two humans flank the path (each row
+asking for a turn away from its human, the speed without authority on either)
+both ask to brake. The controller uses its rows where those of the velocity
+held leave no safe control.
+
 The SEA margin is the paper's (27) in distance units: m = 3 sqrt(g X g^T) with
 g = dd_c/dx_H = -[n, tau n], the 3-sigma extent of Gamma_j(k) (22) along the
 direction of closest approach (tau: tau* made continuous at small |w|, see
@@ -115,7 +123,17 @@ def _brake_point(c0, c1, w0, w1, q0, q1, dhi):
 
 @numba.njit(cache=True)
 def _backup(r0, r1, v0, v1, h0, h1, horizon, tau_min, brake):
-    """(d, n0, n1, t, h, k) of the backup manoeuvre; see `backup_approach`."""
+    """(d, n0, n1, t, h, k): the closest approach of the backup manoeuvre in [tau_0, T].
+
+    r, v: the robot's reference point minus the human, and its velocity v_ref; h0, h1:
+    the human's velocity (kept). brake 0: the velocity held, the closest approach of
+    r + w t (`_closest`). brake a_b > 0: v_ref for tau_0, then braking at a_b along
+    e = v_ref / |v_ref| to a stop, so the robot's offset is v_ref h(t) with
+    h = t, then tau_0 + dl - a_b dl^2 / (2 |v_ref|) (dl = t - tau_0), then
+    tau_0 + |v_ref| / (2 a_b) once stopped. Returns the distance d at t = t*, its
+    unit direction n, t*, and h, k of dd/dv_ref = h n + k (n.e) e (the envelope
+    theorem; k = |v_ref| dh/d|v_ref|).
+    """
     if brake <= 0.0:  # constant velocity: the closest approach of r + w t
         d, n0, n1, t = _closest(r0, r1, v0 - h0, v1 - h1, horizon, tau_min)
         return d, n0, n1, t, t, 0.0
@@ -313,6 +331,7 @@ def approach_rows(
         eta: required decrease rate of phi where phi >= 0 (m/s).
         X_pred: (N, 4, 4) the a-priori MSEE X_j(k+1|k); when given (SEA), its
             3-sigma extent along the gradient is added to the margin (27).
+        brake: a_b (m/s^2) of the braking backup (`_backup`); 0: the velocity held.
     Returns:
         `ApproachRows`; L u <= S is phi_dot <= -eta, the safe set (6) (rows are
         meant to be used where phi >= 0); L u <= S_resolve also asks that the
