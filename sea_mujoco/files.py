@@ -1,4 +1,5 @@
-"""Files: atomic outputs, and the one TOML reader of config, experiment and sweep files.
+"""Files: atomic outputs, the one TOML reader of config, experiment and sweep files, and
+the one CSV row reader of recorded tracks and input scripts.
 
 Atomic outputs are written under a temporary name in the same folder, then renamed:
 a failure part-way (a full disk, an encoder error, Ctrl-C) leaves the old file, or
@@ -8,6 +9,7 @@ none, never a partial one: `os.replace` within one folder is atomic.
 from __future__ import annotations
 
 import contextlib
+import csv
 import os
 import sys
 import tempfile
@@ -38,6 +40,25 @@ def read_toml(path: str | Path, what: str) -> dict[str, Any]:
         return tomllib.loads(p.read_text())
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{what} {str(path)!r} is not valid TOML: {exc}") from None
+
+
+def csv_rows(
+    path: str | Path, what: str, error: type[Exception] = ConfigError
+) -> Iterator[tuple[int, list[str]]]:
+    """(line number, cells) of each row of a CSV file, blank and "#" comment rows left out.
+
+    Args:
+        what: what the file is, for messages ("track file", "script").
+    Raises:
+        error: the file is missing (naming it), when the rows are first asked for.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise error(f"{what} {str(path)!r} does not exist")
+    with p.open(newline="") as fh:
+        for lineno, row in enumerate(csv.reader(fh), start=1):
+            if row and not row[0].strip().startswith("#"):
+                yield lineno, row
 
 
 @contextlib.contextmanager

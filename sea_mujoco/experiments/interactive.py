@@ -17,7 +17,6 @@ headless, under Xvfb.
 
 from __future__ import annotations
 
-import csv
 import queue
 import time
 from pathlib import Path
@@ -27,6 +26,7 @@ import numpy as np
 from sea_mujoco.errors import ConfigError, RenderError
 from sea_mujoco.experiments.episode import EpisodeLog, run_episode
 from sea_mujoco.experiments.filter import make_policy
+from sea_mujoco.files import csv_rows
 from sea_mujoco.world.humans import InteractiveHuman
 
 #: GLFW key codes of the viewer's key callback -> InteractiveHuman.key directions.
@@ -42,26 +42,23 @@ def read_script(path: str | Path) -> list[tuple[float, str, tuple[float, float] 
         ConfigError: a missing file or a malformed row, naming the file and line.
     """
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"script {str(path)!r} does not exist")
     rows = []
-    with path.open(newline="") as fh:
-        for lineno, row in enumerate(csv.reader(fh), start=1):
-            if not row or row[0].strip().startswith("#") or row[0].strip() == "t":
-                continue
-            action = row[1].strip() if len(row) > 1 else ""
-            if action not in ACTIONS:
-                raise ConfigError(f"{path}:{lineno}: action must be one of {ACTIONS}, got {row}")
-            want = 4 if action == "drag" else 2
-            try:
-                if len(row) != want:
-                    raise ValueError
-                t = float(row[0])
-                xy = (float(row[2]), float(row[3])) if action == "drag" else None
-            except ValueError:
-                form = "t,drag,x,y" if action == "drag" else "t,action"
-                raise ConfigError(f"{path}:{lineno}: expected {form}, got {row}") from None
-            rows.append((t, action, xy))
+    for lineno, row in csv_rows(path, "script"):
+        if row[0].strip() == "t":  # a header row
+            continue
+        action = row[1].strip() if len(row) > 1 else ""
+        if action not in ACTIONS:
+            raise ConfigError(f"{path}:{lineno}: action must be one of {ACTIONS}, got {row}")
+        want = 4 if action == "drag" else 2
+        try:
+            if len(row) != want:
+                raise ValueError
+            t = float(row[0])
+            xy = (float(row[2]), float(row[3])) if action == "drag" else None
+        except ValueError:
+            form = "t,drag,x,y" if action == "drag" else "t,action"
+            raise ConfigError(f"{path}:{lineno}: expected {form}, got {row}") from None
+        rows.append((t, action, xy))
     return sorted(rows, key=lambda r: r[0])
 
 

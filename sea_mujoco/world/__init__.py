@@ -5,6 +5,6 @@ the range-bearing sensing and the human state rebuilt from it (`sensing`), the
 human motion sources (`humans`: scripted, social-force, ORCA, replayed and
 interactive) and the scenarios that place them (`scenarios`).
 
-May import: mujoco, numpy, `sea_mujoco.robots`, `sea_mujoco.config`,
+May import: mujoco, numpy, `sea_mujoco.robots`, `sea_mujoco.config`, `sea_mujoco.files`,
 `sea_mujoco.errors`. Never the controller.
 """

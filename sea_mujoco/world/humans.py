@@ -7,7 +7,6 @@ task (world) writes the result to the mocap bodies.
 
 from __future__ import annotations
 
-import csv
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -17,6 +16,7 @@ import numpy as np
 
 from sea_mujoco.config import CONTACT_DISTANCE, HUMAN_RADIUS
 from sea_mujoco.errors import ConfigError, TrackError
+from sea_mujoco.files import csv_rows
 
 
 class HumanMotion(Protocol):
@@ -161,24 +161,19 @@ class TrackHuman:
 
     def __init__(self, path: str | Path) -> None:
         path = Path(path)
-        if not path.is_file():
-            raise TrackError(f"track file {str(path)!r} does not exist")
         rows = []
-        with path.open(newline="") as fh:
-            for lineno, row in enumerate(csv.reader(fh), start=1):
-                if not row or row[0].strip().startswith("#"):
-                    continue
-                if lineno == 1 and row[0].strip().lower() == "t":
-                    continue
-                if len(row) != 3:
-                    raise TrackError(f"{path}:{lineno}: expected 3 columns t,x,y, got {row}")
-                try:
-                    values = [float(v) for v in row]
-                except ValueError:
-                    raise TrackError(f"{path}:{lineno}: not numbers: {row}") from None
-                if not all(np.isfinite(values)):
-                    raise TrackError(f"{path}:{lineno}: values must be finite, got {row}")
-                rows.append(values)
+        for lineno, row in csv_rows(path, "track file", TrackError):
+            if lineno == 1 and row[0].strip().lower() == "t":  # a header row
+                continue
+            if len(row) != 3:
+                raise TrackError(f"{path}:{lineno}: expected 3 columns t,x,y, got {row}")
+            try:
+                values = [float(v) for v in row]
+            except ValueError:
+                raise TrackError(f"{path}:{lineno}: not numbers: {row}") from None
+            if not all(np.isfinite(values)):
+                raise TrackError(f"{path}:{lineno}: values must be finite, got {row}")
+            rows.append(values)
         data = np.array(rows).reshape(-1, 3)
         if data.shape[0] < 2:
             raise TrackError(f"{path}: a track needs at least 2 samples, got {data.shape[0]}")
