@@ -290,21 +290,22 @@ class SafetyController:
         """
         b, cfg, qp = self._belief, self.cfg, self.qp
         sea, limits = self.algorithm == "sea", self._limit_rows(x_r)
+
+        def fill(prm, L, tiers):  # noqa: N803 - L, tiers: the workspaces to fill
+            return approach_tiers(
+                x_r, robot, x_post, x_pred, b.covariance, b.age, cfg.accel_after, sea, prm,
+                *limits, cfg.approach_resolve, L, tiers,
+            )  # fmt: skip
+
         L, tiers = self._L, self._tiers  # noqa: N806
-        rows, any_active = approach_tiers(
-            x_r, robot, x_post, x_pred, b.covariance, b.age, cfg.accel_after, sea, self._prm,
-            *limits, cfg.approach_resolve, L, tiers,
-        )  # fmt: skip
+        rows, any_active = fill(self._prm, L, tiers)
         if not any_active:
             return L, tiers[3], rows, False
         tier = qp.first_feasible(L, tiers[:3])
         if tier < 3 or self._prm_brake is None or qp.first_feasible(L, tiers[3:]) == 0:
             return L, tiers[tier], rows, False
         L_b, tiers_b = self._L_brake, self._tiers_brake  # noqa: N806
-        backup, _ = approach_tiers(
-            x_r, robot, x_post, x_pred, b.covariance, b.age, cfg.accel_after, sea,
-            self._prm_brake, *limits, cfg.approach_resolve, L_b, tiers_b,
-        )  # fmt: skip
+        backup, _ = fill(self._prm_brake, L_b, tiers_b)
         tier_b = qp.first_feasible(L_b, tiers_b)
         if tier_b < 4:
             return L_b, tiers_b[tier_b], backup, True

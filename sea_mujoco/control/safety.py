@@ -184,7 +184,6 @@ def safe_set(
     cfg: Config,
     algorithm: str,
     learnt: np.ndarray | None = None,
-    braking: bool = False,
 ) -> SafeSet:
     """The rows L u <= S of every human for the index `cfg.index`.
 
@@ -195,9 +194,6 @@ def safe_set(
         learnt: (K,) bool, approach index only: False where the belief has not
             yet learnt for `cfg.accel_after` seconds; there the rows take the
             human's acceleration as 0 (the prediction is still the prior's).
-        braking: approach index only: judge the second backup manoeuvre (keep the
-            velocity for tau_0, then brake at `cfg.approach_brake` to a stop)
-            instead of the velocity held over the window.
     """
     if algorithm not in ("ssa", "sea"):
         raise ValueError(f"algorithm must be 'ssa' or 'sea', got {algorithm!r}")
@@ -210,7 +206,7 @@ def safe_set(
     rows = _new_rows(K, side[5].shape[2])
     humans = (np.ascontiguousarray(a, dtype=float) for a in (x_post, x_pred, X_pred))
     _approach_set(
-        *side, *humans, learnt, algorithm == "sea", approach_params(cfg, algorithm, braking),
+        *side, *humans, learnt, algorithm == "sea", approach_params(cfg, algorithm),
         rows.phi, rows.margin, rows.d_star, rows.S, rows.S_resolve, rows.S_now, np.empty(K),
         rows.L, rows.L_now, np.empty(K, dtype=np.bool_), rows.active, rows.active_now,
     )  # fmt: skip

@@ -31,9 +31,9 @@ their certificate, as feasible on the stress families, until one does; where
 none at all does, the one closest to d_min in both wins); the fastest to the
 goal wins, ties going to the least active. The robot enters through its
 vectorised f, g and reference point (see `dynamics.unicycle_reference`); a
-Robot instance also brings its own input box,
-limit rows and speed limit, and the closed-loop stage of a holonomic base or a
-car runs in its own MuJoCo world (the paper's vehicle runs physics-free).
+Robot instance also brings its own input box, limit rows and speed limit, and
+the closed-loop stage of a holonomic base or a car runs in its own MuJoCo world
+(the paper's vehicle runs physics-free).
 """
 
 from __future__ import annotations
@@ -173,7 +173,7 @@ def certify(cfg: Config, states: States, robot) -> tuple[np.ndarray, np.ndarray]
     config's a_max, omega_max and v_max apply (the paper's vehicle). active:
     phi >= 0 for the velocity held. feasible: some u in the box meets the rows of
     the velocity held, or, with `cfg.approach_brake` > 0, those of the braking
-    backup (the controller's order, `SafetyController._backup_rows`); True where
+    backup (the controller's order, `SafetyController._approach`); True where
     phi < 0 too (nothing to satisfy).
     """
     active, feasible = _certify_backup(cfg, states, robot, 0.0)

@@ -33,11 +33,6 @@ SAFETY_INDEX_FILE = "safety_index.json"
 RobotLike = str | Path | type[Robot] | ResolvedRobot
 
 
-def safety_index_path(robot: RobotLike) -> Path:
-    """Where the robot's `safety_index.json` is (or would be): beside its MJCF."""
-    return resolve_robot(robot).description.xml.parent / SAFETY_INDEX_FILE
-
-
 def robot_parameters(robot: RobotLike) -> dict[str, Any]:
     """The Config values the robot's `safety_index.json` names ({} without one).
 
