@@ -378,8 +378,8 @@ def front(u_ref, L, S, c, h, H, lb, ub, tol, dual_tol, a, b, nrm, live, g, z_lp,
 
     Returns (bad, const, tau, boxed): bad = 0, or 1, 2, 3 when u_ref, L or S is not
     finite; const the unavoidable violation; tau the normalised least largest
-    violation (+inf when const > 0, the LP being pointless then); boxed: no row
-    was live and `box_qp` answered (z, u, slack filled).
+    violation (+inf when const > 0, the LP being pointless then; 0 when boxed, the LP
+    skipped); boxed: no row was live and `box_qp` answered (z, u, slack filled).
     """
     for i in range(u_ref.size):
         if not np.isfinite(u_ref[i]):
@@ -396,14 +396,14 @@ def front(u_ref, L, S, c, h, H, lb, ub, tol, dual_tol, a, b, nrm, live, g, z_lp,
     g[1] = -(H[1, 0] * r0 + H[1, 1] * r1)
     if const > 0.0:
         return 0, const, np.inf, False
-    tau = minmax_lp(a, b, np.ones(a.shape[0]), live, -np.inf, z_lp)
     n_live = 0
     for j in range(L.shape[0]):
         n_live += live[j]
-    if n_live == 0:  # the box alone binds
+    if n_live == 0:  # the box alone binds: no LP needed where box_qp answers
         zero = np.zeros(L.shape[0])
-        boxed = box_qp(H, g, a, b, zero, live, tol, dual_tol, z, c, h, lb, ub, L, S, u, slack)
-        return 0, const, tau, boxed
+        if box_qp(H, g, a, b, zero, live, tol, dual_tol, z, c, h, lb, ub, L, S, u, slack):
+            return 0, const, 0.0, True
+    tau = minmax_lp(a, b, np.ones(a.shape[0]), live, -np.inf, z_lp)
     return 0, const, tau, False
 
 
