@@ -10,7 +10,8 @@ infeasible ones; those where two or more rows each fit alone but not together
 robot slower than 0.3 m/s ("single_slow"); those that would fit with the humans'
 predicted acceleration left out ("fit_without_accel"); and those whose braking
 backup's certified rows fit ("fit_braking", with `Config.approach_brake` or 1
-m/s^2 when it is 0). The README's braking-backup paragraph quotes this script.
+m/s^2 when it is 0; "conflict_fit_braking" among the conflicts). The README's
+braking-backup paragraph quotes this script.
 """
 
 from __future__ import annotations
@@ -79,7 +80,9 @@ def _classify(job):
             x_r, robot, step.x_post, step.x_pred, b.covariance, b.age, cfg.accel_after,
             self.algorithm == "sea", braking, *limits, cfg.approach_resolve, L, tiers,
         )  # fmt: skip
-        count["fit_braking"] += _fits(rows, rows.active, limits, lo, hi)
+        fit = _fits(rows, rows.active, limits, lo, hi)
+        count["fit_braking"] += fit
+        count["conflict_fit_braking"] += fit and len(act) > 1 and all(alone)
         return step
 
     ctl.SafetyController._solve = hooked
@@ -108,7 +111,7 @@ def main() -> None:
     for job, count in results:
         totals["/".join(job[:4])].update(count)
     keys = ("active", "infeasible", "conflict", "single", "single_slow")
-    keys += ("fit_without_accel", "fit_braking")
+    keys += ("fit_without_accel", "fit_braking", "conflict_fit_braking")
     print("| cell | " + " | ".join(keys) + " |\n|---|" + "---|" * len(keys))
     for cell, count in totals.items():
         print(f"| {cell} | " + " | ".join(str(count[k]) for k in keys) + " |")
