@@ -51,6 +51,46 @@ def test_diff_drive_geometry_is_read_from_the_model():
     assert w.robot.radius == pytest.approx(0.1) and w.robot.half_track == pytest.approx(0.21)
 
 
+def test_diff_drive_speed_is_its_wheels_odometry():
+    """v of the state is r (omega_l + omega_r) / 2 of the wheel joints, not the chassis'."""
+    w = World("diff_drive", 1)
+    human = np.array([[8.0, 8.0, 0.0, 0.0]])
+    w.reset(np.array([0.0, 0.0, 0.0]), human)
+    for _ in range(10):
+        w.step(np.array([0.8, 0.5]), human)  # to 0.8 m/s, turning
+    mujoco.mj_forward(w.model, w.data)  # sensors at the current qvel
+    m, r = w.model, w.robot
+    dofs = [m.jnt_dofadr[m.actuator_trnid[r.actuators[s]][0]] for s in ("left", "right")]
+    odometry = r.radius * 0.5 * (w.data.qvel[dofs[0]] + w.data.qvel[dofs[1]])
+    assert odometry == pytest.approx(0.8, abs=0.05)
+    assert r.state(w.data)[2] == pytest.approx(odometry, abs=1e-12)
+    chassis = w.data.sensordata[r._vel]  # the velocimeter: it also reads the rocking
+    assert chassis != pytest.approx(odometry, abs=1e-6)
+
+
+def test_a_diff_drive_on_tendons_is_a_model_error(tmp_path):
+    """Odometry needs a wheel joint per drive actuator: a tendon drive is named."""
+    from sea_mujoco.robots.base import DiffDrive
+
+    xml = DiffDrive.xml.read_text().replace(
+        '<velocity name="left_wheel" joint="left_wheel"',
+        '<velocity name="left_wheel" tendon="left_drive"',
+    ).replace(
+        "<actuator>",
+        '<tendon><fixed name="left_drive"><joint joint="left_wheel" coef="1"/></fixed></tendon>'
+        "<actuator>",
+    )
+    path = tmp_path / "tendon_drive.xml"
+    path.write_text(xml)
+
+    class TendonDrive(DiffDrive):
+        name = "tendon_drive"
+        xml = path
+
+    with pytest.raises(ModelError, match=r"'left_wheel' must drive a joint.*not a mjTRN_TENDON"):
+        World(TendonDrive, 1)
+
+
 def test_unknown_robot_lists_the_valid_ones():
     with pytest.raises(ConfigError, match=r"unknown robot 'tank'.*diff_drive.*unicycle"):
         robot_class("tank")

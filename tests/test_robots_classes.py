@@ -103,20 +103,17 @@ def _discrete_g(robot, x, ts, eps=1e-6):
     return expm(M * ts)[:n, n:]
 
 
-#: Measured on the contact robots (d x / d u over T_s, linearised at cruise, u = 0):
-#: diff_drive 0.27 T_s on v and 1.43 T_s on theta; car 1.18 T_s on v and 0.45 T_s
-#: on delta. Their wheel and steering servos do not yet realise g within 15%.
-#: What was found (issue 10): the diff drive's chassis has its centre of mass on the
-#: wheel axle, so it pitches freely and its pitch rate adds to the wheels' rolling
-#: (+-5% on v at a constant wheel speed); 6 cm towards the caster gives 1.04 T_s on
-#: v. Its yaw overshoots within the period at the 4 ms timestep (2 ms: 1.08 T_s,
-#: 1 ms: 0.95 T_s on theta). The visual geoms carry the default density (diff drive
-#: 28.9 kg, not its 9.7 kg), and the 20 N m wheel servos exceed traction, so a step
-#: of the target slips and the wheels hop. No one change closed both rows, and at
-#: other cruise states the finite differences through the contacts jump (10 to 1e3
-#: T_s), so the gap is recorded, not tuned away.
+#: Measured on the car (d x / d u over T_s, linearised at cruise, u = 0): 1.18 T_s on v
+#: and 0.45 T_s on delta, not 1 +- 0.15: its steering servos lag, and its rear
+#: wheels (one speed target on a rigid axle) and parallel-steered front wheels scrub
+#: in a turn, so at other cruise states the finite differences through the contacts
+#: jump (1e1 to 1e3 T_s). Odometry for v (as the diff drive's) gives 1.05-1.36 T_s and
+#: removes the jumps where delta ~ 0; stiffer steering (kp 300-400) gives 0.93-1.0 T_s
+#: on delta but not at every state. Recorded, not tuned away.
+#: The diff drive met the same gap (0.27 T_s on v, 1.43 on theta) until its speed came
+#: from the wheels' odometry and its wheel servos from kv 20 to kv 10 (1.03 / 1.01 T_s).
 CONTACT_GAP = pytest.mark.xfail(
-    strict=True, reason="wheel/steering servos miss g by more than 15% (see CONTACT_GAP)"
+    strict=True, reason="the car's drive and steering miss g by more than 15% (see CONTACT_GAP)"
 )
 
 
@@ -125,7 +122,7 @@ CONTACT_GAP = pytest.mark.xfail(
     [
         "unicycle",
         "holonomic",
-        pytest.param("diff_drive", marks=CONTACT_GAP),
+        "diff_drive",
         pytest.param("car", marks=CONTACT_GAP),
     ],
 )

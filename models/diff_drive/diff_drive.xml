@@ -49,8 +49,10 @@
   </worldbody>
 
   <actuator>
-    <velocity name="left_wheel" joint="left_wheel" kv="20" forcerange="-20 20"/>
-    <velocity name="right_wheel" joint="right_wheel" kv="20" forcerange="-20 20"/>
+    <!-- kv 10 N m s: the wheels realise a step of the speed or yaw-rate target within
+         one 0.1 s control period (1.03 / 1.01 of it); kv 20 overshot the yaw by 43%. -->
+    <velocity name="left_wheel" joint="left_wheel" kv="10" forcerange="-20 20"/>
+    <velocity name="right_wheel" joint="right_wheel" kv="10" forcerange="-20 20"/>
   </actuator>
 
 

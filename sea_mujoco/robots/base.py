@@ -332,25 +332,46 @@ class DiffDrive(Robot):
 
     Wheel radius r and half track b/2 are read from the wheel bodies (or the
     description's [limits] wheel_radius). The speed target v + v_dot T_s and the
-    yaw rate theta_dot map to wheel speeds (v -+ theta_dot b/2) / r.
+    yaw rate theta_dot map to wheel speeds (v -+ theta_dot b/2) / r. The speed v
+    of the state is the wheels' odometry, r (omega_l + omega_r) / 2 from a
+    `jointvel` per wheel (`wheel{0,1}_speed`), as a real base measures it: the
+    chassis rocks on its axle, so a velocimeter on it reads the rocking too, and a
+    speed target that follows that reading lags (measured: 0.27 T_s of the
+    commanded v_dot realised in one period, against 1.03 T_s from odometry).
     """
 
     name = "diff_drive"
     xml = MODELS_DIR / "diff_drive" / "diff_drive.xml"
     kind = "diff_drive"
     roles = ("left", "right")
+    #: The shipped model's actuator names, where the description names none.
+    default_drive: ClassVar[dict[str, str]] = {"left": "left_wheel", "right": "right_wheel"}
 
     def __init__(self, model, description=None, cfg=None) -> None:
         desc = description or describe_class(type(self))
-        if not desc.drive:  # the shipped model's actuator names
-            desc = _with_drive(desc, {"left": "left_wheel", "right": "right_wheel"})
+        if not desc.drive:
+            desc = _with_drive(desc, self.default_drive)
         super().__init__(model, desc, cfg)
+        self._wheel_speed = [_sensor_adr(model, f"wheel{i}_speed") for i in (0, 1)]
         (lb, lr), (rb, rr) = (_wheel(model, self.actuators[s]) for s in ("left", "right"))
         self.radius = float(desc.limits.get("wheel_radius", lr))
         left, right = model.body_pos[lb], model.body_pos[rb]
         self.half_track = 0.5 * float(abs(left[1] - right[1]))
         if self.half_track <= 0.0:
             raise ModelError(f"robot {desc.name!r}: its wheels have no track (same y)")
+
+    @classmethod
+    def extra_sensors(cls, spec: mujoco.MjSpec, description: RobotDescription) -> list:
+        """One jointvel per wheel (left, right): `wheel{0,1}_speed` (rad/s)."""
+        drive = description.drive or cls.default_drive
+        wheels = [drive.get(role, role) for role in cls.roles]
+        return _joint_sensors(spec, description, wheels, "wheel{}_speed", JOINTVEL)
+
+    def state(self, data: mujoco.MjData) -> np.ndarray:
+        """x_R = [x, y, v, theta]; v (m/s) is the wheels' odometry r (omega_l + omega_r) / 2."""
+        s = data.sensordata
+        v = 0.5 * self.radius * (s[self._wheel_speed[0]] + s[self._wheel_speed[1]])
+        return np.array([s[self._pos], s[self._pos + 1], v, self._yaw(data)])
 
     def apply(self, data: mujoco.MjData, x_r: np.ndarray, u: np.ndarray, ts: float) -> None:
         v = x_r[2] + u[0] * ts
@@ -538,22 +559,7 @@ class Bicycle(Robot):
     def extra_sensors(cls, spec: mujoco.MjSpec, description: RobotDescription) -> list:
         """One jointpos per steering actuator's joint: `steer{i}_angle`."""
         steer = _as_list(description.drive.get("steer", "steer"))
-        out = []
-        for i, name in enumerate(steer):
-            act = spec.actuator(name)
-            if act is None:
-                raise ModelError(
-                    f"robot {description.name!r} has no actuator named {name!r} for its drive"
-                )
-            out.append(
-                (
-                    f"steer{i}_angle",
-                    mujoco.mjtSensor.mjSENS_JOINTPOS,
-                    mujoco.mjtObj.mjOBJ_JOINT,
-                    act.target,
-                )
-            )
-        return out
+        return _joint_sensors(spec, description, steer, "steer{}_angle", JOINTPOS)
 
     def state(self, data: mujoco.MjData) -> np.ndarray:
         """x_R = [x, y, v, theta, delta] (delta: mean steering angle, rad)."""
@@ -792,6 +798,33 @@ def _position_drive(desc: RobotDescription) -> bool:
 
 def _as_list(value) -> list:
     return list(value) if isinstance(value, (list, tuple)) else [value]
+
+
+JOINTPOS, JOINTVEL = mujoco.mjtSensor.mjSENS_JOINTPOS, mujoco.mjtSensor.mjSENS_JOINTVEL
+
+
+def _joint_sensors(
+    spec: mujoco.MjSpec, description: RobotDescription, actuators: list, name: str, kind
+) -> list:
+    """(name.format(i), kind, joint, the joint of actuator i) for each named actuator.
+
+    Raises:
+        ModelError: an actuator is not in the model, or drives no joint.
+    """
+    out = []
+    for i, act_name in enumerate(actuators):
+        act = spec.actuator(act_name)
+        if act is None:
+            raise ModelError(
+                f"robot {description.name!r} has no actuator named {act_name!r} for its drive"
+            )
+        if act.trntype != mujoco.mjtTrn.mjTRN_JOINT:
+            raise ModelError(
+                f"robot {description.name!r}: actuator {act_name!r} must drive a joint "
+                f"(its wheel or steering hinge), not a {act.trntype.name}"
+            )
+        out.append((name.format(i), kind, mujoco.mjtObj.mjOBJ_JOINT, act.target))
+    return out
 
 
 def _x_in_root(model: mujoco.MjModel, body: int) -> float:
