@@ -72,13 +72,17 @@ def test_a_diff_drive_on_tendons_is_a_model_error(tmp_path):
     """Odometry needs a wheel joint per drive actuator: a tendon drive is named."""
     from sea_mujoco.robots.base import DiffDrive
 
-    xml = DiffDrive.xml.read_text().replace(
-        '<velocity name="left_wheel" joint="left_wheel"',
-        '<velocity name="left_wheel" tendon="left_drive"',
-    ).replace(
-        "<actuator>",
-        '<tendon><fixed name="left_drive"><joint joint="left_wheel" coef="1"/></fixed></tendon>'
-        "<actuator>",
+    xml = (
+        DiffDrive.xml.read_text()
+        .replace(
+            '<velocity name="left_wheel" joint="left_wheel"',
+            '<velocity name="left_wheel" tendon="left_drive"',
+        )
+        .replace(
+            "<actuator>",
+            '<tendon><fixed name="left_drive"><joint joint="left_wheel" coef="1"/></fixed></tendon>'
+            "<actuator>",
+        )
     )
     path = tmp_path / "tendon_drive.xml"
     path.write_text(xml)
