@@ -172,3 +172,137 @@ def test_a_base_on_position_servos_drives_on_the_physics_rate_loop(bot):
     r = run_filtered_episode(str(_on_position_servos(bot)), "head_on", "sea", "goal", 0)
     assert r["collision_events"] == 0 and r["reached_goal"] and r["min_distance"] > 3.0
     assert r["feasible_fraction"] >= 0.99 and r["path_length"] > 14.0
+
+
+WHEEL_BOT = Path(__file__).parent / "fixtures" / "wheel_bot"
+
+
+@pytest.fixture
+def wheel_bot(tmp_path):
+    """A copy of the menagerie-like wheeled base (TIAGo's and Stretch 3's structure)."""
+    folder = tmp_path / "wheel_bot"
+    shutil.copytree(WHEEL_BOT, folder)
+    return folder / "wheel_bot.xml"
+
+
+def _robot_pairs(w: World) -> set[tuple[str, str]]:
+    m, d = w.model, w.data
+    out = set()
+    for c in d.contact[: d.ncon]:
+        a, b = (m.body(m.geom_bodyid[g]).name for g in (c.geom1, c.geom2))
+        out.add((a, b))
+    return out
+
+
+def test_the_humans_bit_leaves_the_robots_own_contacts_as_they_were(wheel_bot):
+    """TIAGo's parts are contype 0 / conaffinity 1: none touches another. The humans'
+    bit in both contype and conaffinity made its casters grind on its hull (it crept
+    at 0.1 m/s of a 0.49 m/s wheel speed); in conaffinity alone humans still touch it."""
+    w = World(str(wheel_bot), 1, Config(human_sensor_noise=0.01))
+    w.reset(np.array([0.0, 0.0, 0.0]), np.array([[0.3, 0.0, 0.0, 0.0]]))
+    w.step(np.zeros(2), np.array([[0.3, 0.0, 0.0, 0.0]]))
+    robot = {"base_link", "wheel_left_link", "wheel_right_link", "caster_roller", "arm"}
+    pairs = _robot_pairs(w)
+    assert not [p for p in pairs if set(p) <= robot]  # no self-contact (the caster in the hull)
+    assert ("world", "caster_roller") in pairs or ("caster_roller", "world") in pairs
+    assert w.in_contact().all()
+
+
+def test_a_wheeled_base_with_its_own_names_needs_no_description(wheel_bot):
+    """The kind from two actuators on wheel hinges, left the one at +y; the radius of a
+    mesh wheel from its vertices (its size[0] is the half width, 0.02 m); the gear and
+    the ctrlrange from the actuators: v_max = 10 / 2 * 0.1 = 0.5 m/s."""
+    with pytest.warns(UserWarning, match="declares no human sensor noise"):
+        w = World(str(wheel_bot), 1, Config())
+    r = w.robot
+    assert r.description.kind == "diff_drive" and r.description.source.startswith("inferred")
+    assert r.actuators == {"left": 0, "right": 1}
+    assert r.radius == pytest.approx(0.1, abs=1e-3) and r.half_track == pytest.approx(0.2)
+    assert r.gear == {"left": 2.0, "right": 2.0} and r.sense == {"left": 1.0, "right": 1.0}
+    assert r.v_max == pytest.approx(0.5, abs=1e-3) and r.omega_max == 2.0  # 2.5 capped by cfg
+    w.reset(np.array([0.0, 0.0, 0.0]), HUMAN)
+    for _ in range(20):
+        w.step(np.array([0.5, 0.0]), HUMAN)
+    x = w.robot_state()
+    assert x[2] == pytest.approx(0.5, abs=0.05) and abs(x[3]) < 0.05  # tracks, straight
+    for _ in range(10):
+        w.step(np.array([-1.0, 1.0]), HUMAN)  # brake and turn left
+    assert w.robot_state()[3] > 0.5
+
+
+def test_a_wheel_that_turns_about_minus_y_is_driven_backwards(wheel_bot):
+    """Stretch 2's wheels turn about -y: the sign comes from the axis, not the user."""
+    old = 'axis="0 0 1"/>\n        <geom name="wheel_'
+    wheel_bot.write_text(wheel_bot.read_text().replace(old, old.replace("0 0 1", "0 0 -1")))
+    w = World(str(wheel_bot), 1, Config(human_sensor_noise=0.01))
+    assert w.robot.sense == {"left": -1.0, "right": -1.0}
+    w.reset(np.array([0.0, 0.0, 0.0]), HUMAN)
+    for _ in range(20):
+        w.step(np.array([0.5, 0.0]), HUMAN)
+    assert w.robot_state()[0] > 0.3
+
+
+def test_the_rest_of_the_robot_starts_at_its_home_keyframe(wheel_bot):
+    """The arm at the keyframe's 0.5 rad and its servo's ctrl there; the base where the
+    task puts it, on this floor (the keyframe's z = -0.5 is for another)."""
+    w = World(str(wheel_bot), 1, Config(human_sensor_noise=0.01))
+    w.reset(np.array([1.0, 2.0, 0.3]), HUMAN)
+    m, d = w.model, w.data
+    assert d.qpos[m.jnt_qposadr[m.joint("arm_joint").id]] == pytest.approx(0.5)
+    assert d.ctrl[m.actuator("arm_position").id] == pytest.approx(0.5)
+    assert d.qpos[:3] == pytest.approx([1.0, 2.0, 0.0])
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        # a wheel on a vertical axis: cannot drive the base forward
+        (
+            '<body name="wheel_left_link" pos="0 0.2 0.1" quat="1 -1 0 0">',
+            '<body name="wheel_left_link" pos="0 0.2 0.1">',
+            r"turns about \[0.0, 0.0, 1.0\]",
+        ),
+        # one wheel actuator: not two
+        (
+            '<velocity name="wheel_right_joint_vel" joint="wheel_right_joint"',
+            '<velocity name="arm_velocity" joint="arm_joint"',
+            r"wheel actuators \['wheel_left_joint_vel'\] \(expected two\)",
+        ),
+        # a base welded to the world (Google's robot): no joint on the root body
+        ('<joint name="reference" type="free"/>', "", "root body 'base_link' has no joint"),
+    ],
+)
+def test_a_wheeled_base_that_cannot_drive_is_a_model_error(wheel_bot, old, new, message):
+    if "wheel_right_joint_vel" in old:
+        wheel_bot.with_suffix(".toml").write_text('kind = "diff_drive"\n')
+    if "free" in old:  # the keyframe's qpos was for the free joint
+        _edit(wheel_bot, '<key name="home" qpos="0 0 -0.5 1 0 0 0  0 0  0  1 0 0 0  0.5"', "<key")
+    _edit(wheel_bot, old, new)
+    with pytest.raises(ModelError, match=message):
+        World(str(wheel_bot), 1, Config(human_sensor_noise=0.01))
+
+
+def test_three_wheel_actuators_are_a_generic_robot_driven_by_them(tmp_path):
+    """The soccer kit's omni wheels (`wheel1_speed`...): the generic class, its actuators
+    the wheels, with no description."""
+    from sea_mujoco.robots.description import describe
+
+    wheels = "".join(
+        f'<body name="w{i}" pos="{x} {y} 0.03"><joint name="wheel{i}_speed"/>'
+        f'<geom type="sphere" size="0.02" mass="0.1"/></body>'
+        for i, (x, y) in enumerate([(0.05, 0.0), (-0.03, 0.04), (-0.03, -0.04)], 1)
+    )
+    acts = "".join(
+        f'<velocity name="wheel{i}_speed" joint="wheel{i}_speed" ctrlrange="-16 16"/>'
+        for i in (1, 2, 3)
+    )
+    xml = tmp_path / "tri.xml"
+    xml.write_text(
+        f'<mujoco><worldbody><body name="b"><freejoint/><geom type="cylinder" size="0.08 0.03"/>'
+        f'{wheels}<body name="k"><joint name="kick" type="slide"/><geom size="0.01"/></body>'
+        f'</body></worldbody><actuator>{acts}<position name="kicker" joint="kick"/>'
+        "</actuator></mujoco>"
+    )
+    d = describe(xml)
+    assert d.kind == "generic"
+    assert d.drive == {"actuators": ["wheel1_speed", "wheel2_speed", "wheel3_speed"]}

@@ -254,8 +254,17 @@ class Robot(abc.ABC):
         return []
 
     def set_pose(self, data: mujoco.MjData, x: float, y: float, theta: float) -> None:
-        """Place the robot at rest with its reference point at (x, y) and heading theta."""
+        """Place the robot at rest with its reference point at (x, y) and heading theta.
+
+        The rest of the robot (an arm, a torso, their servos' ctrl) stands as the model's
+        `home` keyframe (else its first one) has it, when it has one; the base's own
+        keyframe pose is replaced (menagerie's are for their own floors).
+        """
         model = self.model
+        key = home_key(model)
+        if key is not None:
+            data.qpos[:] = model.key_qpos[key]
+            data.ctrl[:] = model.key_ctrl[key]
         root = model.body(self.description.root).id
         off = np.array(self.description.reference[:2])
         c, s = math.cos(theta), math.sin(theta)
@@ -287,6 +296,14 @@ _SPEED_ROWS = np.array([[1.0, 0.0], [-1.0, 0.0]])
 _SPEED_ROWS.flags.writeable = False
 
 
+def home_key(model: mujoco.MjModel) -> int | None:
+    """The keyframe a robot starts from: `home`, else the first, else None."""
+    if not model.nkey:
+        return None
+    key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
+    return key if key >= 0 else 0
+
+
 def _has_actuator(model: mujoco.MjModel, name: str) -> bool:
     return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name) >= 0
 
@@ -314,11 +331,17 @@ class Unicycle(Robot):
 
 
 def _wheel(model: mujoco.MjModel, actuator: int) -> tuple[int, float]:
-    """(body, radius) of the wheel an actuator drives (its joint's body, largest geom)."""
+    """(body, radius) of the wheel an actuator drives: its joint's body and the largest
+    of its collision geoms (a mesh's: the farthest vertex from the joint's axis)."""
+    if model.actuator_trntype[actuator] != mujoco.mjtTrn.mjTRN_JOINT:
+        raise ModelError(
+            f"actuator {model.actuator(actuator).name!r} drives no joint: a wheel actuator "
+            "must act on the wheel's hinge"
+        )
     joint = int(model.actuator_trnid[actuator][0])
     body = int(model.jnt_bodyid[joint])
     sizes = [
-        float(model.geom_size[g][0])
+        _wheel_radius(model, g, joint)
         for g in range(model.ngeom)
         if model.geom_bodyid[g] == body and model.geom_contype[g] | model.geom_conaffinity[g]
     ]
@@ -327,12 +350,48 @@ def _wheel(model: mujoco.MjModel, actuator: int) -> tuple[int, float]:
     return body, max(sizes)
 
 
+def _wheel_radius(model: mujoco.MjModel, geom: int, joint: int) -> float:
+    """A collision geom's radius about its joint's axis: a primitive's size[0], a mesh's
+    farthest vertex from the axis (the mesh's size[0] is a half extent, e.g. its width)."""
+    if model.geom_type[geom] != mujoco.mjtGeom.mjGEOM_MESH:
+        return float(model.geom_size[geom][0])
+    mesh = int(model.geom_dataid[geom])
+    adr, n = int(model.mesh_vertadr[mesh]), int(model.mesh_vertnum[mesh])
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, model.geom_quat[geom])
+    verts = model.mesh_vert[adr : adr + n] @ rot.reshape(3, 3).T + model.geom_pos[geom]
+    axis = model.jnt_axis[joint] / np.linalg.norm(model.jnt_axis[joint])
+    rel = verts - model.jnt_pos[joint]
+    return float(np.max(np.linalg.norm(rel - np.outer(rel @ axis, axis), axis=1)))
+
+
+def _is_wheel(model: mujoco.MjModel, actuator: int) -> bool:
+    """An actuator on a hinge whose actuator or joint name says `wheel`."""
+    if model.actuator_trntype[actuator] != mujoco.mjtTrn.mjTRN_JOINT:
+        return False
+    joint = int(model.actuator_trnid[actuator][0])
+    if model.jnt_type[joint] != mujoco.mjtJoint.mjJNT_HINGE:
+        return False
+    return "wheel" in f"{model.actuator(actuator).name} {model.joint(joint).name}".lower()
+
+
+def wheel_actuators(model: mujoco.MjModel) -> list[str]:
+    """Names of the actuators on wheel hinges (`_is_wheel`), in model order."""
+    return [model.actuator(a).name for a in range(model.nu) if _is_wheel(model, a)]
+
+
 class DiffDrive(Robot):
     """Two velocity-servoed wheels (and casters) on floor contacts (models/diff_drive).
 
-    Wheel radius r and half track b/2 are read from the wheel bodies (or the
-    description's [limits] wheel_radius). The speed target v + v_dot T_s and the
-    yaw rate theta_dot map to wheel speeds (v -+ theta_dot b/2) / r.
+    Wheel radius r (a primitive's size, a mesh's farthest vertex from the axis, or
+    the description's [limits] wheel_radius), half track b/2 (the wheels' lateral
+    distance in the root body's frame at qpos0), each wheel's sense (its axis along
+    +-y of the root body) and its actuator's gear are read from the model. The speed
+    target v + v_dot T_s and the yaw rate theta_dot map to wheel speeds
+    (v -+ theta_dot b/2) / r. Without a [drive] table the wheels are `left_wheel` and
+    `right_wheel`, else the two actuators on wheel hinges (`wheel_actuators`), left
+    the one at +y. Without v_max / omega_max of its own, the wheel actuators'
+    ctrlrange caps them: v_max <= r w_max, omega_max <= r w_max / (b/2).
     """
 
     name = "diff_drive"
@@ -342,21 +401,75 @@ class DiffDrive(Robot):
 
     def __init__(self, model, description=None, cfg=None) -> None:
         desc = description or describe_class(type(self))
-        if not desc.drive:  # the shipped model's actuator names
-            desc = _with_drive(desc, {"left": "left_wheel", "right": "right_wheel"})
+        if not desc.drive:
+            desc = _with_drive(desc, _wheel_drive(model, desc))
         super().__init__(model, desc, cfg)
-        (lb, lr), (rb, rr) = (_wheel(model, self.actuators[s]) for s in ("left", "right"))
-        self.radius = float(desc.limits.get("wheel_radius", lr))
-        left, right = model.body_pos[lb], model.body_pos[rb]
-        self.half_track = 0.5 * float(abs(left[1] - right[1]))
+        data = mujoco.MjData(model)
+        mujoco.mj_kinematics(model, data)
+        root = model.body(desc.root).id if desc.root else int(model.body_rootid[1])
+        frame = data.xmat[root].reshape(3, 3)
+        self.radius, self.gear, self.sense, lateral = 0.0, {}, {}, {}
+        for side in ("left", "right"):
+            act = self.actuators[side]
+            body, r = _wheel(model, act)
+            self.radius = float(desc.limits.get("wheel_radius", max(self.radius, r)))
+            joint = int(model.actuator_trnid[act][0])
+            axis = frame.T @ data.xaxis[joint]
+            if abs(axis[1]) < 0.9:
+                raise ModelError(
+                    f"robot {desc.name!r}: the {side} wheel's joint "
+                    f"{model.joint(joint).name!r} turns about {np.round(axis, 3).tolist()} in "
+                    "the root body's frame; a wheel must turn about its lateral axis (+-y)"
+                )
+            self.sense[side] = 1.0 if axis[1] > 0 else -1.0  # +y: positive spin drives forward
+            self.gear[side] = float(model.actuator_gear[act][0])
+            lateral[side] = float((frame.T @ (data.xpos[body] - data.xpos[root]))[1])
+        self.half_track = 0.5 * abs(lateral["left"] - lateral["right"])
         if self.half_track <= 0.0:
             raise ModelError(f"robot {desc.name!r}: its wheels have no track (same y)")
+        limited = [self.actuators[s] for s in ("left", "right")]
+        if all(model.actuator_ctrllimited[a] for a in limited):
+            spin = min(
+                float(np.max(np.abs(model.actuator_ctrlrange[a]))) / abs(self.gear[s])
+                for s, a in zip(("left", "right"), limited, strict=True)
+            )  # the wheels' top joint speed (rad/s)
+            if "v_max" not in desc.limits:
+                self.v_max = min(self.v_max, spin * self.radius)
+            if "omega_max" not in desc.limits:
+                self.omega_max = min(self.omega_max, spin * self.radius / self.half_track)
 
     def apply(self, data: mujoco.MjData, x_r: np.ndarray, u: np.ndarray, ts: float) -> None:
         v = x_r[2] + u[0] * ts
         spin = u[1] * self.half_track
-        data.ctrl[self.actuators["left"]] = (v - spin) / self.radius
-        data.ctrl[self.actuators["right"]] = (v + spin) / self.radius
+        for side, speed in (("left", v - spin), ("right", v + spin)):
+            data.ctrl[self.actuators[side]] = (
+                speed / self.radius * self.sense[side] * self.gear[side]
+            )
+
+
+def _wheel_drive(model: mujoco.MjModel, desc: RobotDescription) -> dict[str, str]:
+    """{left, right}: `left_wheel` / `right_wheel` when the model has them, else its two
+    wheel actuators, left the one at +y of the root body at qpos0."""
+    if _has_actuator(model, "left_wheel") and _has_actuator(model, "right_wheel"):
+        return {"left": "left_wheel", "right": "right_wheel"}
+    wheels = wheel_actuators(model)
+    if len(wheels) != 2:
+        raise ModelError(
+            f"robot {desc.name!r} (diff_drive): cannot tell its wheels; found wheel "
+            f"actuators {wheels} (expected two); name them in [drive] left = ..., right = ..."
+        )
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    root = model.body(desc.root).id if desc.root else None
+
+    def lateral(name: str) -> float:
+        body = int(model.jnt_bodyid[model.actuator_trnid[model.actuator(name).id][0]])
+        top = root if root is not None else int(model.body_rootid[body])
+        frame = data.xmat[top].reshape(3, 3)
+        return float((frame.T @ (data.xpos[body] - data.xpos[top]))[1])
+
+    right, left = sorted(wheels, key=lateral)
+    return {"left": left, "right": right}
 
 
 class Holonomic(Robot):
@@ -657,8 +770,9 @@ class Generic(Robot):
         """Gamma (3, n_u) from mjd_transitionFD composed over one control period."""
         m = self.model
         d = mujoco.MjData(m)
-        if m.nkey:
-            mujoco.mj_resetDataKeyframe(m, d, 0)
+        key = home_key(m)
+        if key is not None:
+            mujoco.mj_resetDataKeyframe(m, d, key)
         d.ctrl[self._act] = 0.0
         mujoco.mj_forward(m, d)
         n = 2 * m.nv + m.na

@@ -120,11 +120,29 @@ def read_spec(xml: Path, name: str | None = None) -> mujoco.MjSpec:
         ) from None
 
 
+def spec_wheels(spec: mujoco.MjSpec) -> list[str]:
+    """Names of the actuators on wheel hinges: joint transmission to a hinge, and the
+    actuator's or the joint's name says `wheel` (menagerie: TIAGo's
+    `wheel_left_joint_vel`, Stretch 3's `left_wheel_vel`, the soccer kit's `wheel1_speed`)."""
+    out = []
+    for a in spec.actuators:
+        if a.trntype != mujoco.mjtTrn.mjTRN_JOINT:
+            continue
+        joint = spec.joint(a.target)
+        if joint is None or joint.type != mujoco.mjtJoint.mjJNT_HINGE:
+            continue
+        if "wheel" in f"{a.name} {a.target}".lower():
+            out.append(a.name)
+    return out
+
+
 def infer_kind(spec: mujoco.MjSpec) -> str | None:
     """The kind named by the actuators, or None.
 
     `forward` + `turn`: unicycle; `left_wheel` + `right_wheel`: diff_drive; `vx`, `vy`,
-    `yaw`: holonomic; `steer` + `drive`: bicycle.
+    `yaw`: holonomic; `steer` + `drive`: bicycle. Else by the wheel actuators
+    (`spec_wheels`): two are a diff_drive, three or more (omni wheels) a generic
+    robot driven by them.
     """
     names = {a.name for a in spec.actuators}
     if {"vx", "vy", "yaw"} <= names:
@@ -135,6 +153,11 @@ def infer_kind(spec: mujoco.MjSpec) -> str | None:
         return "unicycle"
     if any(n.startswith("steer") for n in names) and any(n.startswith("drive") for n in names):
         return "bicycle"
+    wheels = spec_wheels(spec)
+    if len(wheels) == 2:
+        return "diff_drive"
+    if len(wheels) >= 3:
+        return "generic"
     return None
 
 
@@ -162,9 +185,22 @@ def describe(xml: str | Path, kind: str | None = None, name: str | None = None) 
             source = f"<custom><text name={CUSTOM_TEXT!r}> of {xml}"
             values = _parse(texts[0].data, source)
     kind = values.pop("kind", None) or kind or infer_kind(spec)
+    if kind == "generic" and "actuators" not in values.get("drive", {}):
+        wheels = spec_wheels(spec)
+        if len(wheels) >= 3:  # omni wheels: the generic class drives them
+            values["drive"] = {**values.get("drive", {}), "actuators": wheels}
     if kind is None and "actuators" in values.get("drive", {}):
         kind = "generic"  # no known class: a model identified from MuJoCo's derivatives
     if kind is None:
+        root = spec.body(values["root"]) if values.get("root") else None
+        if root is None and spec.worldbody.bodies:
+            root = spec.worldbody.bodies[0]
+        if root is not None and not root.joints:
+            raise ModelError(
+                f"{xml.name}: its root body {root.name!r} has no joint, so its base is welded "
+                "to the world and cannot drive; a mobile base needs a free joint or planar "
+                "(slide x, slide y, hinge z) joints on its root body"
+            )
         raise ModelError(
             f"cannot tell the kind of robot in {xml}: write {beside.name} beside it with "
             f"kind = one of {KINDS} and its [drive] actuators (generic: "

@@ -44,9 +44,10 @@ from sea_mujoco.world.sensing import noisy_range_bearing
 
 ARENA_XML = MODELS_DIR / "arena.xml"
 HUMAN_XML = MODELS_DIR / "human" / "human.xml"
-#: The contact bit (contype and conaffinity) humans use: the world sets it on the
-#: robot's collision geoms, so humans touch the robot whatever its own bits are
-#: (menagerie robots use bit 0, like the floor), and nothing else.
+#: The contact bit (contype and conaffinity) humans use: the world sets it in the
+#: conaffinity of the robot's collision geoms, so humans touch the robot whatever
+#: its own bits are (menagerie robots use bit 0, like the floor), and nothing else;
+#: the robot's own contacts (self, floor) are left as its bits say.
 HUMAN_BIT = 1 << 20
 
 
@@ -86,6 +87,12 @@ def add_robot_parts(
     desc = robot.description
     root = _root_body(spec, desc)
     desc = dataclasses.replace(desc, root=root.name)
+    if not root.joints:
+        raise ModelError(
+            f"robot {desc.name!r} ({desc.xml}): its root body {root.name!r} has no joint, so "
+            "its base is welded to the world and cannot drive; a mobile base needs a free "
+            "joint or planar (slide x, slide y, hinge z) joints on its root body"
+        )
     if spec.site("sensor_site") is None:
         root.add_site(name="sensor_site", pos=list(desc.reference))
     for name, kind in ROBOT_SENSORS:
@@ -110,8 +117,11 @@ def add_robot_parts(
         raise ModelError(
             f"robot {desc.name!r} ({desc.xml}) has no collision geom: humans would pass through it"
         )
-    for g in geoms:  # the humans' own bit: they touch these geoms and nothing else
-        g.contype, g.conaffinity = int(g.contype) | HUMAN_BIT, int(g.conaffinity) | HUMAN_BIT
+    # The humans' bit in conaffinity only: a human (contype = conaffinity = HUMAN_BIT)
+    # touches these geoms, and the robot's geoms touch each other (and the floor)
+    # exactly as their own bits say (menagerie's contype 0 parts stay apart).
+    for g in geoms:
+        g.conaffinity = int(g.conaffinity) | HUMAN_BIT
     noise = desc.sensor_noise
     if noise is None:
         noise = cfg.human_sensor_noise
