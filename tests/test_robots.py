@@ -69,7 +69,7 @@ def test_diff_drive_speed_is_its_wheels_odometry():
 
 
 def test_a_diff_drive_on_tendons_is_a_model_error(tmp_path):
-    """Odometry needs a wheel joint per drive actuator: a tendon drive is named."""
+    """Odometry needs a wheel hinge per drive actuator: a tendon drive is named."""
     from sea_mujoco.robots.base import DiffDrive
 
     xml = (
@@ -91,7 +91,7 @@ def test_a_diff_drive_on_tendons_is_a_model_error(tmp_path):
         name = "tendon_drive"
         xml = path
 
-    with pytest.raises(ModelError, match=r"'left_wheel' must drive a joint.*not a mjTRN_TENDON"):
+    with pytest.raises(ModelError, match=r"'left_wheel' drives no joint"):
         World(TendonDrive, 1)
 
 

@@ -58,5 +58,7 @@
 
   <custom>
     <numeric name="human_sensor_noise" data="0.01"/>
+    <!-- The speed of the state from the wheels' odometry: the chassis rocks on its axle. -->
+    <text name="sea_robot" data="speed = 'wheels'"/>
   </custom>
 </mujoco>

@@ -9,6 +9,7 @@ Every key is optional where the model lets it be inferred::
     reference = [0, 0, 0]    # the reference point (m) in the root body's frame
     sensor_noise = 0.01      # std (m) of each human's measured position (else the config's)
     collision_group = 3      # the geom group of the robot's collision geoms
+    speed = "chassis"        # diff_drive: the state's v from the chassis, or "wheels" (odometry)
 
     [drive]                  # actuators by role (see each kind in `sea_mujoco.robots.base`)
     left = "left_wheel"
@@ -40,7 +41,12 @@ else:  # pragma: no cover - python 3.10
 KINDS = ("unicycle", "diff_drive", "holonomic", "bicycle", "generic")
 #: Keys of [limits], all > 0: speeds m/s, accelerations m/s^2, angles rad, rates rad/s, lengths m.
 LIMITS = ("v_max", "a_max", "omega_max", "steer_max", "steer_rate_max", "wheelbase", "wheel_radius")
-_KEYS = ("kind", "root", "reference", "sensor_noise", "collision_group", "drive", "limits", "name")
+_KEYS = (
+    "kind", "root", "reference", "sensor_noise", "collision_group", "speed", "drive", "limits",
+    "name",
+)  # fmt: skip
+#: Where a diff drive's speed v comes from: the chassis' velocimeter, or the wheels' odometry.
+SPEEDS = ("chassis", "wheels")
 #: Name of the MJCF custom text that may hold the description.
 CUSTOM_TEXT = "sea_robot"
 
@@ -57,6 +63,8 @@ class RobotDescription:
         reference: reference point in the root body's frame (m).
         sensor_noise: std (m) of the human measurements, or None (the config's, with a warning).
         collision_group: geom group of the robot's collision geoms (menagerie: 3).
+        speed: a diff drive's speed v of the state: "chassis" (a velocimeter on the
+            reference point) or "wheels" (odometry, r (omega_l + omega_r) / 2).
         drive: actuator (or joint) names by role.
         limits: this robot's limits (keys of LIMITS).
         source: where the description came from (for messages).
@@ -69,6 +77,7 @@ class RobotDescription:
     reference: tuple[float, float, float] = (0.0, 0.0, 0.0)
     sensor_noise: float | None = None
     collision_group: int = 3
+    speed: str = "chassis"
     drive: dict[str, Any] = dataclasses.field(default_factory=dict)
     limits: dict[str, float] = dataclasses.field(default_factory=dict)
     source: str = ""
@@ -77,6 +86,8 @@ class RobotDescription:
         where = f" ({self.source})" if self.source else ""
         if self.kind not in KINDS:
             raise ModelError(f"robot kind must be one of {KINDS}, got {self.kind!r}{where}")
+        if self.speed not in SPEEDS:
+            raise ModelError(f"speed must be one of {SPEEDS}, got {self.speed!r}{where}")
         ref = tuple(float(v) for v in self.reference)
         if len(ref) != 3:
             raise ModelError(f"reference must be 3 numbers (m), got {self.reference!r}{where}")
@@ -120,11 +131,29 @@ def read_spec(xml: Path, name: str | None = None) -> mujoco.MjSpec:
         ) from None
 
 
+def spec_wheels(spec: mujoco.MjSpec) -> list[str]:
+    """Names of the actuators on wheel hinges: joint transmission to a hinge, and the
+    actuator's or the joint's name says `wheel` (menagerie: TIAGo's
+    `wheel_left_joint_vel`, Stretch 3's `left_wheel_vel`, the soccer kit's `wheel1_speed`)."""
+    out = []
+    for a in spec.actuators:
+        if a.trntype != mujoco.mjtTrn.mjTRN_JOINT:
+            continue
+        joint = spec.joint(a.target)
+        if joint is None or joint.type != mujoco.mjtJoint.mjJNT_HINGE:
+            continue
+        if "wheel" in f"{a.name} {a.target}".lower():
+            out.append(a.name)
+    return out
+
+
 def infer_kind(spec: mujoco.MjSpec) -> str | None:
     """The kind named by the actuators, or None.
 
     `forward` + `turn`: unicycle; `left_wheel` + `right_wheel`: diff_drive; `vx`, `vy`,
-    `yaw`: holonomic; `steer` + `drive`: bicycle.
+    `yaw`: holonomic; `steer` + `drive`: bicycle. Else by the wheel actuators
+    (`spec_wheels`): two are a diff_drive, three or more (omni wheels) a generic
+    robot driven by them.
     """
     names = {a.name for a in spec.actuators}
     if {"vx", "vy", "yaw"} <= names:
@@ -135,6 +164,11 @@ def infer_kind(spec: mujoco.MjSpec) -> str | None:
         return "unicycle"
     if any(n.startswith("steer") for n in names) and any(n.startswith("drive") for n in names):
         return "bicycle"
+    wheels = spec_wheels(spec)
+    if len(wheels) == 2:
+        return "diff_drive"
+    if len(wheels) >= 3:
+        return "generic"
     return None
 
 
@@ -162,9 +196,22 @@ def describe(xml: str | Path, kind: str | None = None, name: str | None = None) 
             source = f"<custom><text name={CUSTOM_TEXT!r}> of {xml}"
             values = _parse(texts[0].data, source)
     kind = values.pop("kind", None) or kind or infer_kind(spec)
+    if kind == "generic" and "actuators" not in values.get("drive", {}):
+        wheels = spec_wheels(spec)
+        if len(wheels) >= 3:  # omni wheels: the generic class drives them
+            values["drive"] = {**values.get("drive", {}), "actuators": wheels}
     if kind is None and "actuators" in values.get("drive", {}):
         kind = "generic"  # no known class: a model identified from MuJoCo's derivatives
     if kind is None:
+        root = spec.body(values["root"]) if values.get("root") else None
+        if root is None and spec.worldbody.bodies:
+            root = spec.worldbody.bodies[0]
+        if root is not None and not root.joints:
+            raise ModelError(
+                f"{xml.name}: its root body {root.name!r} has no joint, so its base is welded "
+                "to the world and cannot drive; a mobile base needs a free joint or planar "
+                "(slide x, slide y, hinge z) joints on its root body"
+            )
         raise ModelError(
             f"cannot tell the kind of robot in {xml}: write {beside.name} beside it with "
             f"kind = one of {KINDS} and its [drive] actuators (generic: "
