@@ -161,3 +161,13 @@ def test_heading_is_unwrapped_across_pi():
         thetas.append(w.robot_state()[3])
     assert np.all(np.diff(thetas) > 0) and thetas[-1] > np.pi + 1
     assert mujoco.mj_name2id(w.model, mujoco.mjtObj.mjOBJ_SENSOR, "human0_rel") >= 0
+
+
+def test_a_speed_source_that_is_not_known_is_a_model_error(tmp_path):
+    from sea_mujoco.robots.description import RobotDescription
+
+    with pytest.raises(
+        ModelError, match=r"speed must be one of \('chassis', 'wheels'\), got 'gps'"
+    ):
+        RobotDescription(name="r", xml=tmp_path / "r.xml", kind="diff_drive", speed="gps")
+    assert World("diff_drive", 1).robot.description.speed == "wheels"  # the shipped model's
