@@ -51,9 +51,31 @@ def test_diff_drive_geometry_is_read_from_the_model():
     assert w.robot.radius == pytest.approx(0.1) and w.robot.half_track == pytest.approx(0.21)
 
 
-def test_diff_drive_speed_is_its_wheels_odometry():
-    """v of the state is r (omega_l + omega_r) / 2 of the wheel joints, not the chassis'."""
-    w = World("diff_drive", 1)
+#: The shipped diff drive with its speed from its wheels and kv 10 wheel servos: the
+#: variant measured in the README (g realised within 5% in one period).
+ODOMETRY = (
+    ('kv="20"', 'kv="10"'),
+    ("<custom>", '<custom><text name="sea_robot" data="speed = \'wheels\'"/>'),
+)
+
+
+def _odometry_drive(tmp_path):
+    from sea_mujoco.robots.base import DiffDrive
+
+    xml = DiffDrive.xml.read_text()
+    for old, new in ODOMETRY:
+        assert old in xml
+        xml = xml.replace(old, new)
+    path = tmp_path / "odometry_drive.xml"  # no assets: it reads from anywhere
+    path.write_text(xml)
+    return path
+
+
+def test_diff_drive_speed_is_its_wheels_odometry(tmp_path):
+    """With speed = 'wheels', v of the state is r (omega_l + omega_r) / 2 of the wheel
+    joints, not the chassis' velocimeter (which also reads the rocking)."""
+    w = World(str(_odometry_drive(tmp_path)), 1)
+    assert w.robot.description.speed == "wheels"
     human = np.array([[8.0, 8.0, 0.0, 0.0]])
     w.reset(np.array([0.0, 0.0, 0.0]), human)
     for _ in range(10):
@@ -64,7 +86,7 @@ def test_diff_drive_speed_is_its_wheels_odometry():
     odometry = r.radius * 0.5 * (w.data.qvel[dofs[0]] + w.data.qvel[dofs[1]])
     assert odometry == pytest.approx(0.8, abs=0.05)
     assert r.state(w.data)[2] == pytest.approx(odometry, abs=1e-12)
-    chassis = w.data.sensordata[r._vel]  # the velocimeter: it also reads the rocking
+    chassis = w.data.sensordata[r._vel]
     assert chassis != pytest.approx(odometry, abs=1e-6)
 
 
@@ -170,4 +192,4 @@ def test_a_speed_source_that_is_not_known_is_a_model_error(tmp_path):
         ModelError, match=r"speed must be one of \('chassis', 'wheels'\), got 'gps'"
     ):
         RobotDescription(name="r", xml=tmp_path / "r.xml", kind="diff_drive", speed="gps")
-    assert World("diff_drive", 1).robot.description.speed == "wheels"  # the shipped model's
+    assert World("diff_drive", 1).robot.description.speed == "chassis"  # the default

@@ -103,17 +103,18 @@ def _discrete_g(robot, x, ts, eps=1e-6):
     return expm(M * ts)[:n, n:]
 
 
-#: Measured on the car (d x / d u over T_s, linearised at cruise, u = 0): 1.18 T_s on v
-#: and 0.45 T_s on delta, not 1 +- 0.15: its steering servos lag, and its rear
-#: wheels (one speed target on a rigid axle) and parallel-steered front wheels scrub
-#: in a turn, so at other cruise states the finite differences through the contacts
-#: jump (1e1 to 1e3 T_s). Odometry for v (as the diff drive's) gives 1.05-1.36 T_s and
-#: removes the jumps where delta ~ 0; stiffer steering (kp 300-400) gives 0.93-1.0 T_s
-#: on delta but not at every state. Recorded, not tuned away.
-#: The diff drive met the same gap (0.27 T_s on v, 1.43 on theta) until its speed came
-#: from the wheels' odometry and its wheel servos from kv 20 to kv 10 (1.03 / 1.01 T_s).
+#: Measured on the contact robots (d x / d u over T_s, linearised at cruise, u = 0):
+#: diff_drive 0.27 T_s on v and 1.43 T_s on theta; car 1.18 T_s on v and 0.45 T_s on
+#: delta. The diff drive's chassis rocks on its axle, so its velocimeter reads the
+#: rocking and the speed target that follows it lags; with its speed from its wheels
+#: (`speed = 'wheels'`) and kv 10 wheel servos it realises 1.03 / 1.01 T_s (README), but
+#: that variant made SSA miss its goal in the paper run (seed 1: 0.41 m short at 30 s),
+#: so it is not the shipped model. The car's steering lags, and its rear wheels (one
+#: speed target on a rigid axle) and parallel-steered front wheels scrub in a turn: at
+#: other cruise states the finite differences through the contacts jump (1e1 to 1e3
+#: T_s). Recorded, not tuned away.
 CONTACT_GAP = pytest.mark.xfail(
-    strict=True, reason="the car's drive and steering miss g by more than 15% (see CONTACT_GAP)"
+    strict=True, reason="wheel/steering servos miss g by more than 15% (see CONTACT_GAP)"
 )
 
 
@@ -122,7 +123,7 @@ CONTACT_GAP = pytest.mark.xfail(
     [
         "unicycle",
         "holonomic",
-        "diff_drive",
+        pytest.param("diff_drive", marks=CONTACT_GAP),
         pytest.param("car", marks=CONTACT_GAP),
     ],
 )

@@ -49,16 +49,12 @@
   </worldbody>
 
   <actuator>
-    <!-- kv 10 N m s: the wheels realise a step of the speed or yaw-rate target within
-         one 0.1 s control period (1.03 / 1.01 of it); kv 20 overshot the yaw by 43%. -->
-    <velocity name="left_wheel" joint="left_wheel" kv="10" forcerange="-20 20"/>
-    <velocity name="right_wheel" joint="right_wheel" kv="10" forcerange="-20 20"/>
+    <velocity name="left_wheel" joint="left_wheel" kv="20" forcerange="-20 20"/>
+    <velocity name="right_wheel" joint="right_wheel" kv="20" forcerange="-20 20"/>
   </actuator>
 
 
   <custom>
     <numeric name="human_sensor_noise" data="0.01"/>
-    <!-- The speed of the state from the wheels' odometry: the chassis rocks on its axle. -->
-    <text name="sea_robot" data="speed = 'wheels'"/>
   </custom>
 </mujoco>

@@ -395,12 +395,12 @@ class DiffDrive(Robot):
 
     The speed v of the state is the chassis' (the velocimeter on the reference point),
     or with `speed = "wheels"` in the description the wheels' odometry,
-    r (omega_l + omega_r) / 2 from a `jointvel` on each wheel's hinge. The shipped
-    model uses odometry: its chassis rocks on its axle, so the velocimeter reads the
-    rocking too, and a speed target that follows that reading lags (0.27 T_s of the
-    commanded v_dot realised in one period, against 1.03 T_s from odometry). TIAGo
-    (menagerie) does better on its chassis' speed (crossing feasible 1.000 against
-    0.93-0.95, 2 seeds), so the chassis' is the default.
+    r (omega_l + omega_r) / 2 from a `jointvel` on each wheel's hinge. Measured on
+    models/diff_drive, whose chassis rocks on its axle: the speed target that follows
+    the velocimeter realises 0.27 T_s of the commanded v_dot in one period, odometry
+    with kv 10 wheel servos 1.03 T_s, but then SSA reached its goal in the paper run
+    on 3 of 10 seeds (10 of 10 on the chassis' speed), and on TIAGo (menagerie) the
+    crossing was 0.93-0.95 feasible against 1.000; the chassis' is the default.
     """
 
     name = "diff_drive"
