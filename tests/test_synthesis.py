@@ -118,3 +118,32 @@ def test_envelope_rejects_bad_values():
         Envelope(v_h_max=float("nan"))
     with pytest.raises(ValueError, match="d_max"):
         Envelope(d_max=0.5)
+
+
+def test_where_no_candidate_holds_d_min_the_suite_breaks_the_tie(monkeypatch):
+    """No candidate is sound: of the `wider` closest to d_min in the paper and head-on
+    runs, the one whose smallest distance over those runs and the suite's is largest."""
+    from sea_mujoco.control import synthesis as syn
+
+    # l = 0.3 comes closest in the two scenarios, but lets the robot close in the suite
+    paper = {0.1: 2.90, 0.2: 2.85, 0.3: 2.95}
+    suite = {0.1: 2.80, 0.2: 2.84, 0.3: 1.36}
+    calls = []
+
+    def closed_loop(cfg, seeds=(0, 1), robot=None):
+        d = paper[cfg.lookahead] - (0.05 if cfg.tau_min == 1.0 else 0.0)
+        return {"min_distance": d, "holds_d_min": False, "mean_time_to_goal": 30.0,
+                "head_on_min_distance": d + 0.1, "head_on_collision_events": 0}  # fmt: skip
+
+    def suite_runs(cfg, seeds=(0, 1, 2), robot=None):
+        calls.append((cfg.lookahead, cfg.tau_min))
+        return {"suite_min_distance": suite[cfg.lookahead], "suite_collision_events": 0}
+
+    monkeypatch.setattr(syn, "closed_loop_check", closed_loop)
+    monkeypatch.setattr(syn, "suite_check", suite_runs)
+    grid = {"lookahead": (0.1, 0.2, 0.3), "horizon": (5.0,), "tau_min": (0.5, 1.0)}
+    result = synthesize(Config(), Unicycle, Envelope(), samples=3000, seed=0, grid=grid, wider=3)
+    # the three closest in the two scenarios: 0.3 / 0.5, 0.3 / 1.0, 0.1 / 0.5
+    assert sorted(calls) == [(0.1, 0.5), (0.3, 0.5), (0.3, 1.0)]
+    assert result["parameters"]["lookahead"] == 0.1 and result["parameters"]["tau_min"] == 0.5
+    assert result["closed_loop"]["suite_min_distance"] == 2.80

@@ -28,7 +28,9 @@ stage runs each kept candidate in closed loop on the paper scenario and a
 head-on walker (SSA and SEA, two noise seeds) and keeps those that hold d_min
 in both (where none of them does, the other candidates are tried in order of
 their certificate, as feasible on the stress families, until one does; where
-none at all does, the one closest to d_min in both wins); the fastest to the
+none at all does, the four closest to d_min in both also run the suite's crossing
+and random tasks (`suite_check`, three seeds), and the one with the largest
+smallest distance over all its runs wins); the fastest to the
 goal wins, ties going to the least active. The robot enters through its
 vectorised f, g and reference point (see `dynamics.unicycle_reference`); a
 Robot instance also brings its own input box, limit rows and speed limit, and
@@ -271,13 +273,8 @@ def closed_loop_check(cfg: Config, seeds: tuple[int, ...] = (0, 1), robot=None) 
     """
     from sea_mujoco.experiments.episode import metrics
     from sea_mujoco.experiments.experiment import Experiment
-    from sea_mujoco.robots.base import ROBOTS
 
-    if robot is None:
-        spec = "unicycle"
-    else:  # a registered robot by its name, any other by its MJCF
-        name = robot.description.name
-        spec = name if ROBOTS.get(name) is type(robot) else str(robot.description.xml)
+    spec = _robot_spec(robot)
     runs = {"paper": [], "head_on": []}
     for scenario, algorithm, seed in itertools.product(runs, ("ssa", "sea"), seeds):
         exp = Experiment(robot=spec, scenario=scenario, config=cfg.to_dict())
@@ -294,6 +291,45 @@ def closed_loop_check(cfg: Config, seeds: tuple[int, ...] = (0, 1), robot=None) 
     }
 
 
+def _robot_spec(robot) -> str:
+    """The robot of a closed-loop run: the unicycle for None, a registered robot by its
+    name, any other by its MJCF."""
+    from sea_mujoco.robots.base import ROBOTS
+
+    if robot is None:
+        return "unicycle"
+    name = robot.description.name
+    return name if ROBOTS.get(name) is type(robot) else str(robot.description.xml)
+
+
+#: The suite cells of `suite_check`: (task, policy); each under SSA and SEA.
+SUITE_CELLS = (("crossing", "goal"), ("random", "goal"))
+
+
+def suite_check(cfg: Config, seeds: tuple[int, ...] = (0, 1, 2), robot=None) -> dict[str, Any]:
+    """The smallest distance in the suite's crossing and random tasks (goal policy),
+    each under SSA and SEA over `seeds`, on the robot's MuJoCo world.
+
+    `synthesize` runs it where no candidate holds d_min in `closed_loop_check`: on the
+    diff drive, l = 0.3 m came closest to d_min there (2.95 m in the paper run, 3.10 m
+    head-on) and let SSA within 1.36 m in the suite's crossing over 20 seeds.
+
+    Returns:
+        {"suite_min_distance": m, "suite_collision_events": count}.
+    """
+    from sea_mujoco.experiments.filter import run_filtered_episode
+
+    spec = _robot_spec(robot)
+    runs = [
+        run_filtered_episode(spec, task, algorithm, policy, seed, cfg)
+        for (task, policy), algorithm, seed in itertools.product(SUITE_CELLS, ("ssa", "sea"), seeds)
+    ]
+    return {
+        "suite_min_distance": float(min(m["min_distance"] for m in runs)),
+        "suite_collision_events": int(sum(m["collision_events"] for m in runs)),
+    }
+
+
 def synthesize(
     cfg: Config,
     robot,
@@ -303,11 +339,16 @@ def synthesize(
     grid: dict[str, tuple[float, ...]] | None = None,
     tolerance: float = 0.005,
     progress=None,
+    wider: int = 4,
 ) -> dict[str, Any]:
     """Choose the approach index's parameters for `robot` under `cfg`'s bounds; certify.
 
     Args:
         progress: called with (done, total) after each closed-loop check.
+        wider: where no candidate holds d_min in `closed_loop_check`, this many of
+            those closest to it also run `suite_check`; the one with the fewest
+            collision events there, then the largest smallest distance over all its
+            runs, wins.
     Returns:
         A JSON-ready dict: `samples`, `feasible_fraction` (of the active sampled
         states, chosen parameters), `active_fraction`, `parameters`,
@@ -349,10 +390,11 @@ def synthesize(
     near = [c for c in near if c["adversarial_feasible_fraction"] >= best_adversarial]
     instance = robot if _is_instance(robot) else None
 
+    def trial_cfg(c: dict[str, Any]) -> Config:
+        return dataclasses.replace(cfg, **c["parameters"])
+
     def check(c: dict[str, Any]) -> bool:
-        c["closed_loop"] = loop = closed_loop_check(
-            dataclasses.replace(cfg, **c["parameters"]), robot=instance
-        )
+        c["closed_loop"] = loop = closed_loop_check(trial_cfg(c), robot=instance)
         return loop["holds_d_min"] and loop["head_on_min_distance"] >= cfg.d_min
 
     sound = []
@@ -372,12 +414,17 @@ def synthesize(
         best = min(
             sound, key=lambda c: (c["closed_loop"]["mean_time_to_goal"], c["active_fraction"])
         )
-    else:  # none is sound in closed loop: the one that comes closest to d_min in both
+    else:  # none is sound in closed loop: of the `wider` closest to d_min in both, the
+        # one that keeps the largest distance over those runs and the suite's too
         tried = [c for c in candidates if "closed_loop" in c]
+        tried.sort(key=lambda c: -_closest(c["closed_loop"]))
+        for c in tried[:wider]:
+            c["closed_loop"].update(suite_check(trial_cfg(c), robot=instance))
         best = max(
-            tried,
-            key=lambda c: min(
-                c["closed_loop"]["min_distance"], c["closed_loop"]["head_on_min_distance"]
+            tried[:wider],
+            key=lambda c: (
+                -c["closed_loop"]["suite_collision_events"],
+                min(_closest(c["closed_loop"]), c["closed_loop"]["suite_min_distance"]),
             ),
         )
     chosen = dataclasses.replace(cfg, **best["parameters"])
@@ -407,6 +454,11 @@ def synthesize(
         "closed_loop": best["closed_loop"],
         "candidates": candidates,
     }
+
+
+def _closest(loop: dict[str, Any]) -> float:
+    """The smallest distance of `closed_loop_check`'s runs (the paper's and head-on) (m)."""
+    return min(loop["min_distance"], loop["head_on_min_distance"])
 
 
 def _bounds(cfg: Config, robot) -> dict[str, Any]:
