@@ -20,11 +20,12 @@ from sea_mujoco.robots.base import MODELS_DIR, Unicycle
 from sea_mujoco.robots.defaults import robot_config
 
 #: Measured: no candidate of the grid holds d_min for the diff drive in both the paper
-#: run and the head-on (two seeds, SSA and SEA, the one loop); the synthesis took the
-#: one closest to it, l = 0.3 m, T = 5 s, tau_0 = 0.5 s: 2.95 m in the paper run,
-#: 3.10 m head-on. Kept as a strict xfail: it fails the day a candidate holds both.
+#: run and the head-on (two seeds, SSA and SEA, the one loop); of the four closest, the
+#: suite's crossing and random tasks (10 seeds) took l = 0.1 m, T = 5 s, tau_0 = 0.5 s:
+#: 2.94 m in the paper run, 2.85 m head-on, 2.83 m in the suite (l = 0.3 m: 2.95, 3.10,
+#: but 2.25 m in the suite). Kept as a strict xfail: it fails the day a candidate holds both.
 DIFF_DRIVE_SHORT_OF_D_MIN = pytest.mark.xfail(
-    strict=True, reason="diff drive: no candidate holds d_min in both runs (2.95 m)"
+    strict=True, reason="diff drive: no candidate holds d_min in both runs (2.85 m head-on)"
 )
 
 

@@ -29,7 +29,7 @@ head-on walker (SSA and SEA, two noise seeds) and keeps those that hold d_min
 in both (where none of them does, the other candidates are tried in order of
 their certificate, as feasible on the stress families, until one does; where
 none at all does, the four closest to d_min in both also run the suite's crossing
-and random tasks (`suite_check`, three seeds), and the one with the largest
+and random tasks (`suite_check`, ten seeds), and the one with the largest
 smallest distance over all its runs wins); the fastest to the
 goal wins, ties going to the least active. The robot enters through its
 vectorised f, g and reference point (see `dynamics.unicycle_reference`); a
@@ -306,13 +306,16 @@ def _robot_spec(robot) -> str:
 SUITE_CELLS = (("crossing", "goal"), ("random", "goal"))
 
 
-def suite_check(cfg: Config, seeds: tuple[int, ...] = (0, 1, 2), robot=None) -> dict[str, Any]:
+def suite_check(
+    cfg: Config, seeds: tuple[int, ...] = tuple(range(10)), robot=None
+) -> dict[str, Any]:
     """The smallest distance in the suite's crossing and random tasks (goal policy),
     each under SSA and SEA over `seeds`, on the robot's MuJoCo world.
 
     `synthesize` runs it where no candidate holds d_min in `closed_loop_check`: on the
     diff drive, l = 0.3 m came closest to d_min there (2.95 m in the paper run, 3.10 m
-    head-on) and let SSA within 1.36 m in the suite's crossing over 20 seeds.
+    head-on) and let SSA within 1.36 m in the suite's crossing over 20 seeds (on seeds
+    6, 12, 14 and 19; over seeds 0-2 it kept 2.85 m, as much as l = 0.1 m).
 
     Returns:
         {"suite_min_distance": m, "suite_collision_events": count}.
