@@ -218,7 +218,7 @@ def test_a_wheeled_base_with_its_own_names_needs_no_description(wheel_bot):
     assert r.description.kind == "diff_drive" and r.description.source.startswith("inferred")
     assert r.actuators == {"left": 0, "right": 1}
     assert r.radius == pytest.approx(0.1, abs=1e-3) and r.half_track == pytest.approx(0.2)
-    assert r.gear == {"left": 2.0, "right": 2.0} and r.sense == {"left": 1.0, "right": 1.0}
+    assert r.gear == {0: 2.0, 1: 2.0} and r.sense == {0: 1.0, 1: 1.0}  # per actuator
     assert r.v_max == pytest.approx(0.5, abs=1e-3) and r.omega_max == 2.0  # 2.5 capped by cfg
     w.reset(np.array([0.0, 0.0, 0.0]), HUMAN)
     for _ in range(20):
@@ -235,7 +235,7 @@ def test_a_wheel_that_turns_about_minus_y_is_driven_backwards(wheel_bot):
     old = 'axis="0 0 1"/>\n        <geom name="wheel_'
     wheel_bot.write_text(wheel_bot.read_text().replace(old, old.replace("0 0 1", "0 0 -1")))
     w = World(str(wheel_bot), 1, Config(human_sensor_noise=0.01))
-    assert w.robot.sense == {"left": -1.0, "right": -1.0}
+    assert w.robot.sense == {0: -1.0, 1: -1.0}
     w.reset(np.array([0.0, 0.0, 0.0]), HUMAN)
     for _ in range(20):
         w.step(np.array([0.5, 0.0]), HUMAN)
@@ -266,7 +266,7 @@ def test_the_rest_of_the_robot_starts_at_its_home_keyframe(wheel_bot):
         (
             '<velocity name="wheel_right_joint_vel" joint="wheel_right_joint"',
             '<velocity name="arm_velocity" joint="arm_joint"',
-            r"wheel actuators \['wheel_left_joint_vel'\] \(expected two\)",
+            r"wheel actuators \['wheel_left_joint_vel'\] \(expected as many at \+y as at -y",
         ),
         # a base welded to the world (Google's robot): no joint on the root body
         ('<joint name="reference" type="free"/>', "", "root body 'base_link' has no joint"),
@@ -306,3 +306,31 @@ def test_three_wheel_actuators_are_a_generic_robot_driven_by_them(tmp_path):
     d = describe(xml)
     assert d.kind == "generic"
     assert d.drive == {"actuators": ["wheel1_speed", "wheel2_speed", "wheel3_speed"]}
+
+
+def test_a_skid_steered_base_is_a_diff_drive_with_its_wheels_by_side():
+    """Four wheel actuators, all turning about the lateral axis (TIAGo Dual's layout): a
+    diff drive whose sides are the wheels at +y and at -y, each side driven alike."""
+    xml = Path(__file__).parent / "fixtures" / "skid_bot" / "skid_bot.xml"
+    with pytest.warns(UserWarning, match="declares no human sensor noise"):
+        w = World(str(xml), 1, Config())
+    r, m = w.robot, w.model
+    assert r.description.kind == "diff_drive"
+    names = {side: sorted(m.actuator(a).name for a in r.wheels[side]) for side in r.wheels}
+    assert names == {
+        "left": ["wheel_fl_vel", "wheel_rl_vel"],
+        "right": ["wheel_fr_vel", "wheel_rr_vel"],
+    }
+    assert r.radius == pytest.approx(0.08) and r.half_track == pytest.approx(0.25)
+    assert r.v_max == Config().v_max  # no ctrlrange: the config's
+    w.reset(np.array([0.0, 0.0, 0.0]), HUMAN)
+    for _ in range(20):
+        w.step(np.array([0.5, 0.0]), HUMAN)
+    x = w.robot_state()
+    # measured: 0.86 m/s of the 1.0 commanded (kv 5 servos), straight to 1e-3 rad
+    assert 0.75 < x[2] < 1.05 and abs(x[3]) < 0.01
+    for _ in range(10):
+        w.step(np.array([0.0, 1.0]), HUMAN)  # turn left: the wheels scrub sideways
+    assert w.robot_state()[3] > 0.15
+    left, right = (w.data.ctrl[r.wheels[s]] for s in ("left", "right"))
+    assert left[0] == left[1] and right[0] == right[1] and right[0] > left[0]

@@ -413,40 +413,44 @@ class DiffDrive(Robot):
         if not desc.drive:
             desc = _with_drive(desc, _wheel_drive(model, desc))
         super().__init__(model, desc, cfg)
+        #: The wheel actuators of each side: one, or several (a skid-steered base).
+        self.wheels = {side: _as_list(self.actuators[side]) for side in ("left", "right")}
         data = mujoco.MjData(model)
         mujoco.mj_kinematics(model, data)
         root = model.body(desc.root).id if desc.root else int(model.body_rootid[1])
         frame = data.xmat[root].reshape(3, 3)
+        # per wheel actuator (id): its sense (+1 when positive spin drives forward), gear
         self.radius, self.gear, self.sense, lateral = 0.0, {}, {}, {}
         for side in ("left", "right"):
-            act = self.actuators[side]
-            body, r = _wheel(model, act)
-            self.radius = float(desc.limits.get("wheel_radius", max(self.radius, r)))
-            joint = int(model.actuator_trnid[act][0])
-            axis = frame.T @ data.xaxis[joint]
-            if abs(axis[1]) < 0.9:
-                raise ModelError(
-                    f"robot {desc.name!r}: the {side} wheel's joint "
-                    f"{model.joint(joint).name!r} turns about {np.round(axis, 3).tolist()} in "
-                    "the root body's frame; a wheel must turn about its lateral axis (+-y)"
-                )
-            self.sense[side] = 1.0 if axis[1] > 0 else -1.0  # +y: positive spin drives forward
-            self.gear[side] = float(model.actuator_gear[act][0])
-            lateral[side] = float((frame.T @ (data.xpos[body] - data.xpos[root]))[1])
-        self.half_track = 0.5 * abs(lateral["left"] - lateral["right"])
-        self._wheel_speed = {
-            side: _sensor_adr(
-                model, WHEEL_SPEED.format(actuator=model.actuator(self.actuators[side]).name)
-            )
-            for side in ("left", "right")
-        }
+            for act in self.wheels[side]:
+                body, r = _wheel(model, act)
+                self.radius = float(desc.limits.get("wheel_radius", max(self.radius, r)))
+                joint = int(model.actuator_trnid[act][0])
+                axis = frame.T @ data.xaxis[joint]
+                if abs(axis[1]) < 0.9:
+                    raise ModelError(
+                        f"robot {desc.name!r}: the {side} wheel's joint "
+                        f"{model.joint(joint).name!r} turns about {np.round(axis, 3).tolist()} "
+                        "in the root body's frame; a wheel must turn about its lateral axis (+-y)"
+                    )
+                self.sense[act] = 1.0 if axis[1] > 0 else -1.0  # +y: positive spin drives forward
+                self.gear[act] = float(model.actuator_gear[act][0])
+                lateral[act] = float((frame.T @ (data.xpos[body] - data.xpos[root]))[1])
+        # b/2: half the distance between the sides' mean lateral positions
+        self.half_track = 0.5 * abs(
+            np.mean([lateral[a] for a in self.wheels["left"]])
+            - np.mean([lateral[a] for a in self.wheels["right"]])
+        )
         if self.half_track <= 0.0:
             raise ModelError(f"robot {desc.name!r}: its wheels have no track (same y)")
-        limited = [self.actuators[s] for s in ("left", "right")]
-        if all(model.actuator_ctrllimited[a] for a in limited):
+        wheels = [*self.wheels["left"], *self.wheels["right"]]
+        self._wheel_speed = [
+            _sensor_adr(model, WHEEL_SPEED.format(actuator=model.actuator(a).name)) for a in wheels
+        ]
+        if all(model.actuator_ctrllimited[a] for a in wheels):
             spin = min(
-                float(np.max(np.abs(model.actuator_ctrlrange[a]))) / abs(self.gear[s])
-                for s, a in zip(("left", "right"), limited, strict=True)
+                float(np.max(np.abs(model.actuator_ctrlrange[a]))) / abs(self.gear[a])
+                for a in wheels
             )  # the wheels' top joint speed (rad/s)
             if "v_max" not in desc.limits:
                 self.v_max = min(self.v_max, spin * self.radius)
@@ -457,8 +461,8 @@ class DiffDrive(Robot):
     def extra_sensors(cls, spec: mujoco.MjSpec, description: RobotDescription) -> list:
         """A jointvel on the hinge of every joint actuator, `WHEEL_SPEED` (rad/s).
 
-        Which two are the wheels is told from the compiled model (`_wheel_drive`), so
-        each hinge actuator gets one.
+        Which are the wheels is told from the compiled model (`_wheel_drive`), so each
+        hinge actuator gets one.
         """
         hinges = [
             a.name
@@ -470,33 +474,32 @@ class DiffDrive(Robot):
         return _joint_sensors(spec, description, hinges, WHEEL_SPEED, JOINTVEL)
 
     def state(self, data: mujoco.MjData) -> np.ndarray:
-        """x_R = [x, y, v, theta]; v (m/s): the chassis' or the wheels' odometry (`speed`)."""
+        """x_R = [x, y, v, theta]; v (m/s): the chassis' or the wheels' odometry (`speed`),
+        r times the mean forward spin of the wheels."""
         if self.description.speed == "chassis":
             return super().state(data)
-        s, adr = data.sensordata, self._wheel_speed
-        spin = sum(self.sense[side] * s[adr[side]] for side in ("left", "right"))
-        return np.array([s[self._pos], s[self._pos + 1], 0.5 * self.radius * spin, self._yaw(data)])
+        s = data.sensordata
+        wheels = [*self.wheels["left"], *self.wheels["right"]]
+        spin = np.mean(
+            [self.sense[a] * s[i] for a, i in zip(wheels, self._wheel_speed, strict=True)]
+        )
+        return np.array([s[self._pos], s[self._pos + 1], self.radius * spin, self._yaw(data)])
 
     def apply(self, data: mujoco.MjData, x_r: np.ndarray, u: np.ndarray, ts: float) -> None:
         v = x_r[2] + u[0] * ts
         spin = u[1] * self.half_track
         for side, speed in (("left", v - spin), ("right", v + spin)):
-            data.ctrl[self.actuators[side]] = (
-                speed / self.radius * self.sense[side] * self.gear[side]
-            )
+            for a in self.wheels[side]:
+                data.ctrl[a] = speed / self.radius * self.sense[a] * self.gear[a]
 
 
-def _wheel_drive(model: mujoco.MjModel, desc: RobotDescription) -> dict[str, str]:
-    """{left, right}: `left_wheel` / `right_wheel` when the model has them, else its two
-    wheel actuators, left the one at +y of the root body at qpos0."""
+def _wheel_drive(model: mujoco.MjModel, desc: RobotDescription) -> dict[str, str | list[str]]:
+    """{left, right}: `left_wheel` / `right_wheel` when the model has them, else its wheel
+    actuators (`wheel_actuators`) by side: those at +y of the root body at qpos0 are
+    the left ones (one per side, or several: a skid-steered base)."""
     if _has_actuator(model, "left_wheel") and _has_actuator(model, "right_wheel"):
         return {"left": "left_wheel", "right": "right_wheel"}
     wheels = wheel_actuators(model)
-    if len(wheels) != 2:
-        raise ModelError(
-            f"robot {desc.name!r} (diff_drive): cannot tell its wheels; found wheel "
-            f"actuators {wheels} (expected two); name them in [drive] left = ..., right = ..."
-        )
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
     root = model.body(desc.root).id if desc.root else None
@@ -507,7 +510,16 @@ def _wheel_drive(model: mujoco.MjModel, desc: RobotDescription) -> dict[str, str
         frame = data.xmat[top].reshape(3, 3)
         return float((frame.T @ (data.xpos[body] - data.xpos[top]))[1])
 
-    right, left = sorted(wheels, key=lateral)
+    left = [w for w in wheels if lateral(w) > 0.0]
+    right = [w for w in wheels if lateral(w) < 0.0]
+    if len(wheels) < 2 or len(left) != len(right) or len(left) + len(right) != len(wheels):
+        raise ModelError(
+            f"robot {desc.name!r} (diff_drive): cannot tell its wheels; found wheel "
+            f"actuators {wheels} (expected as many at +y as at -y of the root body); "
+            "name them in [drive] left = ..., right = ..."
+        )
+    if len(left) == 1:
+        return {"left": left[0], "right": right[0]}
     return {"left": left, "right": right}
 
 

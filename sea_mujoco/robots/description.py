@@ -152,8 +152,9 @@ def infer_kind(spec: mujoco.MjSpec) -> str | None:
 
     `forward` + `turn`: unicycle; `left_wheel` + `right_wheel`: diff_drive; `vx`, `vy`,
     `yaw`: holonomic; `steer` + `drive`: bicycle. Else by the wheel actuators
-    (`spec_wheels`): two are a diff_drive, three or more (omni wheels) a generic
-    robot driven by them.
+    (`spec_wheels`): two are a diff_drive, and so are more when they all turn about
+    the lateral axis (a skid-steered base, as TIAGo Dual's four); else (omni wheels)
+    a generic robot driven by them.
     """
     names = {a.name for a in spec.actuators}
     if {"vx", "vy", "yaw"} <= names:
@@ -167,9 +168,27 @@ def infer_kind(spec: mujoco.MjSpec) -> str | None:
     wheels = spec_wheels(spec)
     if len(wheels) == 2:
         return "diff_drive"
-    if len(wheels) >= 3:
-        return "generic"
+    if len(wheels) >= 3:  # a skid-steered base turns them all about its lateral axis
+        return "diff_drive" if _all_lateral(spec, wheels) else "generic"
     return None
+
+
+def _all_lateral(spec: mujoco.MjSpec, wheels: list[str]) -> bool:
+    """Whether every wheel actuator's hinge turns about the lateral axis (+-y) of the
+    first body of the worldbody, at qpos0 (the spec compiled alone)."""
+    try:
+        model = spec.copy().compile()
+    except ValueError:
+        return False  # the world's build reports the error with its line
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    root = int(model.body_rootid[1]) if model.nbody > 1 else 0
+    frame = data.xmat[root].reshape(3, 3)
+    for name in wheels:
+        joint = int(model.actuator_trnid[model.actuator(name).id][0])
+        if abs((frame.T @ data.xaxis[joint])[1]) < 0.9:
+            return False
+    return True
 
 
 def describe(xml: str | Path, kind: str | None = None, name: str | None = None) -> RobotDescription:
