@@ -389,9 +389,11 @@ class DiffDrive(Robot):
     +-y of the root body) and its actuator's gear are read from the model. The speed
     target v + v_dot T_s and the yaw rate theta_dot map to wheel speeds
     (v -+ theta_dot b/2) / r. Without a [drive] table the wheels are `left_wheel` and
-    `right_wheel`, else the two actuators on wheel hinges (`wheel_actuators`), left
-    the one at +y. Without v_max / omega_max of its own, the wheel actuators'
-    ctrlrange caps them: v_max <= r w_max, omega_max <= r w_max / (b/2).
+    `right_wheel`, else the actuators on wheel hinges (`wheel_actuators`), left those
+    at +y: one per side, or several (a skid-steered base, each side driven alike; b/2
+    from the sides' mean lateral positions). Without v_max / omega_max of its own,
+    the wheel actuators' ctrlrange caps them: v_max <= r w_max, omega_max <= r w_max
+    / (b/2).
 
     The speed v of the state is the chassis' (the velocimeter on the reference point),
     or with `speed = "wheels"` in the description the wheels' odometry,
