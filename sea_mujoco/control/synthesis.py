@@ -379,8 +379,11 @@ def synthesize(
     top = max(c["feasible_fraction"] for c in candidates)
     near = [c for c in candidates if c["feasible_fraction"] >= top - tolerance]
 
+    def trial_cfg(c: dict[str, Any]) -> Config:
+        return dataclasses.replace(cfg, **c["parameters"])
+
     def stress(c: dict[str, Any]) -> float:  # the worst feasible fraction of the families
-        trial = dataclasses.replace(cfg, **c["parameters"])
+        trial = trial_cfg(c)
         families = adversarial_states(trial, envelope, robot).values()
         c["adversarial_feasible_fraction"] = min(
             _fraction(*certify(trial, f, robot)) for f in families
@@ -392,9 +395,6 @@ def synthesize(
     best_adversarial = max(c["adversarial_feasible_fraction"] for c in near)
     near = [c for c in near if c["adversarial_feasible_fraction"] >= best_adversarial]
     instance = robot if _is_instance(robot) else None
-
-    def trial_cfg(c: dict[str, Any]) -> Config:
-        return dataclasses.replace(cfg, **c["parameters"])
 
     def check(c: dict[str, Any]) -> bool:
         c["closed_loop"] = loop = closed_loop_check(trial_cfg(c), robot=instance)

@@ -264,10 +264,11 @@ def plan(experiment: Sweep, base: Config | None = None) -> list[EpisodeSpec]:
     `base` is given.
     """
     out = []
+    bases = {robot: experiment.base_config(robot, base) for robot in experiment.robots}
     for robot, task, point in itertools.product(
         experiment.robots, experiment.tasks, experiment.grid_points()
     ):
-        cfg = dataclasses.replace(experiment.base_config(robot, base), **point)
+        cfg = dataclasses.replace(bases[robot], **point)
         params = tuple(point.items())
         for algo in experiment.algorithms:
             for seed in experiment.seeds:  # the same seeds for every cell: common random numbers

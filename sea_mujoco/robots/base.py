@@ -38,7 +38,13 @@ import numpy as np
 
 from sea_mujoco.config import Config
 from sea_mujoco.errors import ConfigError, ModelError
-from sea_mujoco.robots.description import RobotDescription, describe
+from sea_mujoco.robots.description import (
+    LATERAL_AXIS,
+    RobotDescription,
+    axis_in_root,
+    describe,
+    spec_wheels,
+)
 from sea_mujoco.robots.dynamics import (
     bicycle_f,
     bicycle_g,
@@ -420,7 +426,6 @@ class DiffDrive(Robot):
         data = mujoco.MjData(model)
         mujoco.mj_kinematics(model, data)
         root = model.body(desc.root).id if desc.root else int(model.body_rootid[1])
-        frame = data.xmat[root].reshape(3, 3)
         # per wheel actuator (id): its sense (+1 when positive spin drives forward), gear
         self.radius, self.gear, self.sense, lateral = 0.0, {}, {}, {}
         for side in ("left", "right"):
@@ -428,8 +433,8 @@ class DiffDrive(Robot):
                 body, r = _wheel(model, act)
                 self.radius = float(desc.limits.get("wheel_radius", max(self.radius, r)))
                 joint = int(model.actuator_trnid[act][0])
-                axis = frame.T @ data.xaxis[joint]
-                if abs(axis[1]) < 0.9:
+                axis = axis_in_root(model, data, root, joint)
+                if abs(axis[1]) < LATERAL_AXIS:
                     raise ModelError(
                         f"robot {desc.name!r}: the {side} wheel's joint "
                         f"{model.joint(joint).name!r} turns about {np.round(axis, 3).tolist()} "
@@ -437,7 +442,7 @@ class DiffDrive(Robot):
                     )
                 self.sense[act] = 1.0 if axis[1] > 0 else -1.0  # +y: positive spin drives forward
                 self.gear[act] = float(model.actuator_gear[act][0])
-                lateral[act] = float((frame.T @ (data.xpos[body] - data.xpos[root]))[1])
+                lateral[act] = _lateral(data, root, body)
         # b/2: half the distance between the sides' mean lateral positions
         self.half_track = 0.5 * abs(
             np.mean([lateral[a] for a in self.wheels["left"]])
@@ -446,9 +451,14 @@ class DiffDrive(Robot):
         if self.half_track <= 0.0:
             raise ModelError(f"robot {desc.name!r}: its wheels have no track (same y)")
         wheels = [*self.wheels["left"], *self.wheels["right"]]
-        self._wheel_speed = [
-            _sensor_adr(model, WHEEL_SPEED.format(actuator=model.actuator(a).name)) for a in wheels
-        ]
+        # odometry: each wheel's jointvel sensor and its sense, in one order
+        self._wheel_speed = np.array(
+            [
+                _sensor_adr(model, WHEEL_SPEED.format(actuator=model.actuator(a).name))
+                for a in wheels
+            ]
+        )
+        self._wheel_sense = np.array([self.sense[a] for a in wheels])
         if all(model.actuator_ctrllimited[a] for a in wheels):
             spin = min(
                 float(np.max(np.abs(model.actuator_ctrlrange[a]))) / abs(self.gear[a])
@@ -461,19 +471,15 @@ class DiffDrive(Robot):
 
     @classmethod
     def extra_sensors(cls, spec: mujoco.MjSpec, description: RobotDescription) -> list:
-        """A jointvel on the hinge of every joint actuator, `WHEEL_SPEED` (rad/s).
-
-        Which are the wheels is told from the compiled model (`_wheel_drive`), so each
-        hinge actuator gets one.
-        """
-        hinges = [
-            a.name
-            for a in spec.actuators
-            if a.trntype == mujoco.mjtTrn.mjTRN_JOINT
-            and spec.joint(a.target) is not None
-            and spec.joint(a.target).type == mujoco.mjtJoint.mjJNT_HINGE
-        ]
-        return _joint_sensors(spec, description, hinges, WHEEL_SPEED, JOINTVEL)
+        """A jointvel per wheel actuator, `WHEEL_SPEED` (rad/s): those the [drive] table
+        names, else every actuator on a wheel hinge (`spec_wheels`; `_wheel_drive`
+        picks its sides from them once the model is compiled)."""
+        drive = description.drive
+        if drive:
+            wheels = [a for role in cls.roles for a in _as_list(drive.get(role, role))]
+        else:
+            wheels = spec_wheels(spec)
+        return _joint_sensors(spec, description, wheels, WHEEL_SPEED, JOINTVEL)
 
     def state(self, data: mujoco.MjData) -> np.ndarray:
         """x_R = [x, y, v, theta]; v (m/s): the chassis' or the wheels' odometry (`speed`),
@@ -481,10 +487,7 @@ class DiffDrive(Robot):
         if self.description.speed == "chassis":
             return super().state(data)
         s = data.sensordata
-        wheels = [*self.wheels["left"], *self.wheels["right"]]
-        spin = np.mean(
-            [self.sense[a] * s[i] for a, i in zip(wheels, self._wheel_speed, strict=True)]
-        )
+        spin = float(np.mean(self._wheel_sense * s[self._wheel_speed]))
         return np.array([s[self._pos], s[self._pos + 1], self.radius * spin, self._yaw(data)])
 
     def apply(self, data: mujoco.MjData, x_r: np.ndarray, u: np.ndarray, ts: float) -> None:
@@ -493,6 +496,11 @@ class DiffDrive(Robot):
         for side, speed in (("left", v - spin), ("right", v + spin)):
             for a in self.wheels[side]:
                 data.ctrl[a] = speed / self.radius * self.sense[a] * self.gear[a]
+
+
+def _lateral(data: mujoco.MjData, root: int, body: int) -> float:
+    """y (m) of `body` in the frame of body `root` (data after mj_kinematics)."""
+    return float((data.xmat[root].reshape(3, 3).T @ (data.xpos[body] - data.xpos[root]))[1])
 
 
 def _wheel_drive(model: mujoco.MjModel, desc: RobotDescription) -> dict[str, str | list[str]]:
@@ -508,9 +516,7 @@ def _wheel_drive(model: mujoco.MjModel, desc: RobotDescription) -> dict[str, str
 
     def lateral(name: str) -> float:
         body = int(model.jnt_bodyid[model.actuator_trnid[model.actuator(name).id][0]])
-        top = root if root is not None else int(model.body_rootid[body])
-        frame = data.xmat[top].reshape(3, 3)
-        return float((frame.T @ (data.xpos[body] - data.xpos[top]))[1])
+        return _lateral(data, root if root is not None else int(model.body_rootid[body]), body)
 
     left = [w for w in wheels if lateral(w) > 0.0]
     right = [w for w in wheels if lateral(w) < 0.0]

@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 import mujoco
+import numpy as np
 
 from sea_mujoco.errors import ModelError
 
@@ -173,6 +174,15 @@ def infer_kind(spec: mujoco.MjSpec) -> str | None:
     return None
 
 
+#: |y| of a wheel's unit axis in the root body's frame from which it is lateral.
+LATERAL_AXIS = 0.9
+
+
+def axis_in_root(model: mujoco.MjModel, data: mujoco.MjData, root: int, joint: int) -> np.ndarray:
+    """The unit axis of `joint` in the frame of body `root` (data after mj_kinematics)."""
+    return data.xmat[root].reshape(3, 3).T @ data.xaxis[joint]
+
+
 def _all_lateral(spec: mujoco.MjSpec, wheels: list[str]) -> bool:
     """Whether every wheel actuator's hinge turns about the lateral axis (+-y) of the
     first body of the worldbody, at qpos0 (the spec compiled alone)."""
@@ -183,12 +193,22 @@ def _all_lateral(spec: mujoco.MjSpec, wheels: list[str]) -> bool:
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
     root = int(model.body_rootid[1]) if model.nbody > 1 else 0
-    frame = data.xmat[root].reshape(3, 3)
     for name in wheels:
         joint = int(model.actuator_trnid[model.actuator(name).id][0])
-        if abs((frame.T @ data.xaxis[joint])[1]) < 0.9:
+        if abs(axis_in_root(model, data, root, joint)[1]) < LATERAL_AXIS:
             return False
     return True
+
+
+def require_root_joint(root: mujoco.MjsBody, who: str) -> None:
+    """Raises ModelError, naming `who`, when the root body has no joint: its base is
+    welded to the world (Google's robot in menagerie)."""
+    if not root.joints:
+        raise ModelError(
+            f"{who}: its root body {root.name!r} has no joint, so its base is welded "
+            "to the world and cannot drive; a mobile base needs a free joint or planar "
+            "(slide x, slide y, hinge z) joints on its root body"
+        )
 
 
 def describe(xml: str | Path, kind: str | None = None, name: str | None = None) -> RobotDescription:
@@ -225,12 +245,8 @@ def describe(xml: str | Path, kind: str | None = None, name: str | None = None) 
         root = spec.body(values["root"]) if values.get("root") else None
         if root is None and spec.worldbody.bodies:
             root = spec.worldbody.bodies[0]
-        if root is not None and not root.joints:
-            raise ModelError(
-                f"{xml.name}: its root body {root.name!r} has no joint, so its base is welded "
-                "to the world and cannot drive; a mobile base needs a free joint or planar "
-                "(slide x, slide y, hinge z) joints on its root body"
-            )
+        if root is not None:
+            require_root_joint(root, xml.name)
         raise ModelError(
             f"cannot tell the kind of robot in {xml}: write {beside.name} beside it with "
             f"kind = one of {KINDS} and its [drive] actuators (generic: "

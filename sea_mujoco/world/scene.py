@@ -39,7 +39,7 @@ from sea_mujoco.robots.base import (
     warn_noise,
 )
 from sea_mujoco.robots.defaults import robot_config
-from sea_mujoco.robots.description import RobotDescription, read_spec
+from sea_mujoco.robots.description import RobotDescription, read_spec, require_root_joint
 from sea_mujoco.world.sensing import noisy_range_bearing
 
 ARENA_XML = MODELS_DIR / "arena.xml"
@@ -87,12 +87,7 @@ def add_robot_parts(
     desc = robot.description
     root = _root_body(spec, desc)
     desc = dataclasses.replace(desc, root=root.name)
-    if not root.joints:
-        raise ModelError(
-            f"robot {desc.name!r} ({desc.xml}): its root body {root.name!r} has no joint, so "
-            "its base is welded to the world and cannot drive; a mobile base needs a free "
-            "joint or planar (slide x, slide y, hinge z) joints on its root body"
-        )
+    require_root_joint(root, f"robot {desc.name!r} ({desc.xml})")
     if spec.site("sensor_site") is None:
         root.add_site(name="sensor_site", pos=list(desc.reference))
     for name, kind in ROBOT_SENSORS:
