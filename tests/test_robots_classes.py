@@ -7,6 +7,8 @@ MuJoCo state), against the exact discretisation of g over T_s on the rows g
 drives. f: the drift of one period from a cruising state against f T_s.
 """
 
+from pathlib import Path
+
 import mujoco
 import numpy as np
 import pytest
@@ -15,13 +17,16 @@ from scipy.linalg import expm
 from sea_mujoco.config import Config
 from sea_mujoco.world.scene import World
 
-ROBOTS = ["unicycle", "diff_drive", "holonomic", "car"]
+#: A holonomic base on omni wheels with free rollers (tests/fixtures, not in models/).
+OMNI = str(Path(__file__).parent / "fixtures" / "omni_wheel_bot" / "omni_wheel_bot.xml")
+ROBOTS = ["unicycle", "diff_drive", "holonomic", "car", OMNI]
 #: Cruise inputs (the robot's u) held for 1.5 s before the checks.
 CRUISE = {
     "unicycle": [0.8, 0.3],
     "diff_drive": [0.8, 0.3],
     "holonomic": [0.6, -0.4, 0.3],
     "car": [0.8, 0.1],
+    OMNI: [0.6, -0.4, 0.3],
 }
 HUMAN = np.array([[20.0, 20.0, 0.0, 0.0]])
 
@@ -118,6 +123,17 @@ CONTACT_GAP = pytest.mark.xfail(
 )
 
 
+#: Measured on the omni-wheel fixture (d x / d u over T_s at its cruise): 1.13 / 1.10 /
+#: 1.10 on the diagonal, but the yaw rate moves the world-frame velocity by 0.27 / 0.42
+#: T_s: the wheel speeds are held in the body frame for the period while the body turns,
+#: which the holonomic g (a world-frame velocity servo) leaves out. Targets at the
+#: mid-period yaw gave 1.49 on vx and 1.07 T_s on the cross term at that cruise; one-period
+#: secants (+-0.3) at four cruise states give 0.33-0.69 T_s on the velocities. Recorded.
+OMNI_GAP = pytest.mark.xfail(
+    strict=True, reason="the omni wheels' body-frame targets turn with the body (see OMNI_GAP)"
+)
+
+
 @pytest.mark.parametrize(
     "robot",
     [
@@ -125,6 +141,7 @@ CONTACT_GAP = pytest.mark.xfail(
         "holonomic",
         pytest.param("diff_drive", marks=CONTACT_GAP),
         pytest.param("car", marks=CONTACT_GAP),
+        pytest.param(OMNI, marks=OMNI_GAP, id="omni_wheel_bot"),
     ],
 )
 def test_g_matches_mujocos_transition_jacobians(robot):
@@ -137,7 +154,7 @@ def test_g_matches_mujocos_transition_jacobians(robot):
     assert np.abs(B[driven]).max() > 0.5 * w.ts
 
 
-@pytest.mark.parametrize("robot", ROBOTS)
+@pytest.mark.parametrize("robot", ROBOTS, ids=[*ROBOTS[:4], "omni_wheel_bot"])
 def test_f_is_the_drift_of_one_control_period(robot):
     w = _cruising(robot)
     x0 = w.robot_state()

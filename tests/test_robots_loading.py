@@ -3,6 +3,7 @@
 import shutil
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -283,8 +284,9 @@ def test_a_wheeled_base_that_cannot_drive_is_a_model_error(wheel_bot, old, new, 
 
 
 def test_three_wheel_actuators_are_a_generic_robot_driven_by_them(tmp_path):
-    """The soccer kit's omni wheels (`wheel1_speed`...): the generic class, its actuators
-    the wheels, with no description."""
+    """Three wheel actuators (`wheel1_speed`... as the soccer kit's) on vertical axes,
+    which no omni base has: the generic class, its actuators the wheels, with no
+    description."""
     from sea_mujoco.robots.description import describe
 
     wheels = "".join(
@@ -334,3 +336,79 @@ def test_a_skid_steered_base_is_a_diff_drive_with_its_wheels_by_side():
     assert w.robot_state()[3] > 0.15
     left, right = (w.data.ctrl[r.wheels[s]] for s in ("left", "right"))
     assert left[0] == left[1] and right[0] == right[1] and right[0] > left[0]
+
+
+OMNI = Path(__file__).parent / "fixtures" / "omni_wheel_bot" / "omni_wheel_bot.xml"
+
+
+def test_omni_wheels_are_a_holonomic_base_driven_through_their_geometry():
+    """Three omni wheels (two rows of free rollers each) at 120 degrees, 0.2 m out, radius
+    0.06 m, each axle along its radius: a holonomic base with no description. Each
+    wheel's row of d ctrl / d [vx, vy, psi_dot] is [d_x, d_y, (z x p) . d] / r with
+    d = a x z: for the wheel at angle alpha, [sin alpha, -cos alpha, -0.2] / 0.06."""
+    w = World(str(OMNI), 1, Config())
+    r = w.robot
+    assert isinstance(r, Holonomic) and r.omni and r.description.kind == "holonomic"
+    assert r.description.drive == {"wheels": ["wheel_1_vel", "wheel_2_vel", "wheel_3_vel"]}
+    alpha = np.radians([0.0, 120.0, 240.0])
+    expected = np.column_stack([np.sin(alpha), -np.cos(alpha), np.full(3, -0.2)]) / 0.06
+    np.testing.assert_allclose(r.wheel_map, expected, rtol=1e-5, atol=1e-6)  # the XML: 6 digits
+    # the wheels' ctrlrange (40 rad/s) caps the square |vx|, |vy| <= v_max
+    assert r.v_max == pytest.approx(40 * 0.06 / (np.sin(alpha[1]) + 0.5))
+    assert w.decimation == 50  # its own 0.002 s timestep
+
+
+@pytest.mark.parametrize(
+    "twist", [(0.5, 0.0, 0.0), (0.0, 0.5, 0.0), (0.0, 0.0, 1.0), (0.3, -0.3, 0.5)]
+)
+def test_the_omni_wheel_map_realises_a_body_twist_in_mujoco(twist):
+    """Wheel speeds from `wheel_map`, held for 1 s on the rollers' contacts: the chassis
+    moves at the twist within 3 cm/s and 0.1 rad/s (measured: 0.504, 0.491, 0.992 ...)."""
+    w = World(str(OMNI), 1, Config())
+    w.reset(np.array([0.0, 0.0, 0.0]), HUMAN)
+    r, d = w.robot, w.data
+    d.ctrl[r.actuators["wheels"]] = r.wheel_map @ np.array(twist)
+    for _ in range(10 * w.decimation):
+        mujoco.mj_step(w.model, d)
+    x = r.state(d)
+    c, s = np.cos(x[4]), np.sin(x[4])
+    body = np.array([c * x[2] + s * x[3], c * x[3] - s * x[2]])
+    np.testing.assert_allclose(body, twist[:2], atol=0.03)
+    assert d.qvel[5] == pytest.approx(twist[2], abs=0.1)  # the free joint's yaw rate
+
+
+def test_sea_keeps_the_omni_wheel_base_clear_head_on():
+    """The closed loop on the rollers' contacts (QP at every physics step, 500 Hz)."""
+    from sea_mujoco.experiments.filter import run_filtered_episode
+
+    r = run_filtered_episode(str(OMNI), "head_on", "sea", "goal", 0)
+    assert r["collision_events"] == 0 and r["min_distance"] > 3.0
+    assert r["feasible_fraction"] >= 0.98 and r["reached_goal"]
+
+
+def test_omni_wheels_that_cannot_drive_every_direction_are_a_model_error(tmp_path):
+    """Three wheels whose axles are all along x roll along y only: rank 2."""
+    wheels = "".join(
+        f'<body name="w{i}" pos="{x} {y} 0"><joint name="wheel{i}" axis="1 0 0"/>'
+        f'<geom type="sphere" size="0.05" mass="0.1"/></body>'
+        for i, (x, y) in enumerate([(0.2, 0.0), (-0.1, 0.17), (-0.1, -0.17)], 1)
+    )
+    acts = "".join(f'<velocity name="wheel{i}_vel" joint="wheel{i}"/>' for i in (1, 2, 3))
+    xml = tmp_path / "rail.xml"
+    xml.write_text(
+        '<mujoco><worldbody><body name="b" pos="0 0 0.05"><freejoint/>'
+        f'<geom type="cylinder" size="0.25 0.03"/>{wheels}</body></worldbody>'
+        f'<actuator>{acts}</actuator><custom><numeric name="human_sensor_noise" data="0.01"/>'
+        "</custom></mujoco>"
+    )
+    with pytest.raises(ModelError, match="cannot drive it in every planar direction"):
+        World(str(xml), 1, Config())
+    # an omni wheel named in [drive] that turns about a vertical axis
+    xml.with_suffix(".toml").write_text(
+        'kind = "holonomic"\n[drive]\nwheels = ["wheel1_vel", "wheel2_vel", "wheel3_vel"]\n'
+    )
+    xml.write_text(
+        xml.read_text().replace('<joint name="wheel1" axis="1 0 0"/>', '<joint name="wheel1"/>')
+    )
+    with pytest.raises(ModelError, match="must turn about a horizontal axis"):
+        World(str(xml), 1, Config())

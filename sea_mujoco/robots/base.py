@@ -12,7 +12,8 @@ u into ctrl (the servo gains live in the MJCF). Four classes:
 - diff_drive: the same x, u and f, g; actuators `left`, `right` (wheel velocity
   servos); wheel radius and track are read from the wheel bodies.
 - holonomic: x = [x, y, vx, vy, psi], u = [ax, ay, psi_dot] in the world frame;
-  actuators `vx`, `vy` (world-frame velocity servos) and `yaw` (yaw rate).
+  actuators `vx`, `vy` (world-frame velocity servos) and `yaw` (yaw rate), or
+  `x`, `y`, `yaw` position servos, or `wheels`: omni wheels' velocity servos.
 - bicycle: x = [x, y, v, theta, delta] at the rear axle, u = [v_dot, delta_dot];
   actuators `drive` (driven wheel velocity servos) and `steer` (steering position
   servos). Its rows keep |delta| <= steer_max, which is the turn-rate limit
@@ -39,6 +40,7 @@ import numpy as np
 from sea_mujoco.config import Config
 from sea_mujoco.errors import ConfigError, ModelError
 from sea_mujoco.robots.description import (
+    HORIZONTAL_AXIS,
     LATERAL_AXIS,
     RobotDescription,
     axis_in_root,
@@ -337,8 +339,9 @@ class Unicycle(Robot):
 
 
 def _wheel(model: mujoco.MjModel, actuator: int) -> tuple[int, float]:
-    """(body, radius) of the wheel an actuator drives: its joint's body and the largest
-    of its collision geoms (a mesh's: the farthest vertex from the joint's axis)."""
+    """(body, radius) of the wheel an actuator drives: its joint's body, and the largest
+    radial extent about the joint's axis of the collision geoms on it and on the bodies
+    below it (an omni wheel's rollers), at qpos0 (`_wheel_radius`)."""
     if model.actuator_trntype[actuator] != mujoco.mjtTrn.mjTRN_JOINT:
         raise ModelError(
             f"actuator {model.actuator(actuator).name!r} drives no joint: a wheel actuator "
@@ -346,29 +349,42 @@ def _wheel(model: mujoco.MjModel, actuator: int) -> tuple[int, float]:
         )
     joint = int(model.actuator_trnid[actuator][0])
     body = int(model.jnt_bodyid[joint])
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
     sizes = [
-        _wheel_radius(model, g, joint)
+        _wheel_radius(model, data, g, joint)
         for g in range(model.ngeom)
-        if model.geom_bodyid[g] == body and model.geom_contype[g] | model.geom_conaffinity[g]
+        if _in_subtree(model, int(model.geom_bodyid[g]), body)
+        and model.geom_contype[g] | model.geom_conaffinity[g]
     ]
     if not sizes:
         raise ModelError(f"the wheel body {model.body(body).name!r} has no collision geom")
     return body, max(sizes)
 
 
-def _wheel_radius(model: mujoco.MjModel, geom: int, joint: int) -> float:
-    """A collision geom's radius about its joint's axis: a primitive's size[0], a mesh's
-    farthest vertex from the axis (the mesh's size[0] is a half extent, e.g. its width)."""
-    if model.geom_type[geom] != mujoco.mjtGeom.mjGEOM_MESH:
-        return float(model.geom_size[geom][0])
-    mesh = int(model.geom_dataid[geom])
-    adr, n = int(model.mesh_vertadr[mesh]), int(model.mesh_vertnum[mesh])
-    rot = np.zeros(9)
-    mujoco.mju_quat2Mat(rot, model.geom_quat[geom])
-    verts = model.mesh_vert[adr : adr + n] @ rot.reshape(3, 3).T + model.geom_pos[geom]
-    axis = model.jnt_axis[joint] / np.linalg.norm(model.jnt_axis[joint])
-    rel = verts - model.jnt_pos[joint]
-    return float(np.max(np.linalg.norm(rel - np.outer(rel @ axis, axis), axis=1)))
+def _in_subtree(model: mujoco.MjModel, body: int, top: int) -> bool:
+    while body > top:
+        body = int(model.body_parentid[body])
+    return body == top
+
+
+def _wheel_radius(model: mujoco.MjModel, data: mujoco.MjData, geom: int, joint: int) -> float:
+    """A collision geom's radial extent (m) about its joint's axis (data after
+    mj_kinematics): a mesh's farthest vertex from the axis (its size[0] is a half
+    extent, e.g. its width), else its centre's distance from the axis plus size[0] (a
+    wheel's own cylinder or sphere: its radius; a roller: its centre's circle plus its
+    radius)."""
+    axis, anchor = data.xaxis[joint], data.xanchor[joint]
+    if model.geom_type[geom] == mujoco.mjtGeom.mjGEOM_MESH:
+        mesh = int(model.geom_dataid[geom])
+        adr, n = int(model.mesh_vertadr[mesh]), int(model.mesh_vertnum[mesh])
+        rot = data.geom_xmat[geom].reshape(3, 3)
+        points = model.mesh_vert[adr : adr + n] @ rot.T + data.geom_xpos[geom]
+        extra = 0.0
+    else:
+        points, extra = data.geom_xpos[geom][None, :], float(model.geom_size[geom][0])
+    rel = points - anchor
+    return float(np.max(np.linalg.norm(rel - np.outer(rel @ axis, axis), axis=1))) + extra
 
 
 def _is_wheel(model: mujoco.MjModel, actuator: int) -> bool:
@@ -532,13 +548,19 @@ def _wheel_drive(model: mujoco.MjModel, desc: RobotDescription) -> dict[str, str
 
 
 class Holonomic(Robot):
-    """An omnidirectional base on world-frame planar joints.
+    """An omnidirectional base: world-frame planar joints, or omni wheels on contacts.
 
     Velocity servos `vx`, `vy`, `yaw` (the shipped model), or position servos named
     in the description as `x`, `y`, `yaw` (menagerie's Stanford TidyBot base): then
     each control step moves the targets one period on, by (v + a T_s) T_s and
     psi_dot T_s, from the last targets (from the joint positions, read from
     `jointpos` sensors, after a reset or when the joint lags by 0.2 or more).
+
+    Or velocity servos on omni (or mecanum) wheels, `[drive] wheels = [...]` (inferred
+    from three or more wheel actuators on horizontal, not all lateral, axes): the
+    target velocity v + a T_s, turned into the body frame, and psi_dot map to wheel
+    speeds through each wheel's geometry (`omni_wheel_map`). Without v_max / omega_max
+    of their own, the wheels' ctrlrange caps them.
     """
 
     name = "holonomic"
@@ -552,10 +574,26 @@ class Holonomic(Robot):
     def __init__(self, model, description=None, cfg=None) -> None:
         desc = description or describe_class(type(self))
         self.position_servos = _position_drive(desc)
+        self.omni = "wheels" in desc.drive
         if self.position_servos:
             self.roles = ("x", "y", "yaw")
             self.integrated_inputs = (True, True, True)
+        elif self.omni:
+            self.roles = ("wheels",)
         super().__init__(model, desc, cfg)
+        if self.omni:
+            wheels = _as_list(self.actuators["wheels"])
+            self.actuators["wheels"] = wheels
+            #: d ctrl / d [vx, vy, psi_dot] (body frame, at the reference point), (n, 3).
+            self.wheel_map = omni_wheel_map(model, self.description, wheels)
+            if all(model.actuator_ctrllimited[a] for a in wheels):
+                spin = np.array([np.max(np.abs(model.actuator_ctrlrange[a])) for a in wheels])
+                W = np.abs(self.wheel_map)  # noqa: N806
+                if "v_max" not in desc.limits:  # the square |vx|, |vy| <= v_max fits
+                    self.v_max = min(self.v_max, float(np.min(spin / (W[:, 0] + W[:, 1]))))
+                if "omega_max" not in desc.limits and W[:, 2].max() > 0:
+                    turn = spin[W[:, 2] > 0] / W[W[:, 2] > 0, 2]
+                    self.omega_max = min(self.omega_max, float(turn.min()))
         self._period: tuple[np.ndarray, np.ndarray] | None = None  # (x(k), the targets' base)
         if self.position_servos:
             self._joint_pos = [_sensor_adr(model, f"drive_{r}_pos") for r in self.roles]
@@ -665,9 +703,80 @@ class Holonomic(Robot):
             for i, step in enumerate((vx * ts, vy * ts, u[2] * ts)):
                 data.ctrl[a[self.roles[i]]] = self._period[1][i] + step
             return
+        if self.omni:  # the target velocity in the body frame at mid-period, to wheel speeds
+            psi = x_r[4]  # the body turns under wheel speeds held a period
+            c, s = math.cos(psi), math.sin(psi)
+            data.ctrl[a["wheels"]] = self.wheel_map @ (c * vx + s * vy, c * vy - s * vx, u[2])
+            return
         data.ctrl[a["vx"]] = vx
         data.ctrl[a["vy"]] = vy
         data.ctrl[a["yaw"]] = u[2]
+
+
+def omni_wheel_map(model: mujoco.MjModel, desc: RobotDescription, wheels: list[int]) -> np.ndarray:
+    """(n, 3): each omni wheel's ctrl per unit body-frame twist [vx, vy, psi_dot] of the
+    reference point (m/s, rad/s), from the model at qpos0.
+
+    A wheel of radius r on a horizontal axis a rolls along d = a x z; its free rollers
+    let its contact slip across their own axis e (the lowest roller's, horizontal; d
+    when it has no roller joints: an ideal omni wheel; 45 degrees off d on a mecanum
+    wheel), so it rolls without slip along e when e . v_c = omega r e . d, v_c = v +
+    psi_dot z x p its centre's velocity (p from the reference point). Times the
+    actuator's gear.
+
+    Raises:
+        ModelError: a wheel's axis is not horizontal, its rollers do not let it roll,
+            or the wheels cannot drive every planar direction and the yaw.
+    """
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    body0 = int(model.jnt_bodyid[model.actuator_trnid[wheels[0]][0]])
+    root = model.body(desc.root).id if desc.root else int(model.body_rootid[body0])
+    rot = data.xmat[root].reshape(3, 3)
+    rows = []
+    for act in wheels:
+        body, radius = _wheel(model, act)
+        radius = float(desc.limits.get("wheel_radius", radius))
+        joint = int(model.actuator_trnid[act][0])
+        axis = axis_in_root(model, data, root, joint)
+        name = model.joint(joint).name
+        if abs(axis[2]) > HORIZONTAL_AXIS:
+            raise ModelError(
+                f"robot {desc.name!r}: the omni wheel joint {name!r} turns about "
+                f"{np.round(axis, 3).tolist()} in the root body's frame; a wheel must turn "
+                "about a horizontal axis"
+            )
+        d = np.cross(axis, (0.0, 0.0, 1.0))
+        d /= np.linalg.norm(d)
+        rollers = [
+            j
+            for j in range(model.njnt)
+            if j != joint
+            and model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE
+            and _in_subtree(model, int(model.jnt_bodyid[j]), body)
+        ]
+        e = d
+        if rollers:
+            low = min(rollers, key=lambda j: data.xanchor[j][2])
+            e = rot.T @ data.xaxis[low]
+            e = np.array([e[0], e[1], 0.0]) / max(np.linalg.norm(e[:2]), 1e-12)
+        if abs(e @ d) < 0.3:
+            raise ModelError(
+                f"robot {desc.name!r}: the rollers of the omni wheel {name!r} turn about "
+                f"{np.round(e, 3).tolist()}, across its rolling direction "
+                f"{np.round(d, 3).tolist()}: the wheel cannot roll"
+            )
+        p = rot.T @ (data.xanchor[joint] - data.xpos[root]) - np.asarray(desc.reference)
+        row = np.array([e[0], e[1], e[1] * p[0] - e[0] * p[1]]) / (radius * (e @ d))
+        rows.append(row * float(model.actuator_gear[act][0]))
+    W = np.array(rows)  # noqa: N806
+    if np.linalg.matrix_rank(W, tol=1e-6 * np.abs(W).max()) < 3:
+        names = [model.actuator(a).name for a in wheels]
+        raise ModelError(
+            f"robot {desc.name!r}: its omni wheels {names} cannot drive it in every planar "
+            "direction and yaw (their rolling directions and lever arms have rank < 3)"
+        )
+    return W
 
 
 class Bicycle(Robot):

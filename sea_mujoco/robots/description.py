@@ -12,14 +12,15 @@ Every key is optional where the model lets it be inferred::
     speed = "chassis"        # diff_drive: the state's v from the chassis, or "wheels" (odometry)
 
     [drive]                  # actuators by role (see each kind in `sea_mujoco.robots.base`)
-    left = "left_wheel"
+    left = "left_wheel"      # holonomic on omni wheels: wheels = ["w1", "w2", "w3"]
     right = "right_wheel"
 
     [limits]                 # this robot's own limits (else the config's a_max, omega_max, v_max)
     v_max = 0.3              # m/s
 
-A model without a description gets its kind from its actuator names (`infer_kind`);
-one whose kind cannot be told but whose [drive] lists `actuators` is "generic".
+A model without a description gets its kind from its actuator names and its wheels'
+axes (`infer_kind`); one whose kind cannot be told but whose [drive] lists
+`actuators` is "generic".
 """
 
 from __future__ import annotations
@@ -154,8 +155,9 @@ def infer_kind(spec: mujoco.MjSpec) -> str | None:
     `forward` + `turn`: unicycle; `left_wheel` + `right_wheel`: diff_drive; `vx`, `vy`,
     `yaw`: holonomic; `steer` + `drive`: bicycle. Else by the wheel actuators
     (`spec_wheels`): two are a diff_drive, and so are more when they all turn about
-    the lateral axis (a skid-steered base, as TIAGo Dual's four); else (omni wheels)
-    a generic robot driven by them.
+    the lateral axis (a skid-steered base, as TIAGo Dual's four); three or more that
+    all turn about horizontal axes, not all lateral, are omni wheels: a holonomic base
+    driven by them (the soccer kit's); else a generic robot driven by them.
     """
     names = {a.name for a in spec.actuators}
     if {"vx", "vy", "yaw"} <= names:
@@ -169,13 +171,22 @@ def infer_kind(spec: mujoco.MjSpec) -> str | None:
     wheels = spec_wheels(spec)
     if len(wheels) == 2:
         return "diff_drive"
-    if len(wheels) >= 3:  # a skid-steered base turns them all about its lateral axis
-        return "diff_drive" if _all_lateral(spec, wheels) else "generic"
+    if len(wheels) >= 3:
+        axes = _wheel_axes(spec, wheels)
+        if axes is None:
+            return "generic"  # the world's build reports the model's error with its line
+        if np.all(np.abs(axes[:, 1]) >= LATERAL_AXIS):
+            return "diff_drive"  # a skid-steered base turns them all about its lateral axis
+        if np.all(np.abs(axes[:, 2]) <= HORIZONTAL_AXIS):
+            return "holonomic"  # omni wheels
+        return "generic"
     return None
 
 
 #: |y| of a wheel's unit axis in the root body's frame from which it is lateral.
 LATERAL_AXIS = 0.9
+#: |z| of a wheel's unit axis up to which it is horizontal (a wheel that can roll).
+HORIZONTAL_AXIS = 0.2
 
 
 def axis_in_root(model: mujoco.MjModel, data: mujoco.MjData, root: int, joint: int) -> np.ndarray:
@@ -183,21 +194,18 @@ def axis_in_root(model: mujoco.MjModel, data: mujoco.MjData, root: int, joint: i
     return data.xmat[root].reshape(3, 3).T @ data.xaxis[joint]
 
 
-def _all_lateral(spec: mujoco.MjSpec, wheels: list[str]) -> bool:
-    """Whether every wheel actuator's hinge turns about the lateral axis (+-y) of the
-    first body of the worldbody, at qpos0 (the spec compiled alone)."""
+def _wheel_axes(spec: mujoco.MjSpec, wheels: list[str]) -> np.ndarray | None:
+    """(n, 3): each wheel actuator's hinge axis in the frame of the first body of the
+    worldbody at qpos0 (the spec compiled alone), or None if it does not compile."""
     try:
         model = spec.copy().compile()
     except ValueError:
-        return False  # the world's build reports the error with its line
+        return None
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
     root = int(model.body_rootid[1]) if model.nbody > 1 else 0
-    for name in wheels:
-        joint = int(model.actuator_trnid[model.actuator(name).id][0])
-        if abs(axis_in_root(model, data, root, joint)[1]) < LATERAL_AXIS:
-            return False
-    return True
+    joints = [int(model.actuator_trnid[model.actuator(n).id][0]) for n in wheels]
+    return np.array([axis_in_root(model, data, root, j) for j in joints])
 
 
 def require_root_joint(root: mujoco.MjsBody, who: str) -> None:
@@ -235,10 +243,13 @@ def describe(xml: str | Path, kind: str | None = None, name: str | None = None) 
             source = f"<custom><text name={CUSTOM_TEXT!r}> of {xml}"
             values = _parse(texts[0].data, source)
     kind = values.pop("kind", None) or kind or infer_kind(spec)
-    if kind == "generic" and "actuators" not in values.get("drive", {}):
-        wheels = spec_wheels(spec)
-        if len(wheels) >= 3:  # omni wheels: the generic class drives them
-            values["drive"] = {**values.get("drive", {}), "actuators": wheels}
+    drive = values.get("drive", {})
+    names = {a.name for a in spec.actuators}
+    wheels = spec_wheels(spec) if not drive else []
+    if len(wheels) >= 3 and kind == "generic":
+        values["drive"] = {"actuators": wheels}  # the generic class drives them
+    elif len(wheels) >= 3 and kind == "holonomic" and not {"vx", "vy", "yaw"} <= names:
+        values["drive"] = {"wheels": wheels}  # omni wheels
     if kind is None and "actuators" in values.get("drive", {}):
         kind = "generic"  # no known class: a model identified from MuJoCo's derivatives
     if kind is None:
