@@ -412,3 +412,34 @@ def test_omni_wheels_that_cannot_drive_every_direction_are_a_model_error(tmp_pat
     )
     with pytest.raises(ModelError, match="must turn about a horizontal axis"):
         World(str(xml), 1, Config())
+
+
+def test_mecanum_wheels_are_omni_wheels_whose_rollers_turn_at_45_degrees(tmp_path):
+    """Four wheels on lateral axles (a skid-steered layout) with free rollers at 45
+    degrees: a holonomic base, not a diff drive; each wheel's row is the textbook
+    mecanum inverse kinematics, omega = (vx - psi_dot p_y +- (vy + psi_dot p_x)) / r,
+    the sign that of its rollers' axis."""
+    wheels, acts, corners = "", "", [(0.2, 0.15, 1), (0.2, -0.15, -1), (-0.2, 0.15, -1)]
+    corners.append((-0.2, -0.15, 1))
+    for i, (x, y, sign) in enumerate(corners):
+        rollers = "".join(
+            f'<body pos="0 0 {z}"><joint name="roller{i}{k}" axis="1 {sign} 0"/>'
+            '<geom type="sphere" size="0.02" mass="0.01"/></body>'
+            for k, z in enumerate((-0.04, 0.04))
+        )
+        hub = '<geom type="cylinder" size="0.03 0.01" contype="0" conaffinity="0" mass="0.2"/>'
+        wheels += (
+            f'<body pos="{x} {y} 0"><joint name="wheel{i}" axis="0 1 0"/>{hub}{rollers}</body>'
+        )
+        acts += f'<velocity name="wheel{i}_vel" joint="wheel{i}" kv="1"/>'
+    xml = tmp_path / "mecanum.xml"
+    xml.write_text(
+        '<mujoco><worldbody><body name="b" pos="0 0 0.06"><freejoint/>'
+        f'<geom type="box" size="0.25 0.2 0.02"/>{wheels}</body></worldbody>'
+        f'<actuator>{acts}</actuator><custom><numeric name="human_sensor_noise" data="0.01"/>'
+        "</custom></mujoco>"
+    )
+    w = World(str(xml), 1, Config())
+    assert isinstance(w.robot, Holonomic) and w.robot.omni
+    expected = [[1.0, sign, x * sign - y] for x, y, sign in corners]
+    np.testing.assert_allclose(w.robot.wheel_map, np.array(expected) / 0.06, atol=1e-9)

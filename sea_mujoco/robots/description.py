@@ -155,8 +155,9 @@ def infer_kind(spec: mujoco.MjSpec) -> str | None:
     `forward` + `turn`: unicycle; `left_wheel` + `right_wheel`: diff_drive; `vx`, `vy`,
     `yaw`: holonomic; `steer` + `drive`: bicycle. Else by the wheel actuators
     (`spec_wheels`): two are a diff_drive, and so are more when they all turn about
-    the lateral axis (a skid-steered base, as TIAGo Dual's four); three or more that
-    all turn about horizontal axes, not all lateral, are omni wheels: a holonomic base
+    the lateral axis and have no rollers (a skid-steered base, as TIAGo Dual's four);
+    three or more that all turn about horizontal axes, not all lateral or each with
+    joints below it (free rollers: mecanum wheels), are omni wheels: a holonomic base
     driven by them (the soccer kit's); else a generic robot driven by them.
     """
     names = {a.name for a in spec.actuators}
@@ -172,13 +173,14 @@ def infer_kind(spec: mujoco.MjSpec) -> str | None:
     if len(wheels) == 2:
         return "diff_drive"
     if len(wheels) >= 3:
-        axes = _wheel_axes(spec, wheels)
-        if axes is None:
+        found = _wheel_axes(spec, wheels)
+        if found is None:
             return "generic"  # the world's build reports the model's error with its line
-        if np.all(np.abs(axes[:, 1]) >= LATERAL_AXIS):
+        axes, rollers = found
+        if not rollers and np.all(np.abs(axes[:, 1]) >= LATERAL_AXIS):
             return "diff_drive"  # a skid-steered base turns them all about its lateral axis
         if np.all(np.abs(axes[:, 2]) <= HORIZONTAL_AXIS):
-            return "holonomic"  # omni wheels
+            return "holonomic"  # omni wheels (mecanum: lateral axles, rollers at 45 degrees)
         return "generic"
     return None
 
@@ -194,9 +196,10 @@ def axis_in_root(model: mujoco.MjModel, data: mujoco.MjData, root: int, joint: i
     return data.xmat[root].reshape(3, 3).T @ data.xaxis[joint]
 
 
-def _wheel_axes(spec: mujoco.MjSpec, wheels: list[str]) -> np.ndarray | None:
-    """(n, 3): each wheel actuator's hinge axis in the frame of the first body of the
-    worldbody at qpos0 (the spec compiled alone), or None if it does not compile."""
+def _wheel_axes(spec: mujoco.MjSpec, wheels: list[str]) -> tuple[np.ndarray, bool] | None:
+    """((n, 3), rollers): each wheel actuator's hinge axis in the frame of the first body
+    of the worldbody at qpos0 (the spec compiled alone), and whether every wheel has
+    joints below it (free rollers); None if the spec does not compile."""
     try:
         model = spec.copy().compile()
     except ValueError:
@@ -205,7 +208,9 @@ def _wheel_axes(spec: mujoco.MjSpec, wheels: list[str]) -> np.ndarray | None:
     mujoco.mj_kinematics(model, data)
     root = int(model.body_rootid[1]) if model.nbody > 1 else 0
     joints = [int(model.actuator_trnid[model.actuator(n).id][0]) for n in wheels]
-    return np.array([axis_in_root(model, data, root, j) for j in joints])
+    below = set(model.body_parentid[model.jnt_bodyid])  # bodies with a joint in a child
+    rollers = all(int(model.jnt_bodyid[j]) in below for j in joints)
+    return np.array([axis_in_root(model, data, root, j) for j in joints]), rollers
 
 
 def require_root_joint(root: mujoco.MjsBody, who: str) -> None:
