@@ -353,8 +353,9 @@ def test_omni_wheels_are_a_holonomic_base_driven_through_their_geometry():
     alpha = np.radians([0.0, 120.0, 240.0])
     expected = np.column_stack([np.sin(alpha), -np.cos(alpha), np.full(3, -0.2)]) / 0.06
     np.testing.assert_allclose(r.wheel_map, expected, rtol=1e-5, atol=1e-6)  # the XML: 6 digits
-    # the wheels' ctrlrange (40 rad/s) caps the square |vx|, |vy| <= v_max
-    assert r.v_max == pytest.approx(40 * 0.06 / (np.sin(alpha[1]) + 0.5))
+    # the wheels' ctrlrange (40 rad/s) caps |vx|, |vy| <= v_max in the world frame, in
+    # any heading: a speed of 2^0.5 v_max along any wheel's rolling direction
+    assert r.v_max == pytest.approx(40 * 0.06 / np.sqrt(2.0))
     assert w.decimation == 50  # its own 0.002 s timestep
 
 

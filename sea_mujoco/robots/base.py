@@ -589,8 +589,9 @@ class Holonomic(Robot):
             if all(model.actuator_ctrllimited[a] for a in wheels):
                 spin = np.array([np.max(np.abs(model.actuator_ctrlrange[a])) for a in wheels])
                 W = np.abs(self.wheel_map)  # noqa: N806
-                if "v_max" not in desc.limits:  # the square |vx|, |vy| <= v_max fits
-                    self.v_max = min(self.v_max, float(np.min(spin / (W[:, 0] + W[:, 1]))))
+                if "v_max" not in desc.limits:  # |vx|, |vy| <= v_max (world): |v| <= 2^0.5 v_max
+                    planar = np.sqrt(2.0) * np.linalg.norm(W[:, :2], axis=1)
+                    self.v_max = min(self.v_max, float(np.min(spin / planar)))
                 if "omega_max" not in desc.limits and W[:, 2].max() > 0:
                     turn = spin[W[:, 2] > 0] / W[W[:, 2] > 0, 2]
                     self.omega_max = min(self.omega_max, float(turn.min()))
@@ -703,9 +704,8 @@ class Holonomic(Robot):
             for i, step in enumerate((vx * ts, vy * ts, u[2] * ts)):
                 data.ctrl[a[self.roles[i]]] = self._period[1][i] + step
             return
-        if self.omni:  # the target velocity in the body frame at mid-period, to wheel speeds
-            psi = x_r[4]  # the body turns under wheel speeds held a period
-            c, s = math.cos(psi), math.sin(psi)
+        if self.omni:  # the target velocity in the body frame, to wheel speeds
+            c, s = math.cos(x_r[4]), math.sin(x_r[4])
             data.ctrl[a["wheels"]] = self.wheel_map @ (c * vx + s * vy, c * vy - s * vx, u[2])
             return
         data.ctrl[a["vx"]] = vx
