@@ -113,7 +113,8 @@ def test_ray_head_on_loopback_gives_the_same_episodes(local, tmp_path, monkeypat
     pytest.importorskip("ray", reason="ray is not installed (pip install 'sea_mujoco[ray]')")
     experiment, _, rows = local
     # one auth mode for head and driver (Ray turns tokens on for a head when
-    # ~/.ray/auth_token exists, but not for a driver joining by address)
+    # ~/.ray/auth_token exists, but not for a driver joining by address): conftest
+    # sets RAY_AUTH_MODE=disabled before ray is imported; the head inherits it
     monkeypatch.setenv("RAY_AUTH_MODE", "disabled")
     port = _free_port()
     ray_exe = Path(sys.executable).with_name("ray")
