@@ -123,14 +123,16 @@ CONTACT_GAP = pytest.mark.xfail(
 )
 
 
-#: Measured on the omni-wheel fixture (d x / d u over T_s at its cruise): 1.13 / 1.10 /
-#: 1.10 on the diagonal, but the yaw rate moves the world-frame velocity by 0.27 / 0.42
-#: T_s: the wheel speeds are held in the body frame for the period while the body turns,
-#: which the holonomic g (a world-frame velocity servo) leaves out. Targets at the
-#: mid-period yaw gave 1.49 on vx and 1.07 T_s on the cross term at that cruise; one-period
-#: secants (+-0.3) at four cruise states give 0.33-0.69 T_s on the velocities. Recorded.
+#: Measured on the omni-wheel fixture (d x / d u over T_s, linearised at cruise). Its
+#: wheel speeds are held in the body frame for a period while the body turns, which the
+#: holonomic g (a world-frame velocity servo) leaves out; `apply` takes the mid-period
+#: yaw, so that the period's mean velocity is the target's. At three cruise states
+#: (u = [0.8, 0.3, -0.4], [-0.5, 0.5, 0.5], [0.3, 0, 0] for 1.5 s) the largest gap to g
+#: is then 0.14 / 0.10 / 0.13 T_s (0.51 / 0.33 / 0.13 at the start-of-period yaw), but at
+#: this test's cruise the finite differences through the rollers' contacts give 1.49 on
+#: vx and 1.07 T_s from the yaw rate to vx (0.42 at the start-of-period yaw). Recorded.
 OMNI_GAP = pytest.mark.xfail(
-    strict=True, reason="the omni wheels' body-frame targets turn with the body (see OMNI_GAP)"
+    strict=True, reason="the omni wheels' contacts miss g by more than 15% here (see OMNI_GAP)"
 )
 
 

@@ -705,7 +705,10 @@ class Holonomic(Robot):
                 data.ctrl[a[self.roles[i]]] = self._period[1][i] + step
             return
         if self.omni:  # the target velocity in the body frame, to wheel speeds
-            c, s = math.cos(x_r[4]), math.sin(x_r[4])
+            # the body turns under wheel speeds held for the period: at the mid-period
+            # yaw, the period's mean world velocity is the target's (to first order)
+            psi = x_r[4] + 0.5 * u[2] * ts
+            c, s = math.cos(psi), math.sin(psi)
             data.ctrl[a["wheels"]] = self.wheel_map @ (c * vx + s * vy, c * vy - s * vx, u[2])
             return
         data.ctrl[a["vx"]] = vx
