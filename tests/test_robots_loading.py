@@ -444,3 +444,24 @@ def test_mecanum_wheels_are_omni_wheels_whose_rollers_turn_at_45_degrees(tmp_pat
     assert isinstance(w.robot, Holonomic) and w.robot.omni
     expected = [[1.0, sign, x * sign - y] for x, y, sign in corners]
     np.testing.assert_allclose(w.robot.wheel_map, np.array(expected) / 0.06, atol=1e-9)
+
+
+def test_the_omni_wheel_base_is_certified_with_its_own_box_and_speed_limit():
+    """Synthesis per robot: the certificate of the approach index (the config's
+    parameters) on states sampled for this robot's v_max (2.4 / 2^0.5 m/s from its
+    wheels) and on the two stress families. Measured: 1.000 on all three (1405, 600
+    and 1260 active states)."""
+    from sea_mujoco.control.synthesis import (
+        Envelope,
+        adversarial_states,
+        certify,
+        sample_states,
+    )
+
+    cfg = Config()
+    robot = World(str(OMNI), 1, cfg).robot
+    families = {"sampled": sample_states(cfg, Envelope(), 5000, 0, robot)}
+    families.update(adversarial_states(cfg, Envelope(), robot))
+    for name, states in families.items():
+        active, feasible = certify(cfg, states, robot)
+        assert active.sum() > 500 and feasible[active].mean() >= 0.99, name
