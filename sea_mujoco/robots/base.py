@@ -45,6 +45,8 @@ from sea_mujoco.robots.description import (
     RobotDescription,
     axis_in_root,
     describe,
+    in_subtree,
+    roller_joints,
     spec_wheels,
 )
 from sea_mujoco.robots.dynamics import (
@@ -338,10 +340,13 @@ class Unicycle(Robot):
         data.ctrl[a["turn"]] = u[1]
 
 
-def _wheel(model: mujoco.MjModel, actuator: int) -> tuple[int, float]:
+def _wheel(
+    model: mujoco.MjModel, actuator: int, data: mujoco.MjData | None = None
+) -> tuple[int, float]:
     """(body, radius) of the wheel an actuator drives: its joint's body, and the largest
     radial extent about the joint's axis of the collision geoms on it and on the bodies
-    below it (an omni wheel's rollers), at qpos0 (`_wheel_radius`)."""
+    below it (an omni wheel's rollers), at qpos0 (`_wheel_radius`; `data` after
+    mj_kinematics at qpos0, else computed here)."""
     if model.actuator_trntype[actuator] != mujoco.mjtTrn.mjTRN_JOINT:
         raise ModelError(
             f"actuator {model.actuator(actuator).name!r} drives no joint: a wheel actuator "
@@ -349,23 +354,18 @@ def _wheel(model: mujoco.MjModel, actuator: int) -> tuple[int, float]:
         )
     joint = int(model.actuator_trnid[actuator][0])
     body = int(model.jnt_bodyid[joint])
-    data = mujoco.MjData(model)
-    mujoco.mj_kinematics(model, data)
+    if data is None:
+        data = mujoco.MjData(model)
+        mujoco.mj_kinematics(model, data)
     sizes = [
         _wheel_radius(model, data, g, joint)
         for g in range(model.ngeom)
-        if _in_subtree(model, int(model.geom_bodyid[g]), body)
+        if in_subtree(model, int(model.geom_bodyid[g]), body)
         and model.geom_contype[g] | model.geom_conaffinity[g]
     ]
     if not sizes:
         raise ModelError(f"the wheel body {model.body(body).name!r} has no collision geom")
     return body, max(sizes)
-
-
-def _in_subtree(model: mujoco.MjModel, body: int, top: int) -> bool:
-    while body > top:
-        body = int(model.body_parentid[body])
-    return body == top
 
 
 def _wheel_radius(model: mujoco.MjModel, data: mujoco.MjData, geom: int, joint: int) -> float:
@@ -446,7 +446,7 @@ class DiffDrive(Robot):
         self.radius, self.gear, self.sense, lateral = 0.0, {}, {}, {}
         for side in ("left", "right"):
             for act in self.wheels[side]:
-                body, r = _wheel(model, act)
+                body, r = _wheel(model, act, data)
                 self.radius = float(desc.limits.get("wheel_radius", max(self.radius, r)))
                 joint = int(model.actuator_trnid[act][0])
                 axis = axis_in_root(model, data, root, joint)
@@ -738,7 +738,7 @@ def omni_wheel_map(model: mujoco.MjModel, desc: RobotDescription, wheels: list[i
     rot = data.xmat[root].reshape(3, 3)
     rows = []
     for act in wheels:
-        body, radius = _wheel(model, act)
+        _, radius = _wheel(model, act, data)
         radius = float(desc.limits.get("wheel_radius", radius))
         joint = int(model.actuator_trnid[act][0])
         axis = axis_in_root(model, data, root, joint)
@@ -751,13 +751,7 @@ def omni_wheel_map(model: mujoco.MjModel, desc: RobotDescription, wheels: list[i
             )
         d = np.cross(axis, (0.0, 0.0, 1.0))
         d /= np.linalg.norm(d)
-        rollers = [
-            j
-            for j in range(model.njnt)
-            if j != joint
-            and model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE
-            and _in_subtree(model, int(model.jnt_bodyid[j]), body)
-        ]
+        rollers = roller_joints(model, joint)
         e = d
         if rollers:
             low = min(rollers, key=lambda j: data.xanchor[j][2])

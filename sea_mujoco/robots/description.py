@@ -196,10 +196,30 @@ def axis_in_root(model: mujoco.MjModel, data: mujoco.MjData, root: int, joint: i
     return data.xmat[root].reshape(3, 3).T @ data.xaxis[joint]
 
 
+def in_subtree(model: mujoco.MjModel, body: int, top: int) -> bool:
+    """Whether `body` is `top` or below it in the compiled model's body tree."""
+    while body > top:
+        body = int(model.body_parentid[body])
+    return body == top
+
+
+def roller_joints(model: mujoco.MjModel, joint: int) -> list[int]:
+    """The hinges below a wheel's `joint` in the body tree: its free rollers (an omni or
+    mecanum wheel's), or none (a plain wheel)."""
+    wheel = int(model.jnt_bodyid[joint])
+    return [
+        j
+        for j in range(model.njnt)
+        if j != joint
+        and model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE
+        and in_subtree(model, int(model.jnt_bodyid[j]), wheel)
+    ]
+
+
 def _wheel_axes(spec: mujoco.MjSpec, wheels: list[str]) -> tuple[np.ndarray, bool] | None:
     """((n, 3), rollers): each wheel actuator's hinge axis in the frame of the first body
     of the worldbody at qpos0 (the spec compiled alone), and whether every wheel has
-    joints below it (free rollers); None if the spec does not compile."""
+    free rollers (`roller_joints`); None if the spec does not compile."""
     try:
         model = spec.copy().compile()
     except ValueError:
@@ -208,8 +228,7 @@ def _wheel_axes(spec: mujoco.MjSpec, wheels: list[str]) -> tuple[np.ndarray, boo
     mujoco.mj_kinematics(model, data)
     root = int(model.body_rootid[1]) if model.nbody > 1 else 0
     joints = [int(model.actuator_trnid[model.actuator(n).id][0]) for n in wheels]
-    below = set(model.body_parentid[model.jnt_bodyid])  # bodies with a joint in a child
-    rollers = all(int(model.jnt_bodyid[j]) in below for j in joints)
+    rollers = all(roller_joints(model, j) for j in joints)
     return np.array([axis_in_root(model, data, root, j) for j in joints]), rollers
 
 
