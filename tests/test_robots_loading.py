@@ -271,6 +271,12 @@ def test_the_rest_of_the_robot_starts_at_its_home_keyframe(wheel_bot):
         ),
         # a base welded to the world (Google's robot): no joint on the root body
         ('<joint name="reference" type="free"/>', "", "root body 'base_link' has no joint"),
+        # a torque motor on a wheel (menagerie's Stretch drives its base so): ctrl in N m
+        (
+            '<velocity name="wheel_left_joint_vel" joint="wheel_left_joint" gear="2" kv="20"',
+            '<motor name="wheel_left_joint_vel" joint="wheel_left_joint" gear="2"',
+            r"drive actuator 'wheel_left_joint_vel' is a force actuator",
+        ),
     ],
 )
 def test_a_wheeled_base_that_cannot_drive_is_a_model_error(wheel_bot, old, new, message):
@@ -308,6 +314,10 @@ def test_three_wheel_actuators_are_a_generic_robot_driven_by_them(tmp_path):
     d = describe(xml)
     assert d.kind == "generic"
     assert d.drive == {"actuators": ["wheel1_speed", "wheel2_speed", "wheel3_speed"]}
+    # the same wheels on torque motors: the generic class commands servo targets too
+    xml.write_text(xml.read_text().replace("<velocity ", "<motor "))
+    with pytest.raises(ModelError, match=r"drive actuator 'wheel1_speed' is a force actuator"):
+        World(str(xml), 1, Config(human_sensor_noise=0.01))
 
 
 def test_a_skid_steered_base_is_a_diff_drive_with_its_wheels_by_side():

@@ -96,6 +96,24 @@ def _actuator(model: mujoco.MjModel, name: str, robot: str) -> int:
         ) from None
 
 
+def _require_servo(model: mujoco.MjModel, actuator: int, robot: str) -> None:
+    """Raises ModelError when a drive actuator has no bias term: a force actuator (a
+    `<motor>`, or a `<general>` without bias), whose ctrl is a force or torque. Every
+    class writes speed or position targets to its drive (the actuator loop lives in
+    the MJCF), so a torque motor there would be driven with speeds silently."""
+    if model.actuator_biastype[actuator] != mujoco.mjtBias.mjBIAS_NONE:
+        return
+    name = model.actuator(actuator).name
+    raise ModelError(
+        f"robot {robot!r}: its drive actuator {name!r} is a force actuator (a <motor>, or "
+        "a <general> without bias: its ctrl is a force or torque), but the controller "
+        "writes speed or position targets to its drive; add a servo on the same joint "
+        "or tendon (<velocity kv=...> or <position kp=...>, e.g. in an overlay MJCF that "
+        "includes the model, as README 'Bring your own robot' does for Stretch) and "
+        "name it in the [drive] table of the robot's description"
+    )
+
+
 def _joint_qpos(model: mujoco.MjModel, name: str) -> int:
     try:
         return int(model.jnt_qposadr[model.joint(name).id])
@@ -156,6 +174,8 @@ class Robot(abc.ABC):
                 self.actuators[role] = [_actuator(model, n, who) for n in names]
             else:
                 self.actuators[role] = _actuator(model, names, who)
+            for a in _as_list(self.actuators[role]):
+                _require_servo(model, a, who)
 
     # --- state ---------------------------------------------------------------
     def reset(self) -> None:
@@ -903,6 +923,8 @@ class Generic(Robot):
                 "actuators the controller commands"
             )
         self._act = [_actuator(model, n, desc.name) for n in _as_list(names)]
+        for a in self._act:
+            _require_servo(model, a, desc.name)
         self.n_u = len(self._act)
         self.integrated_inputs = (False,) * self.n_u  # ctrl = u, nothing integrated
         free = [
