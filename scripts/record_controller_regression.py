@@ -3,7 +3,8 @@
     python scripts/record_controller_regression.py --out tests/data/controller_regression.npz
 
 Each case is an episode of the paper's scenario (plus walkers for K > 1; the
-recording committed was made on the numeric plant that the one loop replaced). Its
+recording committed was re-made in MuJoCo's one loop when the tiers took graded
+fractions of the shortfall-closing demand). Its
 inputs (x_r, y_h, u_ref per step) replayed open loop into a fresh SafetyController
 must give the recorded u, status and rows again (tests/test_controller_regression.py).
 Re-record only when a change of behaviour is meant, and say so in the commit.

@@ -6,7 +6,13 @@ import pytest
 from sea_mujoco.config import Config
 from sea_mujoco.control.approach import approach_rows, closest_approach, sea_margin_distance
 from sea_mujoco.control.qp import is_feasible_2d
-from sea_mujoco.control.safety import INACTIVE_S, approach_params, approach_tiers, safe_set
+from sea_mujoco.control.safety import (
+    INACTIVE_S,
+    RESOLVE_FRACTIONS,
+    approach_params,
+    approach_tiers,
+    safe_set,
+)
 from sea_mujoco.robots.dynamics import B_UNICYCLE, unicycle_f, unicycle_reference
 
 L_AHEAD, T, TAU0, D_MIN = 0.2, 4.0, 0.5, 3.0
@@ -173,6 +179,7 @@ def test_approach_tiers_gives_the_safe_set_and_its_tiers(algorithm):
         g = staticmethod(lambda x: B_UNICYCLE)
         reference = staticmethod(unicycle_reference)
 
+    seen = set()
     for _ in range(50):
         x_r, x_h, rate = _states(rng, 4)
         x_h[rng.random(4) < 0.2] = np.nan
@@ -183,7 +190,7 @@ def test_approach_tiers_gives_the_safe_set_and_its_tiers(algorithm):
         learnt = age * cfg.ts > cfg.accel_after
         L_lim, S_lim = np.array([[1.0, 0.0], [-1.0, 0.0]]), rng.uniform(0, 5, 2)
         resolve = bool(rng.random() < 0.5)
-        L, tiers = np.zeros((10, 2)), np.zeros((4, 10))
+        L, tiers = np.zeros((10, 2)), np.zeros((2 * len(RESOLVE_FRACTIONS), 10))
         rows, any_active = approach_tiers(
             x_r[0], Robot, x_h, x_pred, X, age, cfg.accel_after, algorithm == "sea",
             approach_params(cfg, algorithm), L_lim, S_lim, resolve, L, tiers,
@@ -193,17 +200,23 @@ def test_approach_tiers_gives_the_safe_set_and_its_tiers(algorithm):
             np.testing.assert_array_equal(a, b)
         assert any_active == bool(ref.active.any() or ref.active_now.any())
         np.testing.assert_array_equal(L, np.vstack([ref.L, ref.L_now, L_lim]))
-        first = ref.S_resolve if resolve else ref.S
+        demand = ref.S_resolve - ref.S if resolve else np.zeros(4)
+        graded = np.where(ref.phi > ref.margin, demand, 0.0)  # an intrusion into d_min + l
+        seen |= {"graded"} if resolve and np.any(ref.phi > ref.margin) else set()
+        seen |= (
+            {"within"} if resolve and np.any((ref.phi >= 0) & (ref.phi <= ref.margin)) else set()
+        )
+        window = [ref.S + a * (demand if a == 1 else graded) for a in RESOLVE_FRACTIONS]
         off = np.full(4, INACTIVE_S)
         np.testing.assert_array_equal(
             tiers,
-            [
-                np.concatenate([first, ref.S_now, S_lim]),
-                np.concatenate([ref.S, ref.S_now, S_lim]),
-                np.concatenate([first, off, S_lim]),
-                np.concatenate([ref.S, off, S_lim]),
-            ],
+            [np.concatenate([w, ref.S_now, S_lim]) for w in window]
+            + [np.concatenate([w, off, S_lim]) for w in window],
         )
+        np.testing.assert_allclose(tiers[0, :4], ref.S_resolve if resolve else ref.S)
+        np.testing.assert_array_equal(tiers[-1, :4], ref.S)  # the certified rows (6)
+        assert np.all(np.diff(tiers[:7, :4], axis=0) >= 0)  # each tier contains the last
+    assert seen == {"graded", "within"}  # both kinds of active row were laid out
 
 
 def test_reference_of_one_state_equals_its_row_among_many():

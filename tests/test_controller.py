@@ -4,6 +4,7 @@ import pytest
 from sea_mujoco.config import Config
 from sea_mujoco.control.controller import UNFILTERED, SafetyController
 from sea_mujoco.control.qp import INFEASIBLE, SOLVED
+from sea_mujoco.control.safety import INACTIVE_S
 from sea_mujoco.errors import ConfigError, MeasurementError
 from sea_mujoco.experiments.episode import EpisodeLog, metrics
 from sea_mujoco.experiments.experiment import Experiment, run_paper
@@ -157,3 +158,58 @@ def test_two_humans_flanking_the_path_are_met_by_the_braking_backup():
     assert np.all(step.safe_set.active) and step.u[0] < -0.5
     rows = step.safe_set
     assert np.all(rows.L @ step.u <= rows.S + 1e-9)  # the backup's rows (8) are met
+
+
+def test_the_first_fitting_tier_is_the_one_a_scan_finds():
+    """The bisection over nested tiers (`_first_fitting`) against the linear scan of
+    `first_feasible`, on random 2-D sets in the tiers' layout: per block the window
+    rows at S + alpha (S_resolve - S), then the same with some rows left out."""
+    from sea_mujoco.control.controller import _first_fitting
+    from sea_mujoco.control.qp import SafeSetQP
+    from sea_mujoco.control.safety import RESOLVE_FRACTIONS
+
+    rng = np.random.default_rng(11)
+    qp = SafeSetQP(np.eye(2), np.array([-1.0, -2.0]), np.array([1.0, 2.0]), 4)
+    found = set()
+    for _ in range(400):
+        L = rng.normal(size=(4, 2))  # noqa: N806
+        S = rng.normal(0.0, 1.5, 4)  # noqa: N806
+        demand = -rng.exponential(1.5, 4)
+        block = np.array([S + a * demand for a in RESOLVE_FRACTIONS])
+        alone = block.copy()
+        alone[:, 2:] = INACTIVE_S
+        L[2:] = np.where(rng.random((2, 1)) < 0.5, L[2:], 0.0)  # some rows inactive
+        tiers = np.vstack([block, alone])
+        first = _first_fitting(qp, L, tiers, len(RESOLVE_FRACTIONS))
+        assert first == qp.first_feasible(L, tiers)
+        found.add(first)
+    assert len(found) >= 8  # blocks' interiors, both blocks and none were all seen
+
+
+#: A walker (min-jerk waypoints, up to ~2.7 m/s) who cuts in ahead of the robot from its
+#: side and keeps pace with it (scripts/fast_walkers.py's generator before this round,
+#: episode 41), and one more walker.
+CUT_IN = (
+    {"kind": "waypoints", "points": [[6.423, -1.574], [6.142, -0.907], [0.019, 5.86],
+     [6.456, -3.65], [4.261, -4.426]], "durations": [1.0, 7.284, 8.973, 1.585],
+     "start_time": 2.047},
+    {"kind": "waypoints", "points": [[-1.46, 1.967], [-2.863, 0.998], [-2.796, -6.354],
+     [5.105, 5.267], [5.416, 1.624]], "durations": [1.283, 14.513, 12.997, 3.228],
+     "start_time": 2.9},
+)  # fmt: skip
+
+
+def test_a_walker_cutting_in_is_met_by_the_largest_fraction_that_fits():
+    """SSA against a fast walker who closes on the robot from its side while the robot
+    drives at its top speed: the shortfall-closing rows do not fit whole, and the
+    certified row alone (phi_dot <= -eta) let the shortfall stay at 2.5-3 m until
+    contact (measured: 0.33 m, 1 event, on the code before the graded tiers). With
+    the largest fraction of the demand that fits, no contact: measured 1.11 m."""
+    from sea_mujoco.config import CONTACT_DISTANCE
+
+    exp = Experiment(
+        scenario="paper", humans=CUT_IN, start=(-4.2256, -5.5807, 7.2059), goal=(4.2256, 5.5807),
+        human_goals="unknown",
+    )  # fmt: skip
+    m = metrics(exp.run("ssa", 41)[1], exp.cfg())
+    assert m["collision_events"] == 0 and m["min_distance"] > CONTACT_DISTANCE

@@ -17,6 +17,7 @@ from sea_mujoco.control.belief import BeliefBank
 from sea_mujoco.control.qp import SOLVED, QPResult, SafeSetQP
 from sea_mujoco.control.safety import (
     INACTIVE_S,
+    RESOLVE_FRACTIONS,
     SafeSet,
     approach_params,
     approach_tiers,
@@ -142,9 +143,10 @@ class SafetyController:
     def _rows_for(self, n_rows: int, n_u: int) -> None:
         """Workspaces of the approach index's rows L (n_rows, n_u) and its tiers of S
         (`safety.approach_tiers`), for the velocity held and for the braking backup."""
+        n_tiers = 2 * len(RESOLVE_FRACTIONS)
         self._L, self._L_brake = np.zeros((n_rows, n_u)), np.zeros((n_rows, n_u))
-        self._tiers = np.full((4, n_rows), INACTIVE_S)
-        self._tiers_brake = np.full((4, n_rows), INACTIVE_S)
+        self._tiers = np.full((n_tiers, n_rows), INACTIVE_S)
+        self._tiers_brake = np.full((n_tiers, n_rows), INACTIVE_S)
 
     def _limit_rows(self, x_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The robot's own rows; the paper's vehicle: |v + v_dot T_s| <= v_max."""
@@ -281,12 +283,14 @@ class SafetyController:
         """(L, S, the SafeSet, braking) of the approach index for the QP.
 
         The tiers of `safety.approach_tiers` are tried in order and the first that
-        fits wins; the last, the certified safe set (6), is the QP's whatever
-        happens, feasible or not. Where even it leaves the set empty, the braking
-        backup's tiers are tried the same way (`Config.approach_brake`): the index
-        is safe while either backup is (the union of their safe sets), so keeping
-        the braking backup's phi_dot <= -eta is a projection onto a certified safe
-        set too. braking says that its rows were taken.
+        fits wins (`_first_fitting`): with the present rows, the largest fraction of
+        the shortfall-closing demand that fits, else the same without them; the
+        last, the certified safe set (6), is the QP's whatever happens, feasible or
+        not. Where even it leaves the set empty, the braking backup's tiers are
+        tried the same way (`Config.approach_brake`): the index is safe while either
+        backup is (the union of their safe sets), so keeping the braking backup's
+        phi_dot <= -eta is a projection onto a certified safe set too. braking says
+        that its rows were taken.
         """
         b, cfg, qp = self._belief, self.cfg, self.qp
         sea, limits = self.algorithm == "sea", self._limit_rows(x_r)
@@ -298,18 +302,40 @@ class SafetyController:
             )  # fmt: skip
 
         L, tiers = self._L, self._tiers  # noqa: N806
+        block, last = len(RESOLVE_FRACTIONS), len(tiers) - 1
         rows, any_active = fill(self._prm, L, tiers)
         if not any_active:
-            return L, tiers[3], rows, False
-        tier = qp.first_feasible(L, tiers[:3])
-        if tier < 3 or self._prm_brake is None or qp.first_feasible(L, tiers[3:]) == 0:
-            return L, tiers[tier], rows, False
+            return L, tiers[last], rows, False
+        tier = _first_fitting(qp, L, tiers, block)
+        if tier <= last or self._prm_brake is None:  # tier > last: not even (6) fits
+            return L, tiers[min(tier, last)], rows, False
         L_b, tiers_b = self._L_brake, self._tiers_brake  # noqa: N806
         backup, _ = fill(self._prm_brake, L_b, tiers_b)
-        tier_b = qp.first_feasible(L_b, tiers_b)
-        if tier_b < 4:
+        tier_b = _first_fitting(qp, L_b, tiers_b, block)
+        if tier_b < len(tiers_b):
             return L_b, tiers_b[tier_b], backup, True
-        return L, tiers[3], rows, False
+        return L, tiers[last], rows, False
+
+
+def _first_fitting(qp: SafeSetQP, L: np.ndarray, tiers: np.ndarray, block: int) -> int:  # noqa: N803
+    """The first tier whose set {u in the box : L u <= tiers[i]} is non-empty, or len(tiers).
+
+    The tiers come in blocks of `block`, each ordered so that every set contains the
+    one before (a smaller fraction of the same demand): per block, its loosest tier
+    is checked first, then a bisection finds its first that fits.
+    """
+    for start in range(0, len(tiers), block):
+        lo, hi = start, start + block - 1  # hi: the block's loosest tier
+        if qp.first_feasible(L, tiers[hi : hi + 1]) != 0:
+            continue
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if qp.first_feasible(L, tiers[mid : mid + 1]) == 0:
+                hi = mid
+            else:
+                lo = mid + 1
+        return lo
+    return len(tiers)
 
 
 @numba.njit(cache=True)

@@ -33,6 +33,11 @@ from sea_mujoco.control.approach import _rows
 
 #: Right-hand side of a row that is not active (phi < 0): the row is 0 u <= 1.
 INACTIVE_S = 1.0
+#: The fractions alpha of the shortfall-closing demand that the approach index's tiers
+#: ask, largest first: phi_dot <= -eta - alpha phi / tau*; alpha = 0 is the certified
+#: row (6). Where the whole demand does not fit, the largest fraction that does, for
+#: the rows whose phi exceeds the margin (`approach_tiers`).
+RESOLVE_FRACTIONS = np.array([1.0, 0.5, 0.25, 0.125, 0.0625, 0.03125, 0.0])
 
 
 def _vehicle_point(x: np.ndarray, lookahead: float) -> tuple[np.ndarray, ...]:
@@ -254,13 +259,19 @@ def approach_tiers(
             a human as learnt (see `safe_set`) where age T_s > accel_after (s).
         sea: SEA (else SSA); prm: `approach_params`.
         L_lim, S_lim: the robot's own rows (r, n_u), (r,).
-        resolve: the first and third tiers take S_resolve for the window rows.
+        resolve: the window rows ask that the shortfall close (S_resolve), in the
+            fractions `RESOLVE_FRACTIONS`; else S in every tier.
         L: filled with the rows (2K + r, n_u): K window rows, K present-distance
             rows, the robot's rows.
-        tiers: filled with the right-hand sides (4, 2K + r), tried in order:
-            S_resolve (or S) with the present rows, S with them, S_resolve (or S)
-            alone, S alone (the certified safe set (6)); rows left out are
-            0 u <= INACTIVE_S.
+        tiers: filled with the right-hand sides (2A, 2K + r), A = len(RESOLVE_FRACTIONS),
+            tried in order: with the present rows, the window rows at
+            S + alpha (S_resolve - S) for each fraction alpha (largest first, so
+            each tier's set contains the one before), then the same without the
+            present rows; the last is S alone (the certified safe set (6)). The
+            fractions 0 < alpha < 1 grade only the rows whose phi exceeds their
+            margin m (the window predicts the human within d_min + l); the others
+            keep S there (the full demand or none, as within the margin phi is
+            mostly the estimate's noise). Rows left out are 0 u <= INACTIVE_S.
     Returns:
         (the SafeSet, whether any window or present row is active).
     """
@@ -270,7 +281,7 @@ def approach_tiers(
         *side, x_post, x_pred, X_pred, age, float(accel_after), sea, prm,
         rows.phi, rows.margin, rows.d_star, rows.S, rows.S_resolve, rows.S_now, rows.L,
         rows.L_now, rows.active, rows.active_now, np.ascontiguousarray(L_lim, dtype=float),
-        np.ascontiguousarray(S_lim, dtype=float), resolve, L, tiers,
+        np.ascontiguousarray(S_lim, dtype=float), resolve, RESOLVE_FRACTIONS, L, tiers,
     )  # fmt: skip
     return rows, any_active
 
@@ -352,7 +363,7 @@ def _approach_set(  # noqa: C901
 def _approach_tiers(
     p_ref, v_ref, J_p, J_v, f, g, x_post, x_pred, X_pred, age, accel_after, sea, prm,  # noqa: N803
     phi, margin, d_star, S, S_res, S_now, L_win, L_now, active, active_now,  # noqa: N803
-    L_lim, S_lim, resolve, L, tiers,  # noqa: N803
+    L_lim, S_lim, resolve, fractions, L, tiers,  # noqa: N803
 ):  # fmt: skip
     """`_approach_set`, then the rows L and tiers of `approach_tiers`; returns whether any
     window or present row is active."""
@@ -363,18 +374,20 @@ def _approach_tiers(
         p_ref, v_ref, J_p, J_v, f, g, x_post, x_pred, X_pred, learnt, sea, prm,
         phi, margin, d_star, S, S_res, S_now, phi_now, L_win, L_now, known, active, active_now,
     )  # fmt: skip
-    r = S_lim.shape[0]
+    r, A = S_lim.shape[0], fractions.shape[0]  # noqa: N806
     any_active = False
     for j in range(K):
         any_active |= active[j] or active_now[j]
         L[j], L[K + j] = L_win[j], L_now[j]
-        first = S_res[j] if resolve else S[j]
-        tiers[0, j], tiers[1, j], tiers[2, j], tiers[3, j] = first, S[j], first, S[j]
-        tiers[0, K + j], tiers[1, K + j] = S_now[j], S_now[j]
-        tiers[2, K + j], tiers[3, K + j] = prm[8], prm[8]
+        demand = S_res[j] - S[j] if resolve else 0.0  # -phi / tau* (<= 0)
+        graded = demand if phi[j] > margin[j] else 0.0  # an intrusion into d_min + l
+        for a in range(A):
+            part = demand if fractions[a] == 1.0 else graded
+            tiers[a, j] = tiers[A + a, j] = S[j] + fractions[a] * part
+            tiers[a, K + j], tiers[A + a, K + j] = S_now[j], prm[8]
     for i in range(r):
         L[2 * K + i] = L_lim[i]
-        for t in range(4):
+        for t in range(2 * A):
             tiers[t, 2 * K + i] = S_lim[i]
     return any_active
 
