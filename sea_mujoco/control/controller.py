@@ -321,16 +321,23 @@ def _first_fitting(qp: SafeSetQP, L: np.ndarray, tiers: np.ndarray, block: int) 
     """The first tier whose set {u in the box : L u <= tiers[i]} is non-empty, or len(tiers).
 
     The tiers come in blocks of `block`, each ordered so that every set contains the
-    one before (a smaller fraction of the same demand): per block, its loosest tier
-    is checked first, then a bisection finds its first that fits.
+    one before (a smaller fraction of the same demand): per block, its strictest
+    tier is checked first (the usual answer), then its loosest, then a bisection
+    between them finds the first that fits.
     """
+
+    def fits(i: int) -> bool:
+        return qp.first_feasible(L, tiers[i : i + 1]) == 0
+
     for start in range(0, len(tiers), block):
-        lo, hi = start, start + block - 1  # hi: the block's loosest tier
-        if qp.first_feasible(L, tiers[hi : hi + 1]) != 0:
+        lo, hi = start + 1, start + block - 1  # hi: the block's loosest tier
+        if fits(start):
+            return start
+        if not fits(hi):
             continue
         while lo < hi:
             mid = (lo + hi) // 2
-            if qp.first_feasible(L, tiers[mid : mid + 1]) == 0:
+            if fits(mid):
                 hi = mid
             else:
                 lo = mid + 1
