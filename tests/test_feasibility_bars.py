@@ -24,6 +24,11 @@ cells moved (5 seeds, same qp_rate): diff_drive head_on/random 0.968 (was >= 0.9
 unicycle head_on/random 0.9896 and unicycle random/goal 0.983 (were >= 0.99), with
 0 collision events; the floors below are the new measurements, rounded down.
 
+With the graded closing (`safety.RESOLVE_FRACTIONS`) every floor holds on these 5
+seeds; the tightest is unicycle random/goal SSA, 0.982 (0.991 before it). Grading the
+rows within their margin as well gave 0.960 there and 0.958 for the diff drive's
+(floors 0.98 / 0.96), so those rows are not graded.
+
 The episodes run the QP once per control period (`qp_rate = "control"`), the rate of
 the suite loop these floors were measured on; the default physics rate (25 QPs per
 period on the diff drive, 5x the wall time) on the diff-drive cells: BENCHMARKS.md.

@@ -46,6 +46,7 @@ from sea_mujoco.robots.description import (
     axis_in_root,
     describe,
     in_subtree,
+    names_a_wheel,
     roller_joints,
     spec_wheels,
 )
@@ -408,13 +409,13 @@ def _wheel_radius(model: mujoco.MjModel, data: mujoco.MjData, geom: int, joint: 
 
 
 def _is_wheel(model: mujoco.MjModel, actuator: int) -> bool:
-    """An actuator on a hinge whose actuator or joint name says `wheel`."""
+    """An actuator on a hinge that `names_a_wheel` (the compiled model's `spec_wheels`)."""
     if model.actuator_trntype[actuator] != mujoco.mjtTrn.mjTRN_JOINT:
         return False
     joint = int(model.actuator_trnid[actuator][0])
     if model.jnt_type[joint] != mujoco.mjtJoint.mjJNT_HINGE:
         return False
-    return "wheel" in f"{model.actuator(actuator).name} {model.joint(joint).name}".lower()
+    return names_a_wheel(model.actuator(actuator).name, model.joint(joint).name)
 
 
 def wheel_actuators(model: mujoco.MjModel) -> list[str]:

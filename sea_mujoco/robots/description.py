@@ -133,10 +133,15 @@ def read_spec(xml: Path, name: str | None = None) -> mujoco.MjSpec:
         ) from None
 
 
+def names_a_wheel(actuator: str, joint: str) -> bool:
+    """Whether an actuator on a hinge drives a wheel: its or its joint's name says
+    `wheel` (menagerie: TIAGo's `wheel_left_joint_vel`, Stretch 3's `left_wheel_vel`,
+    the soccer kit's `wheel1_speed`)."""
+    return "wheel" in f"{actuator} {joint}".lower()
+
+
 def spec_wheels(spec: mujoco.MjSpec) -> list[str]:
-    """Names of the actuators on wheel hinges: joint transmission to a hinge, and the
-    actuator's or the joint's name says `wheel` (menagerie: TIAGo's
-    `wheel_left_joint_vel`, Stretch 3's `left_wheel_vel`, the soccer kit's `wheel1_speed`)."""
+    """Names of the actuators on wheel hinges (`names_a_wheel`) of a spec, in its order."""
     out = []
     for a in spec.actuators:
         if a.trntype != mujoco.mjtTrn.mjTRN_JOINT:
@@ -144,7 +149,7 @@ def spec_wheels(spec: mujoco.MjSpec) -> list[str]:
         joint = spec.joint(a.target)
         if joint is None or joint.type != mujoco.mjtJoint.mjJNT_HINGE:
             continue
-        if "wheel" in f"{a.name} {a.target}".lower():
+        if names_a_wheel(a.name, a.target):
             out.append(a.name)
     return out
 
