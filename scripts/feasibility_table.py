@@ -35,6 +35,12 @@ def _one(job):
     return job, run_filtered_episode(domain, task, algo, policy, seed, cfg)
 
 
+def _value(text: str) -> float | bool:
+    """A --set value: true / false for a flag, else a number."""
+    flags = {"true": True, "false": False}
+    return flags[text.lower()] if text.lower() in flags else float(text)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seeds", type=int, default=20)
@@ -49,13 +55,13 @@ def main() -> None:
         default=20,
         help="also pool feasible_fraction over the first N seeds (the issue's bar)",
     )
-    parser.add_argument("--set", default="", help="config changes, e.g. 'horizon=4,ssa_margin=0.5'")
+    parser.add_argument("--set", default="", help="config changes, e.g. 'horizon=4,evasion=false'")
     args = parser.parse_args()
     domains = args.domains.split(",")
     cells = [
         (d, t, p) for d in domains for t in suite.TASKS_BY_DOMAIN[d] for p in ("goal", "random")
     ]
-    changes = {k: float(v) for k, v in (kv.split("=") for kv in args.set.split(",") if kv)}
+    changes = {k: _value(v) for k, v in (kv.split("=") for kv in args.set.split(",") if kv)}
     jobs = [
         (d, t, p, a, s, args.index, changes)
         for (d, t, p), a, s in itertools.product(cells, ("sea", "ssa"), range(args.seeds))

@@ -3,8 +3,8 @@
     python scripts/record_controller_regression.py --out tests/data/controller_regression.npz
 
 Each case is an episode of the paper's scenario (plus walkers for K > 1; the
-recording committed was re-made in MuJoCo's one loop when the tiers took graded
-fractions of the shortfall-closing demand). Its
+recording committed was re-made in MuJoCo's one loop when the evasive manoeuvre
+came in, `control.evasion`: 4 of sea_10's steps took it). Its
 inputs (x_r, y_h, u_ref per step) replayed open loop into a fresh SafetyController
 must give the recorded u, status and rows again (tests/test_controller_regression.py).
 Re-record only when a change of behaviour is meant, and say so in the commit.
@@ -34,7 +34,8 @@ def record(index: str, algorithm: str, n_humans: int, steps: int, seed: int = 0)
     """Run one episode with a recording wrapper around SafetyController.step."""
     cfg = Config() if index == "approach" else Config.paper()
     exp = paper_with_walkers(cfg, n_humans, np.random.default_rng(seed), steps * cfg.ts)
-    rows: dict[str, list] = {k: [] for k in ("x_r", "y_h", "u_ref", "u", "status", "S", "phi")}
+    keys = ("x_r", "y_h", "u_ref", "u", "status", "evasive", "S", "phi")
+    rows: dict[str, list] = {k: [] for k in keys}
     original = SafetyController.step
 
     def step(self, x_r, robot, y_h, u_ref):
@@ -42,6 +43,7 @@ def record(index: str, algorithm: str, n_humans: int, steps: int, seed: int = 0)
         for key, value in (("x_r", x_r), ("y_h", y_h), ("u_ref", u_ref), ("u", out.u)):
             rows[key].append(np.array(value, dtype=float))
         rows["status"].append(out.status)
+        rows["evasive"].append(out.evasive)
         rows["S"].append(out.safe_set.S.copy())
         rows["phi"].append(out.safe_set.phi.copy())
         return out

@@ -98,6 +98,12 @@ class Config:
     # of closest approach (phi_dot <= -eta - phi / tau*); without it SSA kept
     # phi ~ +0.6 m for 8 s in the paper run (eta alone restores 0.05 m/s).
     approach_resolve: bool = True
+    # Where the QP's answer is predicted to end in contact (no safe control, or an
+    # active row's backup passing within CONTACT_DISTANCE + l of its human), roll
+    # the box's extreme inputs out over the window against the humans walking on
+    # and apply the one that keeps them farthest, if it beats the QP's answer held
+    # (`control.evasion`; counted in evasive_steps). False: the QP's answer as it is.
+    evasion: bool = True
     # Bound (m/s^2) on the human acceleration the rows use (the belief's predicted
     # velocity change is saturated there): the certified envelope's a_h_max.
     # The prediction is mostly noise (~0.5 m/s^2 for a standing human) and the
@@ -215,10 +221,9 @@ class Config:
         _positive(self, "zbf_gamma", "sss_gamma")
         if self.tau_min > self.horizon:
             raise ConfigError(f"tau_min must be <= horizon, got {self.tau_min} > {self.horizon}")
-        if not isinstance(self.approach_resolve, bool):
-            raise ConfigError(
-                f"approach_resolve must be true or false, got {self.approach_resolve!r}"
-            )
+        for name in ("approach_resolve", "evasion"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
         _nonnegative(
             self,
             "lookahead",

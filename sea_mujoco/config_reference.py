@@ -34,6 +34,7 @@ UNITS = {
     "approach_eta": "m/s",
     "approach_brake": "m/s^2",
     "approach_resolve": "-",
+    "evasion": "-",
     "human_accel_max": "m/s^2",
     "accel_after": "s",
     "ssa_margin": "m",

@@ -108,11 +108,13 @@ def test_same_seed_same_run_and_log_roundtrip(tmp_path):
     assert back.algorithm == "sea" and back.meta["seed"] == 3
     with pytest.raises(FileNotFoundError, match="does not exist"):
         EpisodeLog.load(tmp_path / "missing.npz")
-    # a log written before the braking column reads as never braking
+    # a log written before the braking and evasive columns reads as never either
     with np.load(path) as data:
-        old = {k: data[k] for k in data.files if k != "braking"}
+        old = {k: data[k] for k in data.files if k not in ("braking", "evasive")}
     np.savez(tmp_path / "old.npz", **old)
-    assert not EpisodeLog.load(tmp_path / "old.npz").braking.any()
+    back = EpisodeLog.load(tmp_path / "old.npz")
+    assert not back.braking.any() and not back.evasive.any()
+    assert back.evasive.shape == back.t.shape
     del old["u"]
     np.savez(tmp_path / "broken.npz", **old)
     with pytest.raises(ValueError, match=r"missing arrays \['u'\]"):

@@ -34,6 +34,7 @@ def test_replay_matches_the_recording(case):
     for k in range(len(rec["u"])):
         out = ctrl.step(rec["x_r"][k], Unicycle, rec["y_h"][k], rec["u_ref"][k])
         assert out.status == rec["status"][k], k
+        assert out.evasive == rec["evasive"][k], k
         np.testing.assert_allclose(out.u, rec["u"][k], rtol=0, atol=1e-9, err_msg=f"step {k}")
         np.testing.assert_allclose(out.safe_set.S, rec["S"][k], rtol=1e-9, atol=1e-9)
         np.testing.assert_array_equal(np.isinf(out.safe_set.phi), np.isinf(rec["phi"][k]))

@@ -2,7 +2,8 @@
 
 Lives here: the belief (RLS + MSEE, `belief`), the safety indices (`safety` for the
 paper's (6-9, 45) and dispatch, `approach` for the closest-approach index) and their
-synthesis (`synthesis`), the safe-set QP (`qp`, `_qp_kernels`), the controller that
+synthesis (`synthesis`), the safe-set QP (`qp`, `_qp_kernels`), the evasive
+manoeuvre where the QP's answer runs into a human (`evasion`), the controller that
 ties one step together (`controller`), the comparators BIS compares it with and the
 factory `make_controller` for every algorithm (`comparators`), and the reference
 policies (`baseline`).

@@ -12,8 +12,9 @@ from typing import NamedTuple, Protocol
 import numba
 import numpy as np
 
-from sea_mujoco.config import SAFE_SET_ALGORITHMS, Config
+from sea_mujoco.config import CONTACT_DISTANCE, SAFE_SET_ALGORITHMS, Config
 from sea_mujoco.control.belief import BeliefBank
+from sea_mujoco.control.evasion import clearance, manoeuvres
 from sea_mujoco.control.qp import SOLVED, QPResult, SafeSetQP
 from sea_mujoco.control.safety import (
     INACTIVE_S,
@@ -62,6 +63,7 @@ class ControlStep(NamedTuple):
     accepted: np.ndarray  # (K,) bool: the measurement of j was used
     fallback: bool = False  # the QP's certificate failed: an exact method answered
     braking: bool = False  # the rows are the braking backup's (approach index, `_approach`)
+    evasive: bool = False  # no safe control: the evasive manoeuvre replaced u (`evasion`)
 
 
 def human_prior(ts: float) -> np.ndarray:
@@ -261,12 +263,18 @@ class SafetyController:
             rows = safe_set(x_r, robot, x_post, x_pred, b.covariance, cfg, self.algorithm, learnt)
             L, S = rows.L, rows.S  # noqa: N806
         result: QPResult = self.qp.solve(u_ref, L, S)
+        u, violation, evasive = result.u, result.violation, False
+        if cfg.index == "approach" and cfg.evasion:
+            if not result.feasible or _predicts_contact(rows, cfg.lookahead):
+                u, evasive = self._evade(x_r, robot, x_post, u)
+                if evasive:
+                    violation = max(float(np.max(L @ u - S)), 0.0)
         return ControlStep(
-            result.u,
+            u,
             u_ref,
             result.status,
-            result.violation,
-            _intervention(result.u, u_ref, self._lo, self._hi),
+            violation,
+            _intervention(u, u_ref, self._lo, self._hi),
             rows,
             x_post,
             x_pred,
@@ -275,7 +283,35 @@ class SafetyController:
             b.accepted,
             result.fallback,
             braking,
+            evasive,
         )
+
+    def _evade(
+        self,
+        x_r: np.ndarray,
+        robot: ControlAffine,
+        x_post: np.ndarray,
+        u_qp: np.ndarray,
+        L: np.ndarray | None = None,  # noqa: N803
+        S: np.ndarray | None = None,  # noqa: N803
+    ) -> tuple[np.ndarray, bool]:
+        """(u, evasive): the manoeuvre that keeps the humans farthest over the window
+        (`evasion`), where the QP's answer u_qp, held, is predicted to end in contact.
+
+        The manoeuvres are the box's extreme inputs; given the safe set L u <= S (the
+        QP was feasible), each is first projected onto it, so u stays a safe control.
+        """
+        cfg = self.cfg
+        humans = x_post[np.isfinite(x_post).all(axis=1)]
+        U = manoeuvres(self._lo, self._hi)  # noqa: N806
+        if L is not None:
+            U = np.array([self.qp.solve(c, L, S).u for c in U])  # noqa: N806
+        U = np.vstack([U, u_qp])  # noqa: N806
+        d = clearance(robot, x_r, U, humans, cfg.horizon, cfg.ts, cfg.lookahead)
+        best = int(np.argmax(d))
+        if d[-1] < CONTACT_DISTANCE + cfg.lookahead and d[best] > d[-1]:
+            return U[best].copy(), True
+        return u_qp, False
 
     def _approach(
         self, x_r: np.ndarray, robot: ControlAffine, x_post: np.ndarray, x_pred: np.ndarray
@@ -343,6 +379,15 @@ def _first_fitting(qp: SafeSetQP, L: np.ndarray, tiers: np.ndarray, block: int) 
                 lo = mid + 1
         return lo
     return len(tiers)
+
+
+def _predicts_contact(rows: SafeSet, lookahead: float) -> bool:
+    """Whether an active row's backup passes within contact of its human: the
+    distance of closest approach d_c = D* - phi under CONTACT_DISTANCE + l."""
+    active = rows.active
+    if not active.any():
+        return False
+    return bool(np.any(rows.d_star[active] - rows.phi[active] < CONTACT_DISTANCE + lookahead))
 
 
 @numba.njit(cache=True)

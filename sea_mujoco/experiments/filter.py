@@ -51,11 +51,13 @@ class SafetyFilter(dm_env.Environment):
     After each step, `diagnostics` holds, for the period just simulated:
     `margin` (K,) (m for the approach index, m^2/s for the paper's), `phi` (K,)
     per human, `active` (K,) bool (at the sensor sample), `qp_status` (of the
-    first QP of the period), `feasible` (bool: every QP of the period was a
-    projection; True when no row is active), `qp_solves` (QPs in the period:
-    1, or the physics steps with qp_rate "physics"), `qp_fallback` (a QP's
-    certificate failed and an exact method answered), `braking` (a QP of the
-    period enforced the braking backup's rows, `Config.approach_brake`), `violation` (largest row
+    first QP of the period), `feasible` (bool: every QP of the period found its
+    safe set non-empty, a projection unless `evasive`; True when no row is
+    active), `qp_solves` (QPs in the period: 1, or the physics steps with
+    qp_rate "physics"), `qp_fallback` (a QP's certificate failed and an exact
+    method answered), `braking` (a QP of the period enforced the braking
+    backup's rows, `Config.approach_brake`), `evasive` (a step of the period
+    applied the evasive manoeuvre, `Config.evasion`), `violation` (largest row
     violation over the period), `slack` (min_j S_j - L_j u at the sample;
     negative means violated), `intervention` (mean |u - clip(u_ref)| over the
     period's QPs), `distance` (closest true distance at the end, m),
@@ -132,6 +134,7 @@ class SafetyFilter(dm_env.Environment):
             "qp_solves": len(period),
             "qp_fallback": any(s.fallback for s in period),
             "braking": any(s.braking for s in period),
+            "evasive": any(s.evasive for s in period),
             "violation": max(s.violation for s in period),
             "intervention": float(np.mean([s.intervention for s in period])),
             "slack": float(np.min(rows.S - rows.L @ step.u)) if rows else float("inf"),

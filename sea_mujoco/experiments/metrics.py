@@ -132,6 +132,11 @@ GLOSSARY: tuple[Metric, ...] = (
     Metric("braking_steps", "steps",
            "steps where the velocity held left no safe control and the braking "
            "backup's rows (Config.approach_brake) were enforced instead"),
+    Metric("evasive_steps", "steps",
+           "steps where the QP's answer, held, was predicted to end in contact (no safe "
+           "control, or a backup passing within contact) and the evasive manoeuvre of "
+           "the box (Config.evasion, control.evasion) was applied instead; on a feasible "
+           "step it leaves the safe set, so its violation counts in qp_infeasible_steps"),
     Metric("return", "1", "suite run: the task's summed reward"),
     Metric("mean_qp_us, max_qp_us", "us",
            "suite run: mean and largest wall time of the controller step"),

@@ -1,0 +1,97 @@
+"""The evasive manoeuvre: what the filter does where its QP's answer runs into a human.
+
+The rows of the safe set are first order: they say which way phi_dot points now.
+Two cases leave that answer on a collision course (issue 8, `scripts/fast_walkers.py`,
+walkers at 2-3 m/s cutting in on a robot at its top speed):
+- no safe control exists, and the least-violation answer (`qp`) breaks the rows
+  least *now*: it kept the robot at top speed into the walker, where a hard turn
+  would have passed clear;
+- a safe control exists, but the backup passes through the human (d_c ~ 0), where
+  the direction of closest approach n flips side with each small turn: the rows
+  asked for a full turn left, then right, then left, and the robot went straight on.
+
+This module judges whole manoeuvres instead: each corner, edge midpoint and the
+centre of the input box (every input at its bound or 0; 3^m of them), and the QP's
+own answer, each held over the window, rolled out through the robot's own f and g
+(clipped to its state-dependent box, `Robot.limit_box`, each period) against every
+human walking on at its estimated velocity. The controller applies the one whose
+reference point keeps the largest least distance to every human, where the QP's
+answer is predicted to come within contact (`SafetyController._evade`). Only its
+first period is applied; the next step judges again.
+
+May import: numpy. Pure functions.
+"""
+
+from __future__ import annotations
+
+import itertools
+from typing import Protocol
+
+import numpy as np
+
+
+class _Rollable(Protocol):
+    def f(self, x: np.ndarray) -> np.ndarray: ...
+
+    def g(self, x: np.ndarray) -> np.ndarray: ...
+
+    def reference(self, x: np.ndarray, lookahead: float) -> tuple[np.ndarray, ...]: ...
+
+
+def manoeuvres(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(3^m, m): every input at its lower bound, at 0 (clipped into the box) or at its
+    upper bound, in every combination."""
+    levels = [(a, min(max(0.0, a), b), b) for a, b in zip(lo, hi, strict=True)]
+    return np.array(list(itertools.product(*levels)), dtype=float)
+
+
+def clearance(
+    robot: _Rollable,
+    x_r: np.ndarray,
+    U: np.ndarray,  # noqa: N803
+    humans: np.ndarray,
+    horizon: float,
+    dt: float,
+    lookahead: float,
+) -> np.ndarray:
+    """The least predicted distance (m) of each manoeuvre over (0, horizon].
+
+    Args:
+        robot: vectorised f(x) (N, n), g(x) ((n, m) or (N, n, m)) and
+            reference(x, l) (its first output p_ref (N, 2)); where it has
+            `limit_box(x, dt)` (a `Robot`), each period's input is clipped into it.
+        x_r: (n,) the robot's state now.
+        U: (C, m) the manoeuvres, each held over the window.
+        humans: (K, 4) human states [x, y, vx, vy] now (world frame), walking on
+            at their velocity; K may be 0 (then every clearance is inf).
+        horizon, dt: the window and its step (s); lookahead: l of the reference point (m).
+    Returns:
+        (C,) min over the steps t = dt, 2 dt, ..., horizon and the humans of
+        |p_ref(t) - p_H(t)|, m. The robot integrates by the midpoint rule.
+    """
+    C = U.shape[0]  # noqa: N806
+    X = np.repeat(np.asarray(x_r, dtype=float)[None], C, axis=0)  # noqa: N806
+    best = np.full(C, np.inf)
+    if humans.shape[0] == 0:
+        return best
+    box = getattr(robot, "limit_box", None)
+
+    def rate(x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        g = np.asarray(robot.g(x), dtype=float)
+        gu = u @ g.T if g.ndim == 2 else np.einsum("cnm,cm->cn", g, u)
+        return robot.f(x) + gu
+
+    for i in range(1, int(round(horizon / dt)) + 1):
+        u = U
+        if box is not None:
+            lo, hi = box(X, dt)
+            u = np.minimum(np.maximum(U, lo), hi)
+        X = X + dt * rate(X + 0.5 * dt * rate(X, u), u)  # noqa: N806
+        p = robot.reference(X, lookahead)[0]  # (C, 2)
+        h = humans[:, :2] + humans[:, 2:] * (i * dt)  # (K, 2)
+        d = np.linalg.norm(p[:, None, :] - h[None, :, :], axis=-1).min(axis=1)
+        np.minimum(best, d, out=best)
+    return best
+
+
+__all__ = ["clearance", "manoeuvres"]

@@ -1,0 +1,139 @@
+"""The evasive manoeuvre (control.evasion, SafetyController._evade).
+
+The rollout is checked against the unicycle's closed-form circle and its speed
+limit; the controller's use of it against a walker of `scripts/fast_walkers.py`
+(episode 66) who cuts in on the robot at its top speed: without the manoeuvre SSA
+drove into him (1 at-fault collision event, the README's fast-walker table).
+"""
+
+import numpy as np
+import pytest
+
+from sea_mujoco.config import CONTACT_DISTANCE, Config
+from sea_mujoco.control.controller import SafetyController
+from sea_mujoco.control.evasion import clearance, manoeuvres
+from sea_mujoco.errors import ConfigError
+from sea_mujoco.experiments.episode import metrics
+from sea_mujoco.experiments.experiment import Experiment
+from sea_mujoco.robots.dynamics import unicycle_f, unicycle_g, unicycle_reference
+from sea_mujoco.world.scene import World
+
+
+class PaperVehicle:  # (42) without limit rows: the rollout keeps to the box only
+    f = staticmethod(unicycle_f)
+    g = staticmethod(unicycle_g)
+    reference = staticmethod(unicycle_reference)
+
+
+def test_manoeuvres_are_every_input_at_a_bound_or_zero():
+    U = manoeuvres(np.array([-1.0, -2.0]), np.array([1.0, 2.0]))  # noqa: N806
+    assert U.shape == (9, 2)
+    assert {tuple(u) for u in U} == {(a, w) for a in (-1, 0, 1) for w in (-2, 0, 2)}
+    U = manoeuvres(np.array([0.5, -1.0, -3.0]), np.array([1.0, 1.0, -2.0]))  # noqa: N806
+    assert U.shape == (27, 3)
+    assert set(U[:, 0]) == {0.5, 1.0} and set(U[:, 2]) == {-3.0, -2.0}  # 0 clipped into the box
+
+
+@pytest.mark.parametrize("rate", [2.0, -1.0, 0.5])
+def test_clearance_follows_the_unicycles_circle(rate):
+    """a = 0, theta_dot = w held: the reference point runs on a circle of radius v / w."""
+    x, look, dt, horizon = np.array([1.0, -0.5, 1.5, 0.3]), 0.1, 0.1, 5.0
+    humans = np.array([[3.0, 1.0, 0.0, 0.0], [-2.0, 2.0, 0.8, -0.4]])
+    got = clearance(PaperVehicle, x, np.array([[0.0, rate]]), humans, horizon, dt, look)
+    t = dt * np.arange(1, 51)
+    th, radius = x[3] + rate * t, x[2] / rate
+    p = np.column_stack(
+        [x[0] + radius * (np.sin(th) - np.sin(x[3])), x[1] - radius * (np.cos(th) - np.cos(x[3]))]
+    ) + look * np.column_stack([np.cos(th), np.sin(th)])
+    h = humans[None, :, :2] + humans[None, :, 2:] * t[:, None, None]
+    exact = np.linalg.norm(p[:, None] - h, axis=-1).min()
+    assert got[0] == pytest.approx(exact, abs=5e-3)  # the midpoint rule: 1.8 mm at w = 2
+
+
+def test_clearance_keeps_the_robots_speed_limit_and_sees_no_human_as_inf():
+    robot = World("unicycle", 1).robot
+    x = np.array([0.0, 0.0, robot.v_max, 0.0])  # at top speed, a standing human 12 m ahead
+    human = np.array([[12.0, 0.5, 0.0, 0.0]])
+    faster, held = clearance(robot, x, np.array([[robot.a_max, 0.0], [0.0, 0.0]]), human, 5, 0.1, 0)
+    assert held == pytest.approx(np.hypot(2.0, 0.5), abs=1e-9)  # 10 m in 5 s, then the window ends
+    assert faster == pytest.approx(held, abs=1e-12)  # v_max caps the acceleration held
+    loose = clearance(PaperVehicle, x, np.array([[robot.a_max, 0.0]]), human, 5, 0.1, 0)
+    assert loose[0] < 0.6  # ... which the bare vehicle does not know: it reaches the human
+    assert np.isinf(clearance(robot, x, np.zeros((3, 2)), np.empty((0, 4)), 5, 0.1, 0)).all()
+
+
+def test_the_controller_turns_away_where_its_answer_runs_into_the_human():
+    """A human 2 m ahead walking straight at a robot at 2 m/s (the braking backup cannot
+    stop in time): the rows' answer is predicted to end in contact; the evasive one is not."""
+    cfg = Config()
+    x_r = np.array([0.0, 0.0, 2.0, 0.0])
+    y_h = np.array([[2.5, 0.05, -2.0, 0.0]])
+    ctrl = SafetyController(cfg, 1, "ssa")
+    off = SafetyController(cfg.updated({"evasion": False}), 1, "ssa")
+    for _ in range(3):  # a few samples: the belief learns the human's velocity
+        step = ctrl.step(x_r, PaperVehicle, y_h, np.zeros(2))
+        plain = off.step(x_r, PaperVehicle, y_h, np.zeros(2))
+    assert step.evasive and not plain.evasive
+    humans = step.x_post
+    d = clearance(PaperVehicle, x_r, np.array([plain.u, step.u]), humans, cfg.horizon, cfg.ts, 0.1)
+    assert d[0] < CONTACT_DISTANCE + cfg.lookahead < d[1]
+    assert abs(step.u[1]) == cfg.omega_max  # a full turn
+    assert step.violation == pytest.approx(
+        max(float(np.max(step.safe_set.L @ step.u - step.safe_set.S)), 0.0)
+    )
+
+
+#: `scripts/fast_walkers.py`, episode 66 (its robot start, goal and walkers).
+CUT_IN = dict(
+    scenario="paper",
+    start=(-6.044395540956158, 3.5306207024359493, 5.754528017299572),
+    goal=(6.044395540956158, -3.5306207024359493),
+    human_goals="unknown",
+    humans=(
+        {
+            "kind": "waypoints",
+            "points": [
+                [2.606039769016835, -7.570342066950504],
+                [-2.187228427432901, 4.700961449593988],
+                [-0.4049890379490577, 4.443940300465751],
+                [7.96038756886697, -0.5306272752884276],
+                [0.8417311729785357, 5.722509413287481],
+            ],
+            "durations": [
+                10.428785138415911,
+                1.8746812060465068,
+                6.94932907157684,
+                11.151516636357856,
+            ],
+            "start_time": 1.2761539178780363,
+        },
+        {
+            "kind": "waypoints",
+            "points": [
+                [1.3584003692863256, 2.5725384844091863],
+                [5.229821530863763, 2.880128493875226],
+                [-0.5591375178875868, -5.52933695838435],
+                [-0.2314763208773325, -4.529010355658361],
+                [0.4016735200151924, -2.9068293630914095],
+            ],
+            "durations": [2.6810126688876963, 7.411249064836067, 1.0, 1.1419922738268726],
+            "start_time": 0.21767156711392743,
+        },
+    ),
+)
+
+
+def test_a_walker_cutting_in_at_speed_is_evaded():
+    """Measured: without the manoeuvre, 1 at-fault event (0.31 m); with it, 0 (1.72 m)."""
+    out = {}
+    for evasion in (False, True):
+        exp = Experiment(**CUT_IN, config={"evasion": evasion})
+        out[evasion] = metrics(exp.run("ssa", 66)[1], exp.cfg())
+    assert out[False]["at_fault_collision_events"] == 1 and out[False]["evasive_steps"] == 0
+    assert out[True]["collision_events"] == 0 and out[True]["evasive_steps"] > 0
+    assert out[True]["min_distance"] > 1.0 and out[True]["reached_goal"]
+
+
+def test_evasion_is_a_flag():
+    with pytest.raises(ConfigError, match="evasion must be true or false, got 1"):
+        Config(evasion=1)
