@@ -6,8 +6,9 @@ Each episode: the robot crosses a 7 m circle through its centre; 2 humans walk
 min-jerk segments between random waypoints in [-8, 8]^2 with peak speeds of
 0.8-3 m/s (what recorded walkers reach), each starting at least START_CLEARANCE
 from the robot (a walker drawn on top of it is drawn again). Prints collision
-events, at-fault events, the pooled feasible fraction, goals reached, the
-episodes below d_min and the smallest distance, and the episodes with contacts.
+events, at-fault events, the pooled feasible fraction, the evasive steps
+(`Config.evasion`), goals reached, the episodes below d_min and the smallest
+distance, and the episodes with contacts.
 """
 
 from __future__ import annotations
@@ -54,7 +55,9 @@ def main() -> None:
     args = parser.parse_args()
     index = None if args.index == "approach" else "paper"
     totals = {
-        a: dict(events=0, fault=0, active=0, feasible=0.0, goals=0, below=0, d=np.inf, eps=[])
+        a: dict(
+            events=0, fault=0, active=0, feasible=0.0, evasive=0, goals=0, below=0, d=np.inf, eps=[]
+        )
         for a in ("sea", "ssa")
     }
     for ep in range(args.first, args.first + args.episodes):
@@ -79,6 +82,7 @@ def main() -> None:
             t["fault"] += m["at_fault_collision_events"]
             t["active"] += m["active_steps"]
             t["feasible"] += m["feasible_fraction"] * m["active_steps"]
+            t["evasive"] += m["evasive_steps"]
             t["goals"] += m["reached_goal"]
             t["below"] += m["min_distance"] < cfg.d_min
             t["d"] = min(t["d"], m["min_distance"])
@@ -88,7 +92,8 @@ def main() -> None:
     for algo, t in totals.items():
         print(
             f"{algo}: collision events {t['events']} (at fault {t['fault']}), feasible "
-            f"{t['feasible'] / max(t['active'], 1):.4f}, goals {t['goals']}, below d_min "
+            f"{t['feasible'] / max(t['active'], 1):.4f}, evasive steps {t['evasive']}, "
+            f"goals {t['goals']}, below d_min "
             f"{t['below']}, min distance {t['d']:.2f} m; contacts in episodes (at fault): "
             f"{' '.join(t['eps']) or 'none'}"
         )
