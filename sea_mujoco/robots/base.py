@@ -253,16 +253,16 @@ class Robot(abc.ABC):
     def limit_box(self, x: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
         """The input box met with `limit_rows`, per state: (lo, hi), each (N, n_u)."""
         L, S = self.limit_rows(np.atleast_2d(x), ts)  # noqa: N806
-        n = S.shape[0]
-        lo = np.tile(self.u_min, (n, 1))
-        hi = np.tile(self.u_max, (n, 1))
-        for j, row in enumerate(L):
-            i = int(np.flatnonzero(row)[0])
-            bound = S[:, j] / row[i]
-            if row[i] > 0:
-                hi[:, i] = np.minimum(hi[:, i], bound)
+        shape = (S.shape[0], L.shape[1])
+        lo = np.broadcast_to(self.u_min, shape).copy()
+        hi = np.broadcast_to(self.u_max, shape).copy()
+        for j in range(L.shape[0]):
+            i = int(np.argmax(L[j] != 0.0))  # the one input row j bounds
+            c = float(L[j, i])
+            if c > 0:
+                np.minimum(hi[:, i], S[:, j] / c, out=hi[:, i])
             else:
-                lo[:, i] = np.maximum(lo[:, i], bound)
+                np.maximum(lo[:, i], S[:, j] / c, out=lo[:, i])
         return lo, hi
 
     def planar_states(
