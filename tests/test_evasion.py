@@ -12,6 +12,7 @@ import pytest
 from sea_mujoco.config import CONTACT_DISTANCE, Config
 from sea_mujoco.control.controller import SafetyController
 from sea_mujoco.control.evasion import clearance, manoeuvres
+from sea_mujoco.control.qp import INFEASIBLE, SOLVED
 from sea_mujoco.errors import ConfigError
 from sea_mujoco.experiments.episode import metrics
 from sea_mujoco.experiments.experiment import Experiment
@@ -62,25 +63,33 @@ def test_clearance_keeps_the_robots_speed_limit_and_sees_no_human_as_inf():
     assert np.isinf(clearance(robot, x, np.zeros((3, 2)), np.empty((0, 4)), 5, 0.1, 0)).all()
 
 
-def test_the_controller_turns_away_where_its_answer_runs_into_the_human():
-    """A human 2 m ahead walking straight at a robot at 2 m/s (the braking backup cannot
-    stop in time): the rows' answer is predicted to end in contact; the evasive one is not."""
+@pytest.mark.parametrize(
+    "y_h, status",
+    [
+        # 2.5 m ahead, walking at the robot at 2 m/s: safe controls exist, but the
+        # backup's path runs through the human
+        ([[2.5, 0.05, -2.0, 0.0]], SOLVED),
+        # two humans 2 m ahead, one crossing: no safe control
+        ([[2.02, -0.03, -0.17, -0.46], [2.18, 1.43, -1.57, 0.73]], INFEASIBLE),
+    ],
+)
+def test_the_controller_evades_where_its_answer_runs_into_a_human(y_h, status):
+    """The robot at 2 m/s (it cannot brake in time): the QP's answer held is predicted to
+    end in contact, the evasive one is not, and the step says so."""
     cfg = Config()
-    x_r = np.array([0.0, 0.0, 2.0, 0.0])
-    y_h = np.array([[2.5, 0.05, -2.0, 0.0]])
-    ctrl = SafetyController(cfg, 1, "ssa")
-    off = SafetyController(cfg.updated({"evasion": False}), 1, "ssa")
-    for _ in range(3):  # a few samples: the belief learns the human's velocity
+    x_r, y_h = np.array([0.0, 0.0, 2.0, 0.0]), np.array(y_h)
+    ctrl = SafetyController(cfg, len(y_h), "ssa")
+    off = SafetyController(cfg.updated({"evasion": False}), len(y_h), "ssa")
+    for _ in range(3):  # a few samples: the belief learns the humans' velocities
         step = ctrl.step(x_r, PaperVehicle, y_h, np.zeros(2))
         plain = off.step(x_r, PaperVehicle, y_h, np.zeros(2))
+    assert step.status == plain.status == status
     assert step.evasive and not plain.evasive
-    humans = step.x_post
-    d = clearance(PaperVehicle, x_r, np.array([plain.u, step.u]), humans, cfg.horizon, cfg.ts, 0.1)
+    U = np.array([plain.u, step.u])  # noqa: N806
+    d = clearance(PaperVehicle, x_r, U, step.x_post, cfg.horizon, cfg.ts, cfg.lookahead)
     assert d[0] < CONTACT_DISTANCE + cfg.lookahead < d[1]
-    assert abs(step.u[1]) == cfg.omega_max  # a full turn
-    assert step.violation == pytest.approx(
-        max(float(np.max(step.safe_set.L @ step.u - step.safe_set.S)), 0.0)
-    )
+    assert np.isin(step.u, [-1.0, 0.0, 1.0, -2.0, 2.0]).all()  # a manoeuvre of the box
+    assert (step.violation > 0) == (status == INFEASIBLE)  # here the turn is also safe
 
 
 #: `scripts/fast_walkers.py`, episode 66 (its robot start, goal and walkers).
