@@ -32,7 +32,10 @@ def runs():
 #: Measured (README, results table), kept as strict xfails: they fail the day the
 #: claim holds again.
 SSA_BELOW_D_MIN = {4: 2.924, 7: 2.886}
-SSA_MISSES_GOAL = {5: "not at its goal at 30 s (3.149 m from the human at best)"}
+SSA_MISSES_GOAL = {
+    5: "0.465 m short of its goal at 30 s (GOAL_TOLERANCE 0.3 m), at 0.08 m/s, no row active "
+    "after k = 144: the reference's slow final approach after the detour"
+}
 
 
 def _seeds(red: dict, what: str) -> list:

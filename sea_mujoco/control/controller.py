@@ -63,7 +63,7 @@ class ControlStep(NamedTuple):
     accepted: np.ndarray  # (K,) bool: the measurement of j was used
     fallback: bool = False  # the QP's certificate failed: an exact method answered
     braking: bool = False  # the rows are the braking backup's (approach index, `_approach`)
-    evasive: bool = False  # no safe control: the evasive manoeuvre replaced u (`evasion`)
+    evasive: bool = False  # the QP's answer ran into a human: a manoeuvre replaced it (`evasion`)
 
 
 def human_prior(ts: float) -> np.ndarray:
@@ -287,26 +287,14 @@ class SafetyController:
         )
 
     def _evade(
-        self,
-        x_r: np.ndarray,
-        robot: ControlAffine,
-        x_post: np.ndarray,
-        u_qp: np.ndarray,
-        L: np.ndarray | None = None,  # noqa: N803
-        S: np.ndarray | None = None,  # noqa: N803
+        self, x_r: np.ndarray, robot: ControlAffine, x_post: np.ndarray, u_qp: np.ndarray
     ) -> tuple[np.ndarray, bool]:
-        """(u, evasive): the manoeuvre that keeps the humans farthest over the window
-        (`evasion`), where the QP's answer u_qp, held, is predicted to end in contact.
-
-        The manoeuvres are the box's extreme inputs; given the safe set L u <= S (the
-        QP was feasible), each is first projected onto it, so u stays a safe control.
-        """
+        """(u, evasive): the manoeuvre of the box that keeps the humans farthest over the
+        window (`evasion`), where the QP's answer u_qp, held, is predicted to end in
+        contact and the manoeuvre does better; else (u_qp, False)."""
         cfg = self.cfg
         humans = x_post[np.isfinite(x_post).all(axis=1)]
-        U = manoeuvres(self._lo, self._hi)  # noqa: N806
-        if L is not None:
-            U = np.array([self.qp.solve(c, L, S).u for c in U])  # noqa: N806
-        U = np.vstack([U, u_qp])  # noqa: N806
+        U = np.vstack([manoeuvres(self._lo, self._hi), u_qp])  # noqa: N806
         d = clearance(robot, x_r, U, humans, cfg.horizon, cfg.ts, cfg.lookahead)
         best = int(np.argmax(d))
         if d[-1] < CONTACT_DISTANCE + cfg.lookahead and d[best] > d[-1]:
@@ -384,10 +372,16 @@ def _first_fitting(qp: SafeSetQP, L: np.ndarray, tiers: np.ndarray, block: int) 
 def _predicts_contact(rows: SafeSet, lookahead: float) -> bool:
     """Whether an active row's backup passes within contact of its human: the
     distance of closest approach d_c = D* - phi under CONTACT_DISTANCE + l."""
-    active = rows.active
-    if not active.any():
-        return False
-    return bool(np.any(rows.d_star[active] - rows.phi[active] < CONTACT_DISTANCE + lookahead))
+    return _within(rows.active, rows.d_star, rows.phi, CONTACT_DISTANCE + lookahead)
+
+
+@numba.njit(cache=True)
+def _within(active: np.ndarray, d_star: np.ndarray, phi: np.ndarray, reach: float) -> bool:
+    """Whether d_star - phi < reach for some active row."""
+    for j in range(active.size):
+        if active[j] and d_star[j] - phi[j] < reach:
+            return True
+    return False
 
 
 @numba.njit(cache=True)
