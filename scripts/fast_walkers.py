@@ -1,11 +1,16 @@
 """Walkers faster than the suite's against the unicycle in MuJoCo, under SEA and SSA.
 
 Usage: python scripts/fast_walkers.py [--episodes N] [--first F] [--index approach|paper]
+       [--tracks]
 
 Each episode: the robot crosses a 7 m circle through its centre; 2 humans walk
 min-jerk segments between random waypoints in [-8, 8]^2 with peak speeds of
 0.8-3 m/s (what recorded walkers reach), each starting at least START_CLEARANCE
-from the robot (a walker drawn on top of it is drawn again). Prints collision
+from the robot (a walker drawn on top of it is drawn again). With --tracks the
+walkers are recorded-style CSV tracks instead (`track_walker`): samples every
+TRACK_PERIOD with 3 cm of noise, read back through the `track` human (linear
+interpolation, so the velocity jumps at each sample), aiming at points near the
+robot's path at 0.5-2.5 m/s, sometimes pausing. Prints collision
 events, at-fault events, the pooled feasible fraction, the evasive steps
 (`Config.evasion`), goals reached, the episodes below d_min and the smallest
 distance, and the episodes with contacts.
@@ -15,6 +20,8 @@ from __future__ import annotations
 
 import argparse
 import os
+import tempfile
+from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -47,12 +54,45 @@ def walker(rng: np.random.Generator, robot_start: np.ndarray) -> dict:
     }
 
 
+#: The sample period (s) of the --tracks walkers: that of the ETH/UCY pedestrian data.
+TRACK_PERIOD = 0.4
+
+
+def track_walker(
+    rng: np.random.Generator, robot_start: np.ndarray, goal: np.ndarray, path: Path
+) -> dict:
+    """A track written to `path` (t,x,y), 32 s long, of a walker who starts more than
+    3.5 m from the robot and then walks straight at 0.5-2.5 m/s to points within ~1 m
+    of the robot's path (20-90% of the way), pausing 0.4-2.8 s after 30% of them."""
+    p = rng.uniform(-8, 8, 2)
+    while np.linalg.norm(p - robot_start) <= 3.5:
+        p = rng.uniform(-8, 8, 2)
+    t, rows = 0.0, [(0.0, *p)]
+    while t < 32:
+        aim = robot_start + rng.uniform(0.2, 0.9) * (goal - robot_start) + rng.normal(0, 1.0, 2)
+        speed = rng.uniform(0.5, 2.5)
+        n = max(int(np.linalg.norm(aim - p) / speed / TRACK_PERIOD), 1)
+        for i in range(1, n + 1):
+            t += TRACK_PERIOD
+            rows.append((t, *(p + (aim - p) * i / n + rng.normal(0, 0.03, 2))))
+        p = aim
+        if rng.uniform() < 0.3:
+            for _ in range(int(rng.uniform(1, 8))):
+                t += TRACK_PERIOD
+                rows.append((t, *(p + rng.normal(0, 0.03, 2))))
+    path.write_text("t,x,y\n" + "".join(f"{t:.2f},{x:.4f},{y:.4f}\n" for t, x, y in rows))
+    return {"kind": "track", "file": str(path)}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--episodes", type=int, default=60)
     parser.add_argument("--first", type=int, default=0, help="the first episode's number")
     parser.add_argument("--index", default="approach", choices=("approach", "paper"))
+    parser.add_argument("--tracks", action="store_true", help="recorded-style CSV tracks")
     args = parser.parse_args()
+    tracks_dir = tempfile.TemporaryDirectory(prefix="sea_mujoco_tracks_")  # removed at exit
+    tracks = Path(tracks_dir.name)
     index = None if args.index == "approach" else "paper"
     totals = {
         a: dict(
@@ -61,11 +101,17 @@ def main() -> None:
         for a in ("sea", "ssa")
     }
     for ep in range(args.first, args.first + args.episodes):
-        rng = np.random.default_rng(1000 + ep)
+        rng = np.random.default_rng((5000 if args.tracks else 1000) + ep)
         a = rng.uniform(0, 2 * np.pi)
         start = (7 * np.cos(a), 7 * np.sin(a), a + np.pi)
-        humans = [walker(rng, np.array(start[:2])) for _ in range(2)]
         goal = (-7 * np.cos(a), -7 * np.sin(a))
+        here, there = np.array(start[:2]), np.array(goal)
+        humans = [
+            track_walker(rng, here, there, tracks / f"e{ep}_{j}.csv")
+            if args.tracks
+            else walker(rng, here)
+            for j in range(2)
+        ]
         exp = Experiment(
             scenario="paper",  # its robot and humans replaced; its 30 s kept
             humans=tuple(humans),
@@ -88,7 +134,7 @@ def main() -> None:
             t["d"] = min(t["d"], m["min_distance"])
             if m["collision_events"]:
                 t["eps"].append(f"{ep}({m['at_fault_collision_events']})")
-    print(f"index={args.index} episodes={args.episodes}")
+    print(f"index={args.index} episodes={args.episodes} tracks={args.tracks}")
     for algo, t in totals.items():
         print(
             f"{algo}: collision events {t['events']} (at fault {t['fault']}), feasible "
