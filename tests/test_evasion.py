@@ -6,6 +6,8 @@ limit; the controller's use of it against a walker of `scripts/fast_walkers.py`
 drove into him (1 at-fault collision event, the README's fast-walker table).
 """
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -146,3 +148,26 @@ def test_a_walker_cutting_in_at_speed_is_evaded():
 def test_evasion_is_a_flag():
     with pytest.raises(ConfigError, match="evasion must be true or false, got 1"):
         Config(evasion=1)
+
+
+def test_the_manoeuvre_is_kept_while_it_stays_clear():
+    """`fast_walkers.py --tracks`, episode 222 (its two CSV tracks in tests/data/tracks):
+    a walker turns toward the robot 3.8 m away. Choosing the best manoeuvre afresh each
+    step flipped the turn's side 3 times and SEA met him at 0.28 m (1 at-fault event,
+    as without the manoeuvre); kept while it stays clear of contact, the turn keeps its
+    side and SEA passes at 0.72 m (measured)."""
+    a = 2.6928101942927087
+    tracks = Path(__file__).parent / "data" / "tracks"
+    exp = Experiment(
+        scenario="paper",
+        humans=tuple({"kind": "track", "file": str(tracks / f"e222_{j}.csv")} for j in range(2)),
+        start=(7 * np.cos(a), 7 * np.sin(a), a + np.pi),
+        goal=(-7 * np.cos(a), -7 * np.sin(a)),
+        human_goals="unknown",
+    )
+    log = exp.run("sea", 222)[1]
+    m = metrics(log, exp.cfg())
+    assert m["collision_events"] == 0 and m["evasive_steps"] > 0
+    turns = log.u[log.evasive, 1]
+    flips = np.sum(np.sign(turns[1:]) * np.sign(turns[:-1]) < 0)
+    assert flips == 0, turns

@@ -178,6 +178,7 @@ class SafetyController:
         self._u_cl = np.zeros((self.n_humans, 6))  # u_H^cl = [x_R, G_H] (10) per human
         self._u_cl[:, 4:] = self.human_goals
         self._belief = None  # the latest BeliefBank update (prediction of every human)
+        self._manoeuvre = None  # the evasive manoeuvre of the step before, if it took one
 
     def step(
         self, x_r: np.ndarray, robot: ControlAffine, y_h: np.ndarray, u_ref: np.ndarray
@@ -269,6 +270,8 @@ class SafetyController:
                 u, evasive = self._evade(x_r, robot, x_post, u)
                 if evasive:
                     violation = max(float(np.max(L @ u - S)), 0.0)
+            else:
+                self._manoeuvre = None
         return ControlStep(
             u,
             u_ref,
@@ -291,13 +294,25 @@ class SafetyController:
     ) -> tuple[np.ndarray, bool]:
         """(u, evasive): the manoeuvre of the box that keeps the humans farthest over the
         window (`evasion`), where the QP's answer u_qp, held, is predicted to end in
-        contact and the manoeuvre does better; else (u_qp, False)."""
+        contact and the manoeuvre does better; else (u_qp, False).
+
+        The manoeuvre of the step before is kept while it is predicted to stay clear
+        of contact: two turns away from a human ahead clear it about equally, and
+        choosing afresh each step flipped between them (full left, full right, ...).
+        """
         cfg = self.cfg
+        reach = CONTACT_DISTANCE + cfg.lookahead
         humans = x_post[np.isfinite(x_post).all(axis=1)]
         U = np.vstack([manoeuvres(self._lo, self._hi), u_qp])  # noqa: N806
         d = clearance(robot, x_r, U, humans, cfg.horizon, cfg.ts, cfg.lookahead)
-        best = int(np.argmax(d))
-        if d[-1] < CONTACT_DISTANCE + cfg.lookahead and d[best] > d[-1]:
+        best, last = int(np.argmax(d)), self._manoeuvre
+        if last is not None:
+            same = np.flatnonzero((U[:-1] == last).all(axis=1))
+            if same.size and d[same[0]] >= reach:
+                best = int(same[0])
+        self._manoeuvre = None
+        if d[-1] < reach and d[best] > d[-1]:
+            self._manoeuvre = U[best].copy()
             return U[best].copy(), True
         return u_qp, False
 
