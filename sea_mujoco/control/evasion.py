@@ -17,7 +17,8 @@ own answer, each held over the window, rolled out through the robot's own f and 
 human walking on at its estimated velocity. The controller applies the one whose
 reference point keeps the largest least distance to every human, where the QP's
 answer is predicted to come within contact (`SafetyController._evade`). Only its
-first period is applied; the next step judges again.
+first period is applied; the next step judges again, keeping the manoeuvre of the
+step before while it is still predicted to stay clear of contact.
 
 May import: numpy. Pure functions.
 """
