@@ -24,6 +24,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np  # noqa: E402
 
 from sea_mujoco import suite  # noqa: E402
+from sea_mujoco.cli import _key_value  # noqa: E402
 from sea_mujoco.experiments.filter import run_filtered_episode  # noqa: E402
 from sea_mujoco.experiments.metrics import pooled_feasible_fraction  # noqa: E402
 from sea_mujoco.robots.defaults import robot_config  # noqa: E402
@@ -33,12 +34,6 @@ def _one(job):
     domain, task, policy, algo, seed, index, changes = job
     cfg = robot_config(domain, changes, index)  # the robot's defaults, then --set
     return job, run_filtered_episode(domain, task, algo, policy, seed, cfg)
-
-
-def _value(text: str) -> float | bool:
-    """A --set value: true / false for a flag, else a number."""
-    flags = {"true": True, "false": False}
-    return flags[text.lower()] if text.lower() in flags else float(text)
 
 
 def main() -> None:
@@ -61,7 +56,7 @@ def main() -> None:
     cells = [
         (d, t, p) for d in domains for t in suite.TASKS_BY_DOMAIN[d] for p in ("goal", "random")
     ]
-    changes = {k: _value(v) for k, v in (kv.split("=") for kv in args.set.split(",") if kv)}
+    changes = dict(_key_value(kv) for kv in args.set.split(",") if kv)  # as the CLI's --set
     jobs = [
         (d, t, p, a, s, args.index, changes)
         for (d, t, p), a, s in itertools.product(cells, ("sea", "ssa"), range(args.seeds))
