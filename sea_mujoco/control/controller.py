@@ -270,8 +270,7 @@ class SafetyController:
                 u, evasive = self._evade(x_r, robot, x_post, u)
                 if evasive:
                     violation = max(float(np.max(L @ u - S)), 0.0)
-            else:
-                self._manoeuvre = None
+            self._manoeuvre = u.copy() if evasive else None
         return ControlStep(
             u,
             u_ref,
@@ -310,9 +309,7 @@ class SafetyController:
             same = np.flatnonzero((U[:-1] == last).all(axis=1))
             if same.size and d[same[0]] >= reach:
                 best = int(same[0])
-        self._manoeuvre = None
         if d[-1] < reach and d[best] > d[-1]:
-            self._manoeuvre = U[best].copy()
             return U[best].copy(), True
         return u_qp, False
 
