@@ -206,6 +206,12 @@ class Config:
     # approach index went below d_min on 3 of 4 seeds with 0 and on none with
     # 0.7 (0.5: SSA on 1 of 4). The paper preset keeps 0.
     velocity_smoothing: float = 0.7
+    # Chance per sighting that position noise alone passes for a manoeuvre, which
+    # restarts the low-pass from the raw difference (sensing.departure_variance);
+    # 0: never (the low-pass alone). Walkers that turn or dash at 2-3 m/s
+    # (fast_walkers.py --tracks, 400 episodes): SSA 5 collision events (4 at
+    # fault) with 0, 2 (1) with 1e-3.
+    manoeuvre_false_alarm: float = 1e-3
     # Range (m) and half field of view (rad) of the range-bearing sensor.
     sensor_range: float = 20.0
     sensor_half_fov: float = math.pi
@@ -241,6 +247,10 @@ class Config:
             raise ConfigError(f"index must be one of {INDICES}, got {self.index!r}")
         _nonnegative(self, "eta_r", "lambda_ssa", "lambda_o", "dtheta")
         _open_interval(self, "forgetting", 0.0, 1.0)
+        if not 0.0 <= _value(self, "manoeuvre_false_alarm") < 1.0:
+            raise ConfigError(
+                f"manoeuvre_false_alarm must be in [0, 1), got {self.manoeuvre_false_alarm!r}"
+            )
         if not 0.0 <= _value(self, "velocity_smoothing") < 1.0:
             raise ConfigError(
                 f"velocity_smoothing must be in [0, 1), got {self.velocity_smoothing!r}"

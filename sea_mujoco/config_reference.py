@@ -54,6 +54,7 @@ UNITS = {
     "gain_max_trace": "-",
     "forget_after": "s",
     "velocity_smoothing": "-",
+    "manoeuvre_false_alarm": "-",
     "sensor_range": "m",
     "sensor_half_fov": "rad",
     "human_sensor_noise": "m",

@@ -135,14 +135,22 @@ CUT_IN = dict(
 
 
 def test_a_walker_cutting_in_at_speed_is_evaded():
-    """Measured: without the manoeuvre, 1 at-fault event (0.31 m); with it, 0 (1.72 m)."""
+    """Measured on the low-pass velocity alone (`manoeuvre_false_alarm = 0`): without the
+    manoeuvre, 1 at-fault event (0.31 m); with it, 0 (1.72 m). With the velocity's
+    manoeuvre detection (the default) the rows see the walker's turn in time: 0
+    events without the manoeuvre (1.48 m), 0 with it (1.71 m)."""
     out = {}
-    for evasion in (False, True):
-        exp = Experiment(**CUT_IN, config={"evasion": evasion})
-        out[evasion] = metrics(exp.run("ssa", 66)[1], exp.cfg())
-    assert out[False]["at_fault_collision_events"] == 1 and out[False]["evasive_steps"] == 0
-    assert out[True]["collision_events"] == 0 and out[True]["evasive_steps"] > 0
-    assert out[True]["min_distance"] > 1.0 and out[True]["reached_goal"]
+    for detect in (0.0, 1e-3):
+        for evasion in (False, True):
+            config = {"evasion": evasion, "manoeuvre_false_alarm": detect}
+            exp = Experiment(**CUT_IN, config=config)
+            out[detect, evasion] = metrics(exp.run("ssa", 66)[1], exp.cfg())
+    before = out[0.0, False]
+    assert before["at_fault_collision_events"] == 1 and before["evasive_steps"] == 0
+    for m in (out[0.0, True], out[1e-3, True]):
+        assert m["collision_events"] == 0 and m["evasive_steps"] > 0
+        assert m["min_distance"] > 1.0 and m["reached_goal"]
+    assert out[1e-3, False]["collision_events"] == 0 and out[1e-3, False]["min_distance"] > 1.0
 
 
 def test_evasion_is_a_flag():

@@ -2,11 +2,11 @@ import numpy as np
 import pytest
 
 from sea_mujoco.config import Config
-from sea_mujoco.errors import ConfigError
+from sea_mujoco.errors import ConfigError, MeasurementError
 from sea_mujoco.experiments.episode import metrics
 from sea_mujoco.experiments.experiment import run_paper
 from sea_mujoco.world.scene import World
-from sea_mujoco.world.sensing import HumanStateRebuilder, range_bearing
+from sea_mujoco.world.sensing import HumanStateRebuilder, departure_variance, range_bearing
 
 
 def test_sensor_noise_comes_from_the_mjcf_and_is_seeded():
@@ -54,6 +54,63 @@ def test_rebuilt_human_state_has_position_and_velocity():
     np.testing.assert_allclose(x[2:], [-0.5, 0.0], atol=0.02)
     assert np.all(np.isnan(r.update(x_r, None, None)))
     assert np.all(np.isnan(r.update(x_r, float("nan"), 0.0)))
+
+
+def _sight(rebuilder, positions):
+    """Feed world positions (N, 2) to a rebuilder from a robot at rest at the origin;
+    returns the (N, 4) rebuilt states."""
+    pose = np.zeros(3)
+    return np.array([rebuilder.update(pose, *range_bearing(pose, p)) for p in positions])
+
+
+def test_departure_variance_is_that_of_noise_through_the_low_pass():
+    """Seeded white noise through the difference and the low pass (beta = 0.7): the
+    departure of each new difference from the filtered velocity, per age, against
+    `departure_variance` (6, 3.34, ..., 2.71 at rest)."""
+    rng, b = np.random.default_rng(2), 0.7
+    n = rng.normal(0.0, 1.0, (200_000, 9))
+    v, spread, newest = n[:, 1] - n[:, 0], 2.0, 1.0
+    for k in range(2, 9):
+        raw = n[:, k] - n[:, k - 1]
+        assert np.var(raw - v) == pytest.approx(departure_variance(spread, newest), rel=0.02)
+        v = b * v + (1 - b) * raw
+        spread = (1 - b) ** 2 + (b * newest - (1 - b)) ** 2 + b * b * (spread - newest**2)
+        newest = 1 - b
+    for _ in range(60):  # settled
+        spread = (1 - b) ** 2 + (b * newest - (1 - b)) ** 2 + b * b * (spread - newest**2)
+    assert departure_variance(spread, newest) == pytest.approx(
+        1 + (2 - b) ** 2 + (1 - b) ** 3 / (1 + b), rel=1e-3
+    )
+
+
+def test_noise_alone_rarely_restarts_the_velocity_filter():
+    """A walker at 1.2 m/s seen with 0.01 m of noise, 20,000 sightings: the output
+    equals the raw difference (a restart) at about the false-alarm rate 1e-3."""
+    rng = np.random.default_rng(7)
+    t = np.arange(20_000) * 0.1
+    p = np.c_[3.0 + 1.2 * t, 2.0 + 0.0 * t] + rng.normal(0, 0.01, (t.size, 2))
+    out = _sight(HumanStateRebuilder(0.1, 0.7, 0.01, 1e-3), p)
+    raw = np.diff(p, axis=0) / 0.1
+    restarted = np.all(np.abs(out[1:, 2:] - raw) < 1e-9, axis=1)[1:]  # after the first
+    rate = restarted.mean()
+    assert 3e-4 < rate < 3e-3, rate
+
+
+def test_a_turn_is_seen_within_a_period():
+    """A walker at 2 m/s along +y turns to 3 m/s along -x: one period later the rebuilt
+    velocity is the new one within 0.5 m/s; the low pass alone still lags by > 1.5 m/s."""
+    rng = np.random.default_rng(3)
+    v = np.r_[np.tile([0.0, 2.0], (20, 1)), np.tile([-3.0, 0.0], (3, 1))]
+    p = np.array([4.0, -2.0]) + np.cumsum(v * 0.1, axis=0) + rng.normal(0, 0.01, v.shape)
+    seen = _sight(HumanStateRebuilder(0.1, 0.7, 0.01, 1e-3), p)
+    low_pass = _sight(HumanStateRebuilder(0.1, 0.7, 0.01, 0.0), p)
+    np.testing.assert_allclose(seen[19, 2:], [0.0, 2.0], atol=0.3)
+    assert np.hypot(*(seen[21, 2:] - [-3.0, 0.0])) < 0.5
+    assert np.hypot(*(low_pass[21, 2:] - [-3.0, 0.0])) > 1.5
+    with pytest.raises(MeasurementError, match="false_alarm must be in"):
+        HumanStateRebuilder(0.1, 0.7, 0.01, 1.0)
+    with pytest.raises(ConfigError, match="manoeuvre_false_alarm must be in"):
+        Config(manoeuvre_false_alarm=-0.1)
 
 
 def test_mocap_follows_the_humans_and_contacts_are_detected():

@@ -81,9 +81,10 @@ class SafetyFilter(dm_env.Environment):
         ts = self.env.reset()
         task = self.env.task
         self._ctrl = make_controller(self.cfg, task.n_humans, self.filter, task.human_goals)
-        self._rebuild = [
-            HumanStateRebuilder(self.cfg.ts, self.cfg.velocity_smoothing)
-            for _ in range(task.n_humans)
+        cfg = self.cfg
+        self._rebuild = [  # each with its sensor's noise, to tell a manoeuvre from it
+            HumanStateRebuilder(cfg.ts, cfg.velocity_smoothing, noise, cfg.manoeuvre_false_alarm)
+            for noise in task.sensors.noise
         ]
         # A controller without `replan` (a comparator) runs at the control rate; the
         # diagnostics' qp_solves (1 per period) shows it.

@@ -87,6 +87,21 @@ def rebuild_states(
     )
 
 
+def departure_variance(spread: float, newest: float) -> float:
+    """Var of e = dp(k) / T_s - v(k-1) per axis, in units of (noise / T_s)^2, for a
+    human at constant velocity under white position noise.
+
+    The filtered velocity is v(k-1) T_s = sum_i c_i n_i over the noises n_i of the
+    positions so far; `spread` is sum_i c_i^2 and `newest` the c of the latest
+    position p(k-1), which the difference dp(k) = p(k) - p(k-1) shares:
+    e T_s = n_k - (1 + newest) n_(k-1) - (the rest), so the variance is
+    1 + (1 + newest)^2 + spread - newest^2. Right after a raw difference (spread 2,
+    newest 1) it is 6; the low pass at beta brings it down to
+    1 + (2 - beta)^2 + (1 - beta)^3 / (1 + beta) (2.71 at beta = 0.7).
+    """
+    return 1.0 + (1.0 + newest) ** 2 + spread - newest * newest
+
+
 class HumanStateRebuilder:
     """Rebuilds x_H = [H_x, H_y, H_x_dot, H_y_dot] of one human, step by step.
 
@@ -94,6 +109,17 @@ class HumanStateRebuilder:
     with weight `smoothing` beta: v <- beta v + (1 - beta) dp / T_s (0: the raw
     difference). With 0.01 m of position noise the raw difference has ~0.14 m/s
     of noise, which the closest-approach index multiplies by up to its horizon.
+
+    A low pass lags a human who turns or dashes: at beta = 0.7 it takes 3
+    periods to show 2/3 of a jump of velocity, and a walker at 3 m/s covers
+    0.9 m meanwhile. Given the sensor's position noise (`noise`, std m), a raw
+    difference that departs from the filtered velocity by more than noise
+    explains but with chance `false_alarm` (`departure_variance`) is taken as a
+    manoeuvre: the low pass restarts from that raw difference. At beta = 0.7,
+    0.01 m, T_s = 0.1 s and 1e-3 (`Config.manoeuvre_false_alarm`) the filter,
+    once settled, restarts past 0.61 m/s, which a walker's steady acceleration
+    a reaches at a T_s / (1 - beta), a = 1.8 m/s^2. No noise, no smoothing or
+    no false alarm: the low pass alone.
     The velocity needs two consecutive sightings. At a first sighting the
     human is taken as standing (velocity 0): the belief starts at once, with
     its prior MSEE covering that guess, so SEA is cautious from the first
@@ -101,10 +127,21 @@ class HumanStateRebuilder:
     which the belief rejects.
     """
 
-    def __init__(self, ts: float, smoothing: float = 0.0) -> None:
+    def __init__(
+        self, ts: float, smoothing: float = 0.0, noise: float = 0.0, false_alarm: float = 0.0
+    ) -> None:
         if not 0.0 <= smoothing < 1.0:
             raise MeasurementError(f"smoothing must be in [0, 1), got {smoothing!r}")
+        if not noise >= 0.0:
+            raise MeasurementError(f"noise must be >= 0 m, got {noise!r}")
+        if not 0.0 <= false_alarm < 1.0:
+            raise MeasurementError(f"false_alarm must be in [0, 1), got {false_alarm!r}")
         self.ts, self.smoothing = float(ts), float(smoothing)
+        # |e| over its std at which noise alone passes with chance false_alarm (|e|^2 /
+        # var is chi-square with 2 degrees of freedom); inf: the low pass alone.
+        detect = noise > 0.0 and smoothing > 0.0 and false_alarm > 0.0
+        self._alarm = math.sqrt(-2.0 * math.log(false_alarm)) * noise / ts if detect else math.inf
+        self._spread = self._newest = 0.0  # the filtered velocity's noise (departure_variance)
         self._last: np.ndarray | None = None
         self._vel: np.ndarray | None = None
 
@@ -130,7 +167,13 @@ class HumanStateRebuilder:
         if last is None:
             return np.concatenate([pos, np.zeros(2)])
         vel = (pos - last) / self.ts
-        if self._vel is not None:
-            vel = self.smoothing * self._vel + (1.0 - self.smoothing) * vel
+        b, c = self.smoothing, self._newest
+        limit = self._alarm * math.sqrt(departure_variance(self._spread, c))
+        if self._vel is not None and math.hypot(*(vel - self._vel)) <= limit:
+            vel = b * self._vel + (1.0 - b) * vel
+            self._spread = (1 - b) ** 2 + (b * c - (1 - b)) ** 2 + b * b * (self._spread - c * c)
+            self._newest = 1.0 - b
+        else:  # a first difference, or a manoeuvre: the raw difference
+            self._spread, self._newest = 2.0, 1.0
         self._vel = vel
         return np.concatenate([pos, vel])
