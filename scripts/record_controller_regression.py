@@ -3,8 +3,10 @@
     python scripts/record_controller_regression.py --out tests/data/controller_regression.npz
 
 Each case is an episode of the paper's scenario (plus walkers for K > 1; the
-recording committed was re-made in MuJoCo's one loop when the evasive manoeuvre
-came in, `control.evasion`: 4 of sea_10's steps took it). Its
+recording committed was re-made in MuJoCo's one loop when the velocity's manoeuvre
+detection and the evasion's hand-back rule came in, `control.evasion`: 7 of
+sea_10's steps take the manoeuvre; the unicycle's physics step is its control
+period, so the loop calls only `step`). Its
 inputs (x_r, y_h, u_ref per step) replayed open loop into a fresh SafetyController
 must give the recorded u, status and rows again (tests/test_controller_regression.py).
 Re-record only when a change of behaviour is meant, and say so in the commit.

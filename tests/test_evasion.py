@@ -94,6 +94,25 @@ def test_the_controller_evades_where_its_answer_runs_into_a_human(y_h, status):
     assert (step.violation > 0) == (status == INFEASIBLE)  # here the turn is also safe
 
 
+def test_the_manoeuvre_applied_keeps_the_speed_limit_and_needs_an_active_row():
+    """A walker crossing 3 m ahead at 2 m/s, the robot at 1.95 m/s: the best manoeuvre
+    speeds up and turns (a = 1), and what is applied meets the speed row v + a T_s <=
+    v_max (a = 0.5). Applied unclipped and kept, it ran a SEA robot away at 5.7 m/s in
+    `fast_walkers.py` episode 87 (its QP infeasible on the speed rows alone)."""
+    robot, cfg = World("unicycle", 1).robot, Config()
+    ctrl = SafetyController(cfg, 1, "ssa")
+    x_r, y_h = np.array([0.0, 0.0, 1.95, 0.0]), np.array([[3.0, -3.0, 0.0, 2.0]])
+    for _ in range(3):
+        step = ctrl.step(x_r, robot, y_h, np.array([1.0, 0.0]))
+    assert step.evasive and step.u == pytest.approx([0.5, 2.0], abs=1e-12)
+    # above v_max with no human near: the speed rows alone are infeasible; no manoeuvre
+    ctrl = SafetyController(cfg, 1, "ssa")
+    for _ in range(3):
+        step = ctrl.step(np.array([0.0, 0.0, 2.3, 0.0]), robot, [[-15.0, 0, 0, 0]], np.ones(2))
+    assert step.status == INFEASIBLE and not step.safe_set.active.any()
+    assert not step.evasive and step.u[0] == pytest.approx(-1.0)
+
+
 #: `scripts/fast_walkers.py`, episode 66 (its robot start, goal and walkers).
 CUT_IN = dict(
     scenario="paper",
@@ -179,3 +198,26 @@ def test_the_manoeuvre_is_kept_while_it_stays_clear():
     turns = log.u[log.evasive, 1]
     flips = np.sum(np.sign(turns[1:]) * np.sign(turns[:-1]) < 0)
     assert flips == 0, turns
+
+
+def test_the_kept_manoeuvre_is_not_handed_back_to_the_qp_for_a_step():
+    """`fast_walkers.py --tracks`, episode 342 (tests/data/tracks): a walker at 2-2.5 m/s
+    comes at the robot nearly head-on. Where the kept manoeuvre gave way to the QP's
+    answer whenever that was predicted clear, the two alternated (measured: a full
+    left turn, 4 periods of the rows' right turns, a full right turn, the rows' left
+    turn, ...) and SSA drove into him at 1.5 m/s (1 at-fault event; 0.54 m with the
+    velocity's manoeuvre detection); kept while it is clear and no closer than the
+    QP's answer, the robot turns left throughout and passes (0.63 m, measured)."""
+    a = 1.1258622973144028
+    tracks = Path(__file__).parent / "data" / "tracks"
+    exp = Experiment(
+        scenario="paper",
+        humans=tuple({"kind": "track", "file": str(tracks / f"e342_{j}.csv")} for j in range(2)),
+        start=(7 * np.cos(a), 7 * np.sin(a), a + np.pi),
+        goal=(-7 * np.cos(a), -7 * np.sin(a)),
+        human_goals="unknown",
+    )
+    log = exp.run("ssa", 342)[1]
+    m = metrics(log, exp.cfg())
+    assert m["collision_events"] == 0 and m["evasive_steps"] > 0 and m["reached_goal"]
+    assert (log.u[log.evasive, 1] > 0).all()

@@ -266,11 +266,14 @@ class SafetyController:
         result: QPResult = self.qp.solve(u_ref, L, S)
         u, violation, evasive = result.u, result.violation, False
         if cfg.index == "approach" and cfg.evasion:
-            if not result.feasible or _predicts_contact(rows, cfg.lookahead):
-                u, evasive = self._evade(x_r, robot, x_post, u)
-                if evasive:
-                    violation = max(float(np.max(L @ u - S)), 0.0)
-            self._manoeuvre = u.copy() if evasive else None
+            chosen = None  # a human's row is active, and no safe control or contact ahead
+            if rows.active.any() and (
+                not result.feasible or _predicts_contact(rows, cfg.lookahead)
+            ):
+                u, chosen = self._evade(x_r, robot, x_post, u)
+            evasive, self._manoeuvre = chosen is not None, chosen
+            if evasive:
+                violation = max(float(np.max(L @ u - S)), 0.0)
         return ControlStep(
             u,
             u_ref,
@@ -290,28 +293,38 @@ class SafetyController:
 
     def _evade(
         self, x_r: np.ndarray, robot: ControlAffine, x_post: np.ndarray, u_qp: np.ndarray
-    ) -> tuple[np.ndarray, bool]:
-        """(u, evasive): the manoeuvre of the box that keeps the humans farthest over the
-        window (`evasion`), where the QP's answer u_qp, held, is predicted to end in
-        contact and the manoeuvre does better; else (u_qp, False).
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """(u, manoeuvre): the manoeuvre of the box that keeps the humans farthest over
+        the window (`evasion`), where the QP's answer u_qp, held, is predicted to end in
+        contact and the manoeuvre does better; else (u_qp, None). u is the manoeuvre
+        met with the robot's own rows now (`Robot.limit_box`: no speed past v_max).
 
         The manoeuvre of the step before is kept while it is predicted to stay clear
-        of contact: two turns away from a human ahead clear it about equally, and
-        choosing afresh each step flipped between them (full left, full right, ...).
+        of contact and no closer than the QP's answer: two turns away from a human
+        ahead clear it about equally, and choosing afresh each step flipped between
+        them (full left, full right, ...), as did handing back to the QP's answer
+        for a step (its own turn flips with the side of closest approach).
         """
         cfg = self.cfg
         reach = CONTACT_DISTANCE + cfg.lookahead
         humans = x_post[np.isfinite(x_post).all(axis=1)]
         U = np.vstack([manoeuvres(self._lo, self._hi), u_qp])  # noqa: N806
         d = clearance(robot, x_r, U, humans, cfg.horizon, cfg.ts, cfg.lookahead)
-        best, last = int(np.argmax(d)), self._manoeuvre
+        best, last, chosen = int(np.argmax(d)), self._manoeuvre, None
         if last is not None:
             same = np.flatnonzero((U[:-1] == last).all(axis=1))
-            if same.size and d[same[0]] >= reach:
-                best = int(same[0])
-        if d[-1] < reach and d[best] > d[-1]:
-            return U[best].copy(), True
-        return u_qp, False
+            if same.size and d[same[0]] >= reach and d[same[0]] >= d[-1]:
+                chosen = U[same[0]]
+        if chosen is None and d[-1] < reach and d[best] > d[-1]:
+            chosen = U[best]
+        if chosen is None:
+            return u_qp, None
+        u = chosen
+        box = getattr(robot, "limit_box", None)
+        if box is not None:
+            lo, hi = box(x_r, cfg.ts)
+            u = np.minimum(np.maximum(u, lo[0]), hi[0])
+        return np.minimum(np.maximum(u, self._lo), self._hi), chosen.copy()
 
     def _approach(
         self, x_r: np.ndarray, robot: ControlAffine, x_post: np.ndarray, x_pred: np.ndarray

@@ -16,9 +16,12 @@ own answer, each held over the window, rolled out through the robot's own f and 
 (clipped to its state-dependent box, `Robot.limit_box`, each period) against every
 human walking on at its estimated velocity. The controller applies the one whose
 reference point keeps the largest least distance to every human, where the QP's
-answer is predicted to come within contact (`SafetyController._evade`). Only its
-first period is applied; the next step judges again, keeping the manoeuvre of the
-step before while it is still predicted to stay clear of contact.
+answer is predicted to come within contact (`SafetyController._evade`), met with
+the robot's own rows at the present state (no speed past v_max). Only its first
+period is applied; the next step judges again, keeping the manoeuvre of the step
+before while it is still predicted to stay clear of contact and no closer than the
+QP's answer. Only a step with a human's row active evades: the speed rows alone
+can leave the QP infeasible too.
 
 May import: numpy. Pure functions.
 """
