@@ -1,7 +1,7 @@
-"""Walkers faster than the suite's against the unicycle in MuJoCo, under SEA and SSA.
+"""Walkers faster than the suite's against a robot in MuJoCo, under SEA and SSA.
 
 Usage: python scripts/fast_walkers.py [--episodes N] [--first F] [--index approach|paper]
-       [--tracks]
+       [--tracks] [--robot R]
 
 Each episode: the robot crosses a 7 m circle through its centre; 2 humans walk
 min-jerk segments between random waypoints in [-8, 8]^2 with peak speeds of
@@ -90,6 +90,7 @@ def main() -> None:
     parser.add_argument("--first", type=int, default=0, help="the first episode's number")
     parser.add_argument("--index", default="approach", choices=("approach", "paper"))
     parser.add_argument("--tracks", action="store_true", help="recorded-style CSV tracks")
+    parser.add_argument("--robot", default="unicycle", help="a registered name or an MJCF path")
     args = parser.parse_args()
     tracks_dir = tempfile.TemporaryDirectory(prefix="sea_mujoco_tracks_")  # removed at exit
     tracks = Path(tracks_dir.name)
@@ -113,6 +114,7 @@ def main() -> None:
             for j in range(2)
         ]
         exp = Experiment(
+            robot=args.robot,
             scenario="paper",  # its robot and humans replaced; its 30 s kept
             humans=tuple(humans),
             start=start,
@@ -134,7 +136,7 @@ def main() -> None:
             t["d"] = min(t["d"], m["min_distance"])
             if m["collision_events"]:
                 t["eps"].append(f"{ep}({m['at_fault_collision_events']})")
-    print(f"index={args.index} episodes={args.episodes} tracks={args.tracks}")
+    print(f"robot={args.robot} index={args.index} episodes={args.episodes} tracks={args.tracks}")
     for algo, t in totals.items():
         print(
             f"{algo}: collision events {t['events']} (at fault {t['fault']}), feasible "
