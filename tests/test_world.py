@@ -35,6 +35,32 @@ def test_measurements_are_unbiased_range_bearing_with_the_declared_noise():
     assert samples[:, 1].std() * d_true == pytest.approx(0.01, rel=0.1)
 
 
+def test_a_tilted_chassis_reads_the_human_levelled():
+    """The diff drive pitched by 0.15 rad about its axle and rolled by 0.05 rad (as it
+    rocks when it brakes): with the sensor noise off, the reading is the human's exact
+    planar range and bearing from the site; the tilted frame's own x and y are off by
+    6 cm."""
+    import mujoco
+
+    w = World("diff_drive", 1)
+    w.sensors.noise = [0.0]
+    w.reset(np.array([0.0, 0.0, 0.4]), np.array([[4.0, 2.0, 0.0, 0.0]]))
+    free = int(np.flatnonzero(w.model.jnt_type == mujoco.mjtJoint.mjJNT_FREE)[0])
+    q = w.model.jnt_qposadr[free] + 3
+    quat = np.empty(4)
+    mujoco.mju_euler2Quat(quat, np.array([0.05, 0.15, 0.4]), "xyz")
+    w.data.qpos[q : q + 4] = quat
+    mujoco.mj_forward(w.model, w.data)
+    site = w.data.site("sensor_site")
+    x_axis = site.xmat.reshape(3, 3)[:, 0]  # the heading the robot's state reads
+    pose = np.array([*site.xpos[:2], np.arctan2(x_axis[1], x_axis[0])])
+    human = w.data.site("human0_torso_site").xpos[:2]
+    d, b = w.measure()[0]
+    assert (d, b) == pytest.approx(range_bearing(pose, human), abs=1e-9)
+    raw = w.data.sensor("human0_rel").data[:2]
+    assert np.hypot(*(raw - d * np.array([np.cos(b), np.sin(b)]))) > 0.05  # read as they are
+
+
 def test_range_and_field_of_view_limit_what_is_seen():
     cfg = Config(sensor_range=5.0, sensor_half_fov=np.pi / 2)
     w = World("unicycle", 3, cfg)

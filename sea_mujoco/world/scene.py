@@ -329,13 +329,22 @@ class MocapHumans:
 class RangeBearingSensors:
     """Reads the `human{j}_rel` framepos sensors as noisy range and bearing.
 
-    Noise is drawn per component of the relative position with the sensor's
-    `noise` attribute as standard deviation (m); a human beyond
+    The sensor gives the human's position in the frame of `sensor_site`, which
+    pitches and rolls with a chassis on wheels. The reading is levelled first
+    with the site's attitude (what an IMU gives): rotated into the world frame,
+    then into the horizontal frame of the site's heading. Read as it is, the x and
+    y of a tilted frame mix in the human's height above the site (a 1 m torso
+    under 0.1 rad of pitch: 0.1 m). Noise is then drawn per horizontal component
+    with the sensor's `noise` attribute as standard deviation (m); a human beyond
     `cfg.sensor_range` or outside +-`cfg.sensor_half_fov` is not seen (None).
     """
 
     def __init__(self, model: mujoco.MjModel, n_humans: int, cfg: Config) -> None:
         self.cfg = cfg
+        try:
+            self.site = int(model.site("sensor_site").id)
+        except KeyError:
+            raise ModelError("the model has no site named 'sensor_site'") from None
         self.adr, self.noise = [], []
         for j in range(n_humans):
             try:
@@ -350,11 +359,19 @@ class RangeBearingSensors:
         out: list[tuple[float, float] | None] = []
         s = data.sensordata
         cfg = self.cfg
+        R = data.site_xmat[self.site].reshape(3, 3)  # noqa: N806 - site frame -> world
+        # The site's z axis off the vertical by more than 1e-12 rad: else (a planar
+        # base) it reads as it is, bit for bit.
+        tilted = math.hypot(R[0, 2], R[1, 2]) > 1e-12
+        c, n = R[0, 0], R[1, 0]  # the site's heading: its x axis, horizontal part
+        norm = math.hypot(c, n)
+        c, n = c / norm, n / norm
         for adr, sigma in zip(self.adr, self.noise, strict=True):
-            reading = noisy_range_bearing(
-                s[adr], s[adr + 1], sigma, rng, cfg.sensor_range, cfg.sensor_half_fov
-            )
-            out.append(reading)
+            x, y = s[adr], s[adr + 1]
+            if tilted:
+                w = R @ s[adr : adr + 3]  # the human relative to the site, world axes
+                x, y = c * w[0] + n * w[1], c * w[1] - n * w[0]
+            out.append(noisy_range_bearing(x, y, sigma, rng, cfg.sensor_range, cfg.sensor_half_fov))
         return out
 
 
