@@ -177,23 +177,30 @@ def test_evasion_is_a_flag():
         Config(evasion=1)
 
 
+def _tracks_episode(episode: int, a: float, algorithm: str):
+    """(log, metrics) of `fast_walkers.py --tracks` episode `episode` from its two CSV
+    tracks in tests/data/tracks: the robot crosses the 7 m circle from angle a."""
+    tracks = Path(__file__).parent / "data" / "tracks"
+    exp = Experiment(
+        scenario="paper",
+        humans=tuple(
+            {"kind": "track", "file": str(tracks / f"e{episode}_{j}.csv")} for j in range(2)
+        ),
+        start=(7 * np.cos(a), 7 * np.sin(a), a + np.pi),
+        goal=(-7 * np.cos(a), -7 * np.sin(a)),
+        human_goals="unknown",
+    )
+    log = exp.run(algorithm, episode)[1]
+    return log, metrics(log, exp.cfg())
+
+
 def test_the_manoeuvre_is_kept_while_it_stays_clear():
     """`fast_walkers.py --tracks`, episode 222 (its two CSV tracks in tests/data/tracks):
     a walker turns toward the robot 3.8 m away. Choosing the best manoeuvre afresh each
     step flipped the turn's side 3 times and SEA met him at 0.28 m (1 at-fault event,
     as without the manoeuvre); kept while it stays clear of contact, the turn keeps its
     side and SEA passes at 0.72 m (measured)."""
-    a = 2.6928101942927087
-    tracks = Path(__file__).parent / "data" / "tracks"
-    exp = Experiment(
-        scenario="paper",
-        humans=tuple({"kind": "track", "file": str(tracks / f"e222_{j}.csv")} for j in range(2)),
-        start=(7 * np.cos(a), 7 * np.sin(a), a + np.pi),
-        goal=(-7 * np.cos(a), -7 * np.sin(a)),
-        human_goals="unknown",
-    )
-    log = exp.run("sea", 222)[1]
-    m = metrics(log, exp.cfg())
+    log, m = _tracks_episode(222, 2.6928101942927087, "sea")
     assert m["collision_events"] == 0 and m["evasive_steps"] > 0
     turns = log.u[log.evasive, 1]
     flips = np.sum(np.sign(turns[1:]) * np.sign(turns[:-1]) < 0)
@@ -208,16 +215,6 @@ def test_the_kept_manoeuvre_is_not_handed_back_to_the_qp_for_a_step():
     turn, ...) and SSA drove into him at 1.5 m/s (1 at-fault event; 0.54 m with the
     velocity's manoeuvre detection); kept while it is clear and no closer than the
     QP's answer, the robot turns left throughout and passes (0.63 m, measured)."""
-    a = 1.1258622973144028
-    tracks = Path(__file__).parent / "data" / "tracks"
-    exp = Experiment(
-        scenario="paper",
-        humans=tuple({"kind": "track", "file": str(tracks / f"e342_{j}.csv")} for j in range(2)),
-        start=(7 * np.cos(a), 7 * np.sin(a), a + np.pi),
-        goal=(-7 * np.cos(a), -7 * np.sin(a)),
-        human_goals="unknown",
-    )
-    log = exp.run("ssa", 342)[1]
-    m = metrics(log, exp.cfg())
+    log, m = _tracks_episode(342, 1.1258622973144028, "ssa")
     assert m["collision_events"] == 0 and m["evasive_steps"] > 0 and m["reached_goal"]
     assert (log.u[log.evasive, 1] > 0).all()
