@@ -14,7 +14,7 @@ import numpy as np
 
 from sea_mujoco.config import CONTACT_DISTANCE, SAFE_SET_ALGORITHMS, Config
 from sea_mujoco.control.belief import BeliefBank
-from sea_mujoco.control.evasion import clearance, manoeuvres
+from sea_mujoco.control.evasion import clearance, limited, manoeuvres
 from sea_mujoco.control.qp import SOLVED, QPResult, SafeSetQP
 from sea_mujoco.control.safety import (
     INACTIVE_S,
@@ -319,11 +319,7 @@ class SafetyController:
             chosen = U[best]
         if chosen is None:
             return u_qp, None
-        u = chosen
-        box = getattr(robot, "limit_box", None)
-        if box is not None:
-            lo, hi = box(x_r, cfg.ts)
-            u = np.minimum(np.maximum(u, lo[0]), hi[0])
+        u = limited(robot, x_r[None], chosen[None], cfg.ts)[0]
         return np.minimum(np.maximum(u, self._lo), self._hi), chosen.copy()
 
     def _approach(

@@ -49,6 +49,17 @@ def manoeuvres(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return np.array(list(itertools.product(*levels)), dtype=float)
 
 
+def limited(robot: _Rollable, X: np.ndarray, U: np.ndarray, dt: float) -> np.ndarray:  # noqa: N803
+    """U (N, m) met with the robot's own rows at the states X (N, n): clipped into its
+    state-dependent box `limit_box(X, dt)` (a `Robot`: no speed past v_max), or U as
+    it is for a robot without one."""
+    box = getattr(robot, "limit_box", None)
+    if box is None:
+        return U
+    lo, hi = box(X, dt)
+    return np.minimum(np.maximum(U, lo), hi)
+
+
 def clearance(
     robot: _Rollable,
     x_r: np.ndarray,
@@ -78,7 +89,6 @@ def clearance(
     best = np.full(C, np.inf)
     if humans.shape[0] == 0:
         return best
-    box = getattr(robot, "limit_box", None)
 
     def rate(x: np.ndarray, u: np.ndarray) -> np.ndarray:
         g = np.asarray(robot.g(x), dtype=float)
@@ -86,10 +96,7 @@ def clearance(
         return robot.f(x) + gu
 
     for i in range(1, int(round(horizon / dt)) + 1):
-        u = U
-        if box is not None:
-            lo, hi = box(X, dt)
-            u = np.minimum(np.maximum(U, lo), hi)
+        u = limited(robot, X, U, dt)
         X = X + dt * rate(X + 0.5 * dt * rate(X, u), u)  # noqa: N806
         p = robot.reference(X, lookahead)[0]  # (C, 2)
         h = humans[:, :2] + humans[:, 2:] * (i * dt)  # (K, 2)
@@ -98,4 +105,4 @@ def clearance(
     return best
 
 
-__all__ = ["clearance", "manoeuvres"]
+__all__ = ["clearance", "limited", "manoeuvres"]

@@ -363,9 +363,9 @@ class RangeBearingSensors:
         # The site's z axis off the vertical by more than 1e-12 rad: else (a planar
         # base) it reads as it is, bit for bit.
         tilted = math.hypot(R[0, 2], R[1, 2]) > 1e-12
-        c, n = R[0, 0], R[1, 0]  # the site's heading: its x axis, horizontal part
-        norm = math.hypot(c, n)
-        c, n = c / norm, n / norm
+        if tilted:  # the site's heading: its x axis, horizontal part
+            norm = math.hypot(R[0, 0], R[1, 0])
+            c, n = R[0, 0] / norm, R[1, 0] / norm
         for adr, sigma in zip(self.adr, self.noise, strict=True):
             x, y = s[adr], s[adr + 1]
             if tilted:
