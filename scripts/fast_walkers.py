@@ -1,7 +1,7 @@
 """Walkers faster than the suite's against a robot in MuJoCo, under SEA and SSA.
 
 Usage: python scripts/fast_walkers.py [--episodes N] [--first F] [--index approach|paper]
-       [--tracks] [--robot R]
+       [--tracks] [--robot R] [--track-noise M] [--walkers K]
 
 Each episode: the robot crosses a 7 m circle through its centre; 2 humans walk
 min-jerk segments between random waypoints in [-8, 8]^2 with peak speeds of
@@ -58,12 +58,23 @@ def walker(rng: np.random.Generator, robot_start: np.ndarray) -> dict:
 TRACK_PERIOD = 0.4
 
 
+#: The std (m) of the --tracks walkers' sample noise, per axis, by default.
+TRACK_NOISE = 0.03
+
+
 def track_walker(
-    rng: np.random.Generator, robot_start: np.ndarray, goal: np.ndarray, path: Path
+    rng: np.random.Generator,
+    robot_start: np.ndarray,
+    goal: np.ndarray,
+    path: Path,
+    noise: float = TRACK_NOISE,
 ) -> dict:
     """A track written to `path` (t,x,y), 32 s long, of a walker who starts more than
     3.5 m from the robot and then walks straight at 0.5-2.5 m/s to points within ~1 m
-    of the robot's path (20-90% of the way), pausing 0.4-2.8 s after 30% of them."""
+    of the robot's path (20-90% of the way), pausing 0.4-2.8 s after 30% of them.
+    Each sample has Gaussian noise of std `noise` (m) per axis: at 0.03 m the slopes
+    between samples change by a median 0.6 m/s^2, at 0.12 m by 2.5 m/s^2 (what
+    shared/DESIGN.md measured on recorded walkers); the walk itself is the same."""
     p = rng.uniform(-8, 8, 2)
     while np.linalg.norm(p - robot_start) <= 3.5:
         p = rng.uniform(-8, 8, 2)
@@ -74,12 +85,12 @@ def track_walker(
         n = max(int(np.linalg.norm(aim - p) / speed / TRACK_PERIOD), 1)
         for i in range(1, n + 1):
             t += TRACK_PERIOD
-            rows.append((t, *(p + (aim - p) * i / n + rng.normal(0, 0.03, 2))))
+            rows.append((t, *(p + (aim - p) * i / n + rng.normal(0, noise, 2))))
         p = aim
         if rng.uniform() < 0.3:
             for _ in range(int(rng.uniform(1, 8))):
                 t += TRACK_PERIOD
-                rows.append((t, *(p + rng.normal(0, 0.03, 2))))
+                rows.append((t, *(p + rng.normal(0, noise, 2))))
     path.write_text("t,x,y\n" + "".join(f"{t:.2f},{x:.4f},{y:.4f}\n" for t, x, y in rows))
     return {"kind": "track", "file": str(path)}
 
@@ -91,6 +102,10 @@ def main() -> None:
     parser.add_argument("--index", default="approach", choices=("approach", "paper"))
     parser.add_argument("--tracks", action="store_true", help="recorded-style CSV tracks")
     parser.add_argument("--robot", default="unicycle", help="a registered name or an MJCF path")
+    parser.add_argument(
+        "--track-noise", type=float, default=TRACK_NOISE, help="--tracks sample noise, m (std)"
+    )
+    parser.add_argument("--walkers", type=int, default=2, help="humans per episode")
     args = parser.parse_args()
     tracks_dir = tempfile.TemporaryDirectory(prefix="sea_mujoco_tracks_")  # removed at exit
     tracks = Path(tracks_dir.name)
@@ -108,10 +123,10 @@ def main() -> None:
         goal = (-7 * np.cos(a), -7 * np.sin(a))
         here, there = np.array(start[:2]), np.array(goal)
         humans = [
-            track_walker(rng, here, there, tracks / f"e{ep}_{j}.csv")
+            track_walker(rng, here, there, tracks / f"e{ep}_{j}.csv", args.track_noise)
             if args.tracks
             else walker(rng, here)
-            for j in range(2)
+            for j in range(args.walkers)
         ]
         exp = Experiment(
             robot=args.robot,
@@ -136,7 +151,10 @@ def main() -> None:
             t["d"] = min(t["d"], m["min_distance"])
             if m["collision_events"]:
                 t["eps"].append(f"{ep}({m['at_fault_collision_events']})")
-    print(f"robot={args.robot} index={args.index} episodes={args.episodes} tracks={args.tracks}")
+    print(
+        f"robot={args.robot} index={args.index} episodes={args.episodes} tracks={args.tracks} "
+        f"track_noise={args.track_noise} walkers={args.walkers}"
+    )
     for algo, t in totals.items():
         print(
             f"{algo}: collision events {t['events']} (at fault {t['fault']}), feasible "

@@ -177,14 +177,15 @@ def test_evasion_is_a_flag():
         Config(evasion=1)
 
 
-def _tracks_episode(episode: int, a: float, algorithm: str):
+def _tracks_episode(episode: int, a: float, algorithm: str, noise: str = ""):
     """(log, metrics) of `fast_walkers.py --tracks` episode `episode` from its two CSV
-    tracks in tests/data/tracks: the robot crosses the 7 m circle from angle a."""
+    tracks in tests/data/tracks (e{episode}{noise}_{j}.csv; noise "n12": written with
+    --track-noise 0.12): the robot crosses the 7 m circle from angle a."""
     tracks = Path(__file__).parent / "data" / "tracks"
     exp = Experiment(
         scenario="paper",
         humans=tuple(
-            {"kind": "track", "file": str(tracks / f"e{episode}_{j}.csv")} for j in range(2)
+            {"kind": "track", "file": str(tracks / f"e{episode}{noise}_{j}.csv")} for j in range(2)
         ),
         start=(7 * np.cos(a), 7 * np.sin(a), a + np.pi),
         goal=(-7 * np.cos(a), -7 * np.sin(a)),
@@ -218,3 +219,42 @@ def test_the_kept_manoeuvre_is_not_handed_back_to_the_qp_for_a_step():
     log, m = _tracks_episode(342, 1.1258622973144028, "ssa")
     assert m["collision_events"] == 0 and m["evasive_steps"] > 0 and m["reached_goal"]
     assert (log.u[log.evasive, 1] > 0).all()
+
+
+def test_a_walker_passing_within_contact_before_tau_0_is_evaded():
+    """A walker crossing 0.62 m ahead at 2.5 m/s, the robot at 1 m/s toward his path:
+    their closest approach comes 0.26 s ahead, before the rows' window opens at tau_0 =
+    0.5 s, where they see 1.05 m and growing (no contact predicted). The trigger judges
+    the approach from now on (`_passes_within_reach`), and the step evades."""
+    from sea_mujoco.control.approach import closest_approach
+
+    cfg = Config()
+    reach = CONTACT_DISTANCE + cfg.lookahead
+    x_r, y_h = np.array([0.0, 0.0, 1.0, 0.0]), np.array([[1.0, 0.62, -2.5, 0.0]])
+    p_ref, v_ref = unicycle_reference(x_r[None], cfg.lookahead)[:2]
+    r, w = p_ref - y_h[:, :2], v_ref - y_h[:, 2:]
+    window = closest_approach(r, w, cfg.horizon, cfg.tau_min)
+    now = closest_approach(r, w, cfg.horizon, 0.0)
+    assert window.d_c[0] == pytest.approx(np.hypot(0.85, 0.62)) and window.d_c[0] > reach
+    assert now.d_c[0] == pytest.approx(0.62) and now.tau[0] == pytest.approx(0.9 / 3.5)
+    ctrl = SafetyController(cfg, 1, "ssa")
+    off = SafetyController(cfg.updated({"evasion": False}), 1, "ssa")
+    for _ in range(3):  # the belief learns the walker's velocity
+        step = ctrl.step(x_r, PaperVehicle, y_h, np.zeros(2))
+        plain = off.step(x_r, PaperVehicle, y_h, np.zeros(2))
+    assert step.safe_set.active[0] and step.status == plain.status == SOLVED
+    assert step.evasive and not plain.evasive
+    U = np.array([plain.u, step.u])  # noqa: N806
+    d = clearance(PaperVehicle, x_r, U, step.x_post, cfg.horizon, cfg.ts, cfg.lookahead)
+    assert d[0] < reach < d[1]
+
+
+def test_a_jerky_walker_closing_before_tau_0_is_evaded_in_closed_loop():
+    """`fast_walkers.py --tracks --track-noise 0.12` episode 102 (tests/data/tracks): the
+    walkers' samples carry 12 cm of noise, so their slopes change by a median 2.5 m/s^2
+    (what recorded walkers do, shared/DESIGN.md). A walker jumps to 2.5 m/s and closes
+    on the robot at 3.6 m/s; the rows saw 1.09 m at tau_0 and SSA met him at 0.57 m
+    (1 at-fault event). With the trigger judging the approach from now on it passes at
+    more than contact (measured)."""
+    log, m = _tracks_episode(102, 6.251837027679854, "ssa", "n12")
+    assert m["collision_events"] == 0 and m["evasive_steps"] > 0

@@ -192,7 +192,8 @@ def closest_approach(r: np.ndarray, w: np.ndarray, horizon: float, tau_min: floa
     Args:
         r: (N, 2) robot reference point minus human position, m.
         w: (N, 2) robot reference velocity minus human velocity, m/s.
-        horizon: T, s; tau_min: the earliest time judged, s (0 < tau_min <= T).
+        horizon: T, s; tau_min: the earliest time judged, s (0 <= tau_min <= T;
+            the rows take tau_0 > 0, the evasion's trigger 0).
     Returns:
         An `Approach` with the analytic gradient of d_c (envelope theorem:
         dd_c/dr = n, dd_c/dw = tau* n). Where the approach passes through the

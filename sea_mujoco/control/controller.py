@@ -13,6 +13,7 @@ import numba
 import numpy as np
 
 from sea_mujoco.config import CONTACT_DISTANCE, SAFE_SET_ALGORITHMS, Config
+from sea_mujoco.control.approach import closest_approach
 from sea_mujoco.control.belief import BeliefBank
 from sea_mujoco.control.evasion import clearance, limited, manoeuvres
 from sea_mujoco.control.qp import SOLVED, QPResult, SafeSetQP
@@ -268,7 +269,9 @@ class SafetyController:
         if cfg.index == "approach" and cfg.evasion:
             chosen = None  # a human's row is active, and no safe control or contact ahead
             if rows.active.any() and (
-                not result.feasible or _predicts_contact(rows, cfg.lookahead)
+                not result.feasible
+                or _predicts_contact(rows, cfg.lookahead)
+                or _passes_within_reach(x_r, robot, x_post, cfg)
             ):
                 u, chosen = self._evade(x_r, robot, x_post, u)
             evasive, self._manoeuvre = chosen is not None, chosen
@@ -388,6 +391,25 @@ def _first_fitting(qp: SafeSetQP, L: np.ndarray, tiers: np.ndarray, block: int) 
                 lo = mid + 1
         return lo
     return len(tiers)
+
+
+def _passes_within_reach(
+    x_r: np.ndarray, robot: ControlAffine, x_post: np.ndarray, cfg: Config
+) -> bool:
+    """Whether the reference point, keeping its velocity, passes within contact
+    (CONTACT_DISTANCE + l) of a known human walking on at his over [0, T].
+
+    The rows judge the approach from tau_0 on, so they miss one that comes sooner:
+    in `fast_walkers.py --tracks --track-noise 0.12` episode 102 (SSA) a walker closed
+    at 3.6 m/s, passing 0.62 m from the robot 0.25 s ahead, while the rows saw 1.09 m
+    at tau_0 = 0.5 s, growing.
+    """
+    known = x_post[np.isfinite(x_post).all(axis=1)]
+    if known.shape[0] == 0:
+        return False
+    p_ref, v_ref = robot.reference(x_r[None], cfg.lookahead)[:2]
+    near = closest_approach(p_ref - known[:, :2], v_ref - known[:, 2:], cfg.horizon, 0.0)
+    return bool(near.d_c.min() < CONTACT_DISTANCE + cfg.lookahead)
 
 
 def _predicts_contact(rows: SafeSet, lookahead: float) -> bool:
