@@ -236,3 +236,22 @@ def test_reference_of_one_state_equals_its_row_among_many():
             ]
         )
         np.testing.assert_allclose(one[2][0], fd, atol=1e-6)
+
+
+def test_nearest_pass_is_the_least_distance_from_now_on():
+    """Against a dense sampling of t in [0, T], for random pairs; a human with a NaN
+    is unknown and skipped, none known is inf."""
+    from sea_mujoco.control.approach import nearest_pass
+
+    rng = np.random.default_rng(3)
+    t = np.linspace(0.0, 5.0, 50_001)
+    for _ in range(50):
+        p, v = rng.uniform(-2, 2, 2), rng.uniform(-2, 2, 2)
+        humans = np.column_stack([rng.uniform(-6, 6, (3, 2)), rng.uniform(-3, 3, (3, 2))])
+        humans[1, 2] = np.nan  # unknown: skipped
+        sampled = min(
+            np.min(np.linalg.norm((p - h[:2])[None] + (v - h[2:])[None] * t[:, None], axis=1))
+            for h in humans[[0, 2]]
+        )
+        assert nearest_pass(p, v, humans, 5.0) == pytest.approx(sampled, abs=1e-4)
+    assert nearest_pass(p, v, np.full((2, 4), np.nan), 5.0) == np.inf

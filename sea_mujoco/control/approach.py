@@ -179,6 +179,25 @@ def _backup(r0, r1, v0, v1, h0, h1, horizon, tau_min, brake):
 
 
 @numba.njit(cache=True)
+def nearest_pass(p_ref: np.ndarray, v_ref: np.ndarray, x_h: np.ndarray, horizon: float) -> float:
+    """The least distance (m) over t in [0, T] between p_ref + v_ref t and the known
+    humans x_h (K, 4: [x, y, vx, vy], world frame; a row with a NaN is unknown) walking
+    on at their velocity; inf where none is known. The rows judge the approach from
+    tau_0 on (`closest_approach`); the evasion's trigger asks this from now on."""
+    best = np.inf
+    for j in range(x_h.shape[0]):
+        h = x_h[j]
+        if not (
+            np.isfinite(h[0]) and np.isfinite(h[1]) and np.isfinite(h[2]) and np.isfinite(h[3])
+        ):
+            continue
+        r0, r1 = p_ref[0] - h[0], p_ref[1] - h[1]
+        d = _closest(r0, r1, v_ref[0] - h[2], v_ref[1] - h[3], horizon, 0.0)[0]
+        best = min(best, d)
+    return best
+
+
+@numba.njit(cache=True)
 def _closest_all(r, w, horizon, tau_min, d_c, n, tau):
     for i in range(r.shape[0]):
         d_c[i], n[i, 0], n[i, 1], tau[i] = _closest(
@@ -193,7 +212,7 @@ def closest_approach(r: np.ndarray, w: np.ndarray, horizon: float, tau_min: floa
         r: (N, 2) robot reference point minus human position, m.
         w: (N, 2) robot reference velocity minus human velocity, m/s.
         horizon: T, s; tau_min: the earliest time judged, s (0 <= tau_min <= T;
-            the rows take tau_0 > 0, the evasion's trigger 0).
+            the rows take tau_0 > 0).
     Returns:
         An `Approach` with the analytic gradient of d_c (envelope theorem:
         dd_c/dr = n, dd_c/dw = tau* n). Where the approach passes through the

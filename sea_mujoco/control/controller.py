@@ -13,7 +13,7 @@ import numba
 import numpy as np
 
 from sea_mujoco.config import CONTACT_DISTANCE, SAFE_SET_ALGORITHMS, Config
-from sea_mujoco.control.approach import _closest
+from sea_mujoco.control.approach import nearest_pass
 from sea_mujoco.control.belief import BeliefBank
 from sea_mujoco.control.evasion import clearance, limited, manoeuvres
 from sea_mujoco.control.qp import SOLVED, QPResult, SafeSetQP
@@ -405,26 +405,9 @@ def _passes_within_reach(
     at tau_0 = 0.5 s, growing.
     """
     p_ref, v_ref = robot.reference(x_r[None], cfg.lookahead)[:2]
-    return _nearest_pass(p_ref[0], v_ref[0], x_post, cfg.horizon) < (
+    return nearest_pass(p_ref[0], v_ref[0], x_post, cfg.horizon) < (
         CONTACT_DISTANCE + cfg.lookahead
     )
-
-
-@numba.njit(cache=True)
-def _nearest_pass(p_ref: np.ndarray, v_ref: np.ndarray, x_h: np.ndarray, horizon: float) -> float:
-    """The least distance of closest approach over [0, T] (m) of p_ref + v_ref t to
-    the known humans x_h (K, 4) walking on; inf where none is known."""
-    best = np.inf
-    for j in range(x_h.shape[0]):
-        h = x_h[j]
-        if not (
-            np.isfinite(h[0]) and np.isfinite(h[1]) and np.isfinite(h[2]) and np.isfinite(h[3])
-        ):
-            continue
-        r0, r1 = p_ref[0] - h[0], p_ref[1] - h[1]
-        d = _closest(r0, r1, v_ref[0] - h[2], v_ref[1] - h[3], horizon, 0.0)[0]
-        best = min(best, d)
-    return best
 
 
 def _predicts_contact(rows: SafeSet, lookahead: float) -> bool:
