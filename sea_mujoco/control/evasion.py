@@ -1,14 +1,17 @@
 """The evasive manoeuvre: what the filter does where its QP's answer runs into a human.
 
 The rows of the safe set are first order: they say which way phi_dot points now.
-Two cases leave that answer on a collision course (issue 8, `scripts/fast_walkers.py`,
+Three cases leave that answer on a collision course (issue 8, `scripts/fast_walkers.py`,
 walkers at 2-3 m/s cutting in on a robot at its top speed):
 - no safe control exists, and the least-violation answer (`qp`) breaks the rows
   least *now*: it kept the robot at top speed into the walker, where a hard turn
   would have passed clear;
 - a safe control exists, but the backup passes through the human (d_c ~ 0), where
   the direction of closest approach n flips side with each small turn: the rows
-  asked for a full turn left, then right, then left, and the robot went straight on.
+  asked for a full turn left, then right, then left, and the robot went straight on;
+- the closest approach comes before tau_0, where the rows do not look: a walker
+  closing at 3.6 m/s passed 0.62 m from the robot 0.25 s ahead while the rows saw
+  1.09 m at tau_0 (`approach.nearest_pass` judges it from now on).
 
 This module judges whole manoeuvres instead: each corner, edge midpoint and the
 centre of the input box (every input at its bound or 0; 3^m of them), and the QP's
