@@ -473,7 +473,11 @@ def _bounds(cfg: Config, robot) -> dict[str, Any]:
             "v_max": robot.v_max,
             "ts": cfg.ts,
             "d_min": cfg.d_min,
-            **{k: getattr(robot, k) for k in ("steer_max", "wheelbase") if hasattr(robot, k)},
+            **{
+                k: getattr(robot, k)
+                for k in ("steer_max", "wheelbase", "lateral_accel_max")
+                if np.isfinite(getattr(robot, k, np.nan))
+            },
         }
     return {
         "a_max": cfg.a_max,

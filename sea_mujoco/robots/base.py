@@ -17,7 +17,8 @@ u into ctrl (the servo gains live in the MJCF). Four classes:
 - bicycle: x = [x, y, v, theta, delta] at the rear axle, u = [v_dot, delta_dot];
   actuators `drive` (driven wheel velocity servos) and `steer` (steering position
   servos). Its rows keep |delta| <= steer_max, which is the turn-rate limit
-  |theta_dot| <= |v| tan(steer_max) / L; the box bounds the steering rate.
+  |theta_dot| <= |v| tan(steer_max) / L, and, with lateral_accel_max, the lateral
+  acceleration v^2 tan|delta| / L under it; the box bounds the steering rate.
 
 Speed limits belong to each robot (description [limits], else the config's).
 Robots are found by `resolve_robot`: a registered name, an entry point of the
@@ -53,6 +54,7 @@ from sea_mujoco.robots.description import (
 from sea_mujoco.robots.dynamics import (
     bicycle_f,
     bicycle_g,
+    bicycle_lateral_limits,
     bicycle_reference,
     holonomic_f,
     holonomic_g,
@@ -797,13 +799,19 @@ def omni_wheel_map(model: mujoco.MjModel, desc: RobotDescription, wheels: list[i
     return W
 
 
+#: L of the car's rows (`Bicycle.limit_rows`): +-v_dot, +-delta_dot.
+_BICYCLE_ROWS = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+
+
 class Bicycle(Robot):
     """A car-like robot (kinematic bicycle at the rear axle) on wheel contacts.
 
     Driven wheels (`drive`, velocity servos) and steering hinges (`steer`, position
     servos). The wheelbase L and the wheel radius come from the description's
     [limits] or from the model (the distance from the driven to the steered wheels).
-    Limits: steer_max (rad) and steer_rate_max (rad/s), in [limits].
+    Limits: steer_max (rad) and steer_rate_max (rad/s), in [limits]; optional
+    lateral_accel_max (m/s^2), the most lateral acceleration v^2 tan|delta| / L its
+    rows let it carry (none by default).
     """
 
     name = "car"
@@ -831,6 +839,7 @@ class Bicycle(Robot):
             raise ModelError(f"robot {desc.name!r} (bicycle) needs {missing} in its [limits]")
         self.steer_max = float(desc.limits["steer_max"])
         self.steer_rate_max = float(desc.limits["steer_rate_max"])
+        self.lateral_accel_max = float(desc.limits.get("lateral_accel_max", math.inf))
         self._steer = [_sensor_adr(model, f"steer{i}_angle") for i in range(len(steer))]
 
     @classmethod
@@ -863,23 +872,47 @@ class Bicycle(Robot):
         return np.array([self.a_max, self.steer_rate_max])
 
     def limit_rows(self, x: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
-        """Speed |v + v_dot ts| <= v_max and steering |delta + delta_dot ts| <= steer_max.
+        """Speed |v + v_dot ts| <= v_lim and steering |delta + delta_dot ts| <= delta_lim.
 
-        The second pair is the turn-rate limit |theta_dot| <= |v| tan(steer_max) / L.
+        Without lateral_accel_max, v_lim = v_max and delta_lim = steer_max: the second
+        pair is the turn-rate limit |theta_dot| <= |v| tan(steer_max) / L. With it, both
+        limits depend on the state (`bicycle_lateral_limits`), so that the lateral
+        acceleration stays under it: the steering's authority over the reference
+        point's acceleration is only l v / (L cos^2 delta) per rad/s, so a turn the car
+        carries is drift its rows cannot take back within a period. A right side is
+        never below minus the box's own bound: a state pushed past a limit (by the
+        contacts) asks to come back at full rate, not for more than the box gives.
         """
         x = np.asarray(x, dtype=float)
-        v, d = x[..., 2], x[..., 4]
-        L = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])  # noqa: N806
+        one = x.ndim == 1  # one state: the controller's step, in floats
+        v, d = (float(x[2]), float(x[4])) if one else (x[..., 2], x[..., 4])
         m, s = self.v_max, self.steer_max
-        S = np.stack([(m - v) / ts, (m + v) / ts, (s - d) / ts, (s + d) / ts], axis=-1)
-        return L, S
+        if math.isfinite(self.lateral_accel_max):
+            m, s = bicycle_lateral_limits(
+                v, d, self.lateral_accel_max, self.wheelbase, m, s,
+                self.a_max * ts, self.steer_rate_max * ts,
+            )  # fmt: skip
+        a, r = self.a_max, self.steer_rate_max
+        S = [(m - v) / ts, (m + v) / ts, (s - d) / ts, (s + d) / ts]  # noqa: N806
+        if one:
+            return _BICYCLE_ROWS, np.maximum(S, [-a, -a, -r, -r])
+        floor = np.array([-a, -a, -r, -r])
+        return _BICYCLE_ROWS, np.maximum(np.stack(S, axis=-1), floor)
 
     def planar_states(self, speed, heading, rng=None) -> np.ndarray:
-        """[0, 0, speed, heading, delta]; delta uniform in +-steer_max (rng) or 0."""
+        """[0, 0, speed, heading, delta]; delta uniform over the steering its rows
+        allow at that speed (+-steer_max, or under the lateral limit: v^2 tan|delta|
+        <= lateral_accel_max L) with rng, else 0."""
         x = np.zeros((np.size(speed), 5))
         x[:, 2], x[:, 3] = speed, heading
         if rng is not None:
-            x[:, 4] = rng.uniform(-self.steer_max, self.steer_max, np.size(speed))
+            most = np.full(np.size(speed), self.steer_max)
+            if math.isfinite(self.lateral_accel_max):
+                most = bicycle_lateral_limits(
+                    x[:, 2], 0.0, self.lateral_accel_max, self.wheelbase, self.v_max,
+                    self.steer_max, 0.0, 0.0,
+                )[1]  # fmt: skip
+            x[:, 4] = most * rng.uniform(-1.0, 1.0, np.size(speed))
         return x
 
     def apply(self, data: mujoco.MjData, x_r: np.ndarray, u: np.ndarray, ts: float) -> None:

@@ -42,7 +42,10 @@ else:  # pragma: no cover - python 3.10
 
 KINDS = ("unicycle", "diff_drive", "holonomic", "bicycle", "generic")
 #: Keys of [limits], all > 0: speeds m/s, accelerations m/s^2, angles rad, rates rad/s, lengths m.
-LIMITS = ("v_max", "a_max", "omega_max", "steer_max", "steer_rate_max", "wheelbase", "wheel_radius")
+LIMITS = (
+    "v_max", "a_max", "omega_max", "steer_max", "steer_rate_max", "lateral_accel_max", "wheelbase",
+    "wheel_radius",
+)  # fmt: skip
 _KEYS = (
     "kind", "root", "reference", "sensor_noise", "collision_group", "speed", "drive", "limits",
     "name",

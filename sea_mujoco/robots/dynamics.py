@@ -172,3 +172,37 @@ def bicycle_reference(
     J_v[:, :, 3] = v[:, None] * perp - (lookahead * rate)[:, None] * e
     J_v[:, :, 4] = (lookahead * v / (wheelbase * np.cos(de) ** 2))[:, None] * perp
     return p_ref, v_ref, J_p, J_v
+
+
+def bicycle_lateral_limits(
+    v: np.ndarray,
+    delta: np.ndarray,
+    lateral_max: float,
+    wheelbase: float,
+    v_max: float,
+    steer_max: float,
+    dv: float,
+    ddelta: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(v_lim, delta_lim) that keep the lateral acceleration v^2 tan|delta| / L under
+    `lateral_max` (m/s^2) from one period to the next.
+
+    delta_lim = atan(A L / (|v| + dv)^2) at the fastest speed the next period can reach
+    (dv = a_max T_s), and v_lim = sqrt(A L / tan(|delta| - ddelta)) at the least steering
+    it can reach (ddelta = steer_rate_max T_s); each capped at v_max, steer_max (m/s,
+    rad). A state with v^2 tan|delta| <= A L stays so under |delta'| <= delta_lim: the
+    speed after the period is at most |v| + dv. Floats for one state; else arrays shaped
+    as v and delta.
+    """
+    AL = lateral_max * wheelbase  # noqa: N806
+    if np.ndim(v) == 0 and np.ndim(delta) == 0:  # one state: the cheap path of the controller
+        fast, least = abs(float(v)) + dv, math.tan(max(abs(float(delta)) - ddelta, 0.0))
+        return (
+            min(v_max, math.sqrt(AL / max(least, 1e-12))),
+            min(steer_max, math.atan(AL / max(fast * fast, 1e-12))),
+        )
+    fast = np.abs(v) + dv
+    delta_lim = np.minimum(steer_max, np.arctan(AL / np.maximum(fast * fast, 1e-12)))
+    least = np.tan(np.maximum(np.abs(delta) - ddelta, 0.0))
+    v_lim = np.minimum(v_max, np.sqrt(AL / np.maximum(least, 1e-12)))
+    return v_lim, delta_lim
