@@ -1,19 +1,37 @@
-"""The car's lateral-acceleration limit (`Bicycle.limit_rows`, `lateral_accel_max`)."""
+"""A car's lateral-acceleration limit (`Bicycle.limit_rows`, `lateral_accel_max`).
+
+The shipped car has none (models/car/README.md says why); these tests describe it
+with one, A = 1 m/s^2, in a copy of its folder.
+"""
 
 import math
+import shutil
 
 import numpy as np
 import pytest
 
 from sea_mujoco.config import Config
+from sea_mujoco.robots.base import MODELS_DIR
 from sea_mujoco.world.scene import World
 
 TS = 0.1
 
 
 @pytest.fixture(scope="module")
-def car():
-    return World("car", 1, Config()).robot
+def car_xml(tmp_path_factory):
+    """models/car with `lateral_accel_max = 1.0` in its [limits] (its safety index too)."""
+    folder = tmp_path_factory.mktemp("car_lateral")
+    for name in ("car.xml", "safety_index.json"):
+        shutil.copy(MODELS_DIR / "car" / name, folder / name)
+    toml = (MODELS_DIR / "car" / "car.toml").read_text()
+    assert "lateral_accel_max" not in toml
+    (folder / "car.toml").write_text(toml.replace("[limits]", "[limits]\nlateral_accel_max = 1.0"))
+    return str(folder / "car.xml")
+
+
+@pytest.fixture(scope="module")
+def car(car_xml):
+    return World(car_xml, 1, Config()).robot
 
 
 def _lateral(robot, x):
@@ -21,8 +39,11 @@ def _lateral(robot, x):
     return x[:, 2] ** 2 * np.abs(np.tan(x[:, 4])) / robot.wheelbase
 
 
-def test_the_shipped_car_carries_at_most_its_lateral_acceleration(car):
-    assert car.lateral_accel_max == 1.0  # models/car/car.toml
+def test_a_car_carries_at_most_its_lateral_acceleration(car):
+    assert (
+        car.lateral_accel_max == 1.0
+        and World("car", 1, Config()).robot.lateral_accel_max == math.inf
+    )
     rng = np.random.default_rng(0)
     n = 20_000
     x = car.planar_states(rng.uniform(-car.v_max, car.v_max, n), rng.uniform(-3, 3, n), rng)
@@ -64,14 +85,14 @@ def test_without_a_lateral_limit_the_rows_are_speed_and_steering(car, monkeypatc
     assert np.allclose(car.limit_rows(x, TS)[1], expected)
 
 
-def test_in_closed_loop_the_car_keeps_its_lateral_acceleration(car):
+def test_in_closed_loop_the_car_keeps_its_lateral_acceleration(car, car_xml):
     """The random policy turns the car at full lock whenever it can (SEA, crossing, seed
     0: 1.98 m/s at most): measured, v^2 tan|delta| / L reaches 0.83 m/s^2 (A = 1)."""
     from sea_mujoco import suite
     from sea_mujoco.experiments.episode import metrics, run_episode
     from sea_mujoco.experiments.filter import SafetyFilter, make_policy
 
-    env = SafetyFilter(suite.load("car", "crossing", task_kwargs={"random": 0}), "sea")
+    env = SafetyFilter(suite.load(car_xml, "crossing", task_kwargs={"random": 0}), "sea")
     log = run_episode(env, make_policy("random", env.cfg, 0, env))
     lateral = _lateral(car, log.robot)
     assert np.abs(log.robot[:, 2]).max() > 1.5  # it drove fast
