@@ -1,7 +1,7 @@
 """Feasibility, collisions and goals of every suite cell, and the paper scenario.
 
 Usage: python scripts/feasibility_table.py [--seeds N] [--index approach|paper]
-       [--workers W] [--out FILE.json]
+       [--workers W] [--domains a,b] [--out FILE.json]
 
 Runs every (domain, task, policy) of `sea_mujoco.suite` under SEA and SSA over
 N seeds (the issue's bars: feasible_fraction >= 0.99 over 20 seeds, 0 collision
@@ -41,7 +41,11 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--index", default="approach", choices=("approach", "paper"))
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
-    parser.add_argument("--domains", default=",".join(sorted(suite.TASKS_BY_DOMAIN)))
+    parser.add_argument(
+        "--domains",
+        default=",".join(sorted(suite.TASKS_BY_DOMAIN)),
+        help="suite domains or paths to robots' MJCF, comma-separated",
+    )
     parser.add_argument("--out", help="also write every episode's row as JSON")
     parser.add_argument("--table-from", help="print the table of a JSON written by --out; no run")
     parser.add_argument(
@@ -53,9 +57,8 @@ def main() -> None:
     parser.add_argument("--set", default="", help="config changes, e.g. 'horizon=4,evasion=false'")
     args = parser.parse_args()
     domains = args.domains.split(",")
-    cells = [
-        (d, t, p) for d in domains for t in suite.TASKS_BY_DOMAIN[d] for p in ("goal", "random")
-    ]
+    tasks = suite.TASKS_BY_DOMAIN["unicycle"]  # every domain, a robot by path too, has every task
+    cells = [(d, t, p) for d in domains for t in tasks for p in ("goal", "random")]
     changes = dict(_key_value(kv) for kv in args.set.split(",") if kv)  # as the CLI's --set
     jobs = [
         (d, t, p, a, s, args.index, changes)
