@@ -1,0 +1,68 @@
+"""The humans' predicted acceleration against their true one, in one suite episode.
+
+Usage: python scripts/predicted_accel.py [CELL ...]
+       (CELL: domain/task/policy/filter/seed; default diff_drive/overtaking/goal/ssa/0)
+
+Hooks `SafetyController.step` and records, each control period, the acceleration the
+rows would use before its cap, (v_hat(k+1|k) - v_hat(k|k)) / T_s (`safety._rates`),
+and compares it with the true human's: per cell, over the periods where the human
+stands (true speed < 0.05 m/s) and where he walks (> 0.3 m/s), the median and 90th
+percentile of its norm (m/s^2). For a standing human the true value is 0, so the
+predicted one is the belief's noise (the Rayleigh median is 1.18 sigma per axis).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np  # noqa: E402
+
+from sea_mujoco import suite  # noqa: E402
+from sea_mujoco.control import controller as ctl  # noqa: E402
+from sea_mujoco.experiments.episode import run_episode  # noqa: E402
+from sea_mujoco.experiments.filter import SafetyFilter, make_policy  # noqa: E402
+
+
+def predicted_and_true(domain: str, task: str, policy: str, algo: str, seed: int):
+    """(predicted (T, K), true (T, K) acceleration norms, true speeds (T, K)), m/s^2, m/s."""
+    seen = []
+    step = ctl.SafetyController.step
+
+    def hooked(self, *args, **kwargs):
+        out = step(self, *args, **kwargs)
+        rate = (out.x_pred[:, 2:] - out.x_post[:, 2:]) / self.cfg.ts
+        seen.append(np.linalg.norm(rate, axis=1))
+        return out
+
+    ctl.SafetyController.step = hooked
+    try:
+        env = SafetyFilter(suite.load(domain, task, task_kwargs={"random": seed}), algo)
+        log = run_episode(env, make_policy(policy, env.cfg, seed, env))
+    finally:
+        ctl.SafetyController.step = step
+    n = min(len(seen), log.steps - 1)
+    velocity = log.humans[:, :, 2:]
+    true = np.linalg.norm(np.diff(velocity, axis=0), axis=2) / env.cfg.ts
+    return np.array(seen[:n]), true[:n], np.linalg.norm(velocity, axis=2)[:n]
+
+
+def main() -> None:
+    cells = sys.argv[1:] or ["diff_drive/overtaking/goal/ssa/0"]
+    print("| cell | human | periods | predicted median (p90) | true median (p90) |")
+    print("|---|---|---|---|---|")
+    for cell in cells:
+        domain, task, policy, algo, seed = cell.split("/")
+        predicted, true, speed = predicted_and_true(domain, task, policy, algo, int(seed))
+        for name, sel in (("standing", speed < 0.05), ("walking", speed > 0.3)):
+            if sel.any():
+                p, t = predicted[sel], true[sel]
+                print(f"| {cell} | {name} | {sel.sum()} | {np.median(p):.2f} "
+                      f"({np.percentile(p, 90):.2f}) | {np.median(t):.2f} "
+                      f"({np.percentile(t, 90):.2f}) |")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
