@@ -19,7 +19,7 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check sea_mujoco tasks tests scripts
 	$(BIN)/ruff format --check sea_mujoco tasks tests scripts
-	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest -n auto
 
 bench: $(STAMP)
 	$(BIN)/sea-mujoco bench --out out/bench.json
