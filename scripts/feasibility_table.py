@@ -57,7 +57,7 @@ def main() -> None:
     parser.add_argument("--set", default="", help="config changes, e.g. 'horizon=4,evasion=false'")
     args = parser.parse_args()
     domains = args.domains.split(",")
-    tasks = suite.TASKS_BY_DOMAIN["unicycle"]  # every domain, a robot by path too, has every task
+    tasks = suite.TASKS  # every domain has every task, a robot by path too
     cells = [(d, t, p) for d in domains for t in tasks for p in ("goal", "random")]
     changes = dict(_key_value(kv) for kv in args.set.split(",") if kv)  # as the CLI's --set
     jobs = [

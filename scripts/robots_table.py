@@ -107,7 +107,7 @@ def main() -> None:
         return
     domains = args.domains.split(",")
     certificates = {d: certificate(d, args.samples) for d in domains}
-    tasks = suite.TASKS_BY_DOMAIN["unicycle"]  # every domain has every task
+    tasks = suite.TASKS  # every domain has every task, a robot by path too
     jobs = [(d, t, s) for d in domains for t in tasks for s in range(args.seeds)]
     start = time.time()
     rows = []

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from sea_mujoco.errors import ConfigError
 from sea_mujoco.tasks import car, diff_drive, holonomic, unicycle
+from sea_mujoco.world.scenarios import SCENARIOS
 
 _DOMAINS = {"unicycle": unicycle, "diff_drive": diff_drive, "holonomic": holonomic, "car": car}
 
@@ -19,6 +20,8 @@ BENCHMARKING = tuple(
 )
 #: Tasks per domain.
 TASKS_BY_DOMAIN = {d: tuple(module.SUITE) for d, module in _DOMAINS.items()}
+#: The tasks every domain has, a robot loaded by path too: one per scenario.
+TASKS = tuple(SCENARIOS)
 
 
 def load(

@@ -894,10 +894,7 @@ class Bicycle(Robot):
             )  # fmt: skip
         a, r = self.a_max, self.steer_rate_max
         S = [(m - v) / ts, (m + v) / ts, (s - d) / ts, (s + d) / ts]  # noqa: N806
-        if one:
-            return _BICYCLE_ROWS, np.maximum(S, [-a, -a, -r, -r])
-        floor = np.array([-a, -a, -r, -r])
-        return _BICYCLE_ROWS, np.maximum(np.stack(S, axis=-1), floor)
+        return _BICYCLE_ROWS, np.maximum(S if one else np.stack(S, axis=-1), (-a, -a, -r, -r))
 
     def planar_states(self, speed, heading, rng=None) -> np.ndarray:
         """[0, 0, speed, heading, delta]; delta uniform over the steering its rows

@@ -191,16 +191,10 @@ def bicycle_lateral_limits(
     (dv = a_max T_s), and v_lim = sqrt(A L / tan(|delta| - ddelta)) at the least steering
     it can reach (ddelta = steer_rate_max T_s); each capped at v_max, steer_max (m/s,
     rad). A state with v^2 tan|delta| <= A L stays so under |delta'| <= delta_lim: the
-    speed after the period is at most |v| + dv. Floats for one state; else arrays shaped
-    as v and delta.
+    speed after the period is at most |v| + dv. Shaped as v and delta (scalars for one
+    state).
     """
     AL = lateral_max * wheelbase  # noqa: N806
-    if np.ndim(v) == 0 and np.ndim(delta) == 0:  # one state: the cheap path of the controller
-        fast, least = abs(float(v)) + dv, math.tan(max(abs(float(delta)) - ddelta, 0.0))
-        return (
-            min(v_max, math.sqrt(AL / max(least, 1e-12))),
-            min(steer_max, math.atan(AL / max(fast * fast, 1e-12))),
-        )
     fast = np.abs(v) + dv
     delta_lim = np.minimum(steer_max, np.arctan(AL / np.maximum(fast * fast, 1e-12)))
     least = np.tan(np.maximum(np.abs(delta) - ddelta, 0.0))
