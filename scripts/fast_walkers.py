@@ -1,7 +1,7 @@
 """Walkers faster than the suite's against a robot in MuJoCo, under SEA and SSA.
 
 Usage: python scripts/fast_walkers.py [--episodes N] [--first F] [--index approach|paper]
-       [--tracks] [--robot R] [--track-noise M] [--walkers K]
+       [--tracks] [--robot R] [--track-noise M] [--walkers K] [--set KEY=VALUE,...]
 
 Each episode: the robot crosses a 7 m circle through its centre; 2 humans walk
 min-jerk segments between random waypoints in [-8, 8]^2 with peak speeds of
@@ -27,6 +27,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 
+from sea_mujoco.cli import _key_value  # noqa: E402
 from sea_mujoco.experiments.episode import metrics  # noqa: E402
 from sea_mujoco.experiments.experiment import Experiment  # noqa: E402
 
@@ -106,7 +107,9 @@ def main() -> None:
         "--track-noise", type=float, default=TRACK_NOISE, help="--tracks sample noise, m (std)"
     )
     parser.add_argument("--walkers", type=int, default=2, help="humans per episode")
+    parser.add_argument("--set", default="", help="config changes, e.g. 'evasion=false'")
     args = parser.parse_args()
+    changes = dict(_key_value(kv) for kv in args.set.split(",") if kv)  # as the CLI's --set
     tracks_dir = tempfile.TemporaryDirectory(prefix="sea_mujoco_tracks_")  # removed at exit
     tracks = Path(tracks_dir.name)
     index = None if args.index == "approach" else "paper"
@@ -136,6 +139,7 @@ def main() -> None:
             goal=goal,
             human_goals="unknown",
             index=index,
+            config=changes,
         )
         cfg = exp.cfg()
         for algo, t in totals.items():
@@ -153,7 +157,7 @@ def main() -> None:
                 t["eps"].append(f"{ep}({m['at_fault_collision_events']})")
     print(
         f"robot={args.robot} index={args.index} episodes={args.episodes} tracks={args.tracks} "
-        f"track_noise={args.track_noise} walkers={args.walkers}"
+        f"track_noise={args.track_noise} walkers={args.walkers} set={args.set or '-'}"
     )
     for algo, t in totals.items():
         print(

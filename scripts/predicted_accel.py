@@ -1,7 +1,8 @@
 """The humans' predicted acceleration against their true one, in one suite episode.
 
-Usage: python scripts/predicted_accel.py [CELL ...]
-       (CELL: domain/task/policy/filter/seed; default diff_drive/overtaking/goal/ssa/0)
+Usage: python scripts/predicted_accel.py [CELL ...] [--set KEY=VALUE,...]
+       (CELL: domain/task/policy/filter/seed; default diff_drive/overtaking/goal/ssa/0;
+       --set: config changes over the robot's defaults, as the CLI's)
 
 Hooks `SafetyController.step` and records, each control period, the acceleration the
 rows would use before its cap, (v_hat(k+1|k) - v_hat(k|k)) / T_s (`safety._rates`),
@@ -13,20 +14,22 @@ predicted one is the belief's noise (the Rayleigh median is 1.18 sigma per axis)
 
 from __future__ import annotations
 
+import argparse
 import os
-import sys
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 
 from sea_mujoco import suite  # noqa: E402
+from sea_mujoco.cli import _key_value  # noqa: E402
 from sea_mujoco.control import controller as ctl  # noqa: E402
 from sea_mujoco.experiments.episode import run_episode  # noqa: E402
 from sea_mujoco.experiments.filter import SafetyFilter, make_policy  # noqa: E402
+from sea_mujoco.robots.defaults import robot_config  # noqa: E402
 
 
-def predicted_and_true(domain: str, task: str, policy: str, algo: str, seed: int):
+def predicted_and_true(domain: str, task: str, policy: str, algo: str, seed: int, changes=None):
     """(predicted (T, K), true (T, K) acceleration norms, true speeds (T, K)), m/s^2, m/s."""
     seen = []
     step = ctl.SafetyController.step
@@ -39,7 +42,8 @@ def predicted_and_true(domain: str, task: str, policy: str, algo: str, seed: int
 
     ctl.SafetyController.step = hooked
     try:
-        env = SafetyFilter(suite.load(domain, task, task_kwargs={"random": seed}), algo)
+        cfg = robot_config(domain, changes or {})
+        env = SafetyFilter(suite.load(domain, task, task_kwargs={"random": seed, "cfg": cfg}), algo)
         log = run_episode(env, make_policy(policy, env.cfg, seed, env))
     finally:
         ctl.SafetyController.step = step
@@ -50,12 +54,16 @@ def predicted_and_true(domain: str, task: str, policy: str, algo: str, seed: int
 
 
 def main() -> None:
-    cells = sys.argv[1:] or ["diff_drive/overtaking/goal/ssa/0"]
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("cells", nargs="*", default=["diff_drive/overtaking/goal/ssa/0"])
+    parser.add_argument("--set", default="", help="config changes, e.g. 'human_accel_max=0'")
+    args = parser.parse_args()
+    changes = dict(_key_value(kv) for kv in args.set.split(",") if kv)
     print("| cell | human | periods | predicted median (p90) | true median (p90) |")
     print("|---|---|---|---|---|")
-    for cell in cells:
+    for cell in args.cells:
         domain, task, policy, algo, seed = cell.split("/")
-        predicted, true, speed = predicted_and_true(domain, task, policy, algo, int(seed))
+        predicted, true, speed = predicted_and_true(domain, task, policy, algo, int(seed), changes)
         for name, sel in (("standing", speed < 0.05), ("walking", speed > 0.3)):
             if sel.any():
                 p, t = predicted[sel], true[sel]

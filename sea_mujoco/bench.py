@@ -153,8 +153,8 @@ def bench_belief(cfg: Config, n: int = 2000, seed: int = 0) -> dict[str, float]:
     rng = np.random.default_rng(seed)
     out = {}
     for K, label in ((1, "1_human"), (10, "10_humans")):  # noqa: N806
-        bank = BeliefBank(K, *args)
-        singles = [HumanBelief(*args) for _ in range(K)]
+        bank = BeliefBank(K, *args, stabilized=cfg.stabilized_forgetting)
+        singles = [HumanBelief(*args, stabilized=cfg.stabilized_forgetting) for _ in range(K)]
         pos = np.cumsum(rng.normal(0, 0.1, (n, K, 2)), axis=0)
         y = np.concatenate([pos, np.gradient(pos, cfg.ts, axis=0)], axis=2)
         y[rng.random((n, K)) < 0.05] = np.nan

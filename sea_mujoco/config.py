@@ -147,6 +147,14 @@ class Config:
     # --- belief: RLS-PAA with MSEE propagation (13-15, 30-41) -------------------
     # Forgetting factor lambda in (15); the paper's 0.98 (Fig. 3).
     forgetting: float = 0.98
+    # Forget toward the prior (constant velocity) instead of into nothing
+    # (`belief.HumanBelief`, stabilized). A standing human's rebuilt velocity
+    # is noise, which (15) fits: its learnt velocity coefficient falls from 1 to
+    # 0.16-0.75 and the rows read the noise as a 0.3 m/s^2 acceleration (0.03
+    # stabilized). Off: over 400 noisy tracks it took SSA from 5 collision
+    # events (3 at fault) to 9 (4) and halved SEA's goals (136 -> 70), though
+    # the suite's cells under 0.99 fell from 5 to 3 (README).
+    stabilized_forgetting: bool = False
     # Process noise std of the human model, position (m) and velocity (m/s) per
     # step: W = diag(w_pos^2, w_pos^2, w_vel^2, w_vel^2) in (36).
     # w_vel covers the velocity rebuilt by differencing noisy positions
@@ -227,7 +235,7 @@ class Config:
         _positive(self, "zbf_gamma", "sss_gamma")
         if self.tau_min > self.horizon:
             raise ConfigError(f"tau_min must be <= horizon, got {self.tau_min} > {self.horizon}")
-        for name in ("approach_resolve", "evasion"):
+        for name in ("approach_resolve", "evasion", "stabilized_forgetting"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
         _nonnegative(
@@ -288,12 +296,18 @@ class Config:
 
     @classmethod
     def paper(cls, **changes: Any) -> Config:
-        """The paper's set-up: its index (6-9, 45), Q = I, raw velocities, no speed limit.
+        """The paper's set-up: its index (6-9, 45), Q = I, raw velocities, no speed limit,
+        the RLS of (15) as written.
 
         These are the defaults of the first round, under which the paper's
         claims are tested (tests/test_paper.py); `changes` override fields.
         """
-        values = dict(index="paper", q=((1.0, 0.0), (0.0, 1.0)), velocity_smoothing=0.0)
+        values = dict(
+            index="paper",
+            q=((1.0, 0.0), (0.0, 1.0)),
+            velocity_smoothing=0.0,
+            stabilized_forgetting=False,
+        )
         return cls(**{**values, **changes})
 
     @classmethod

@@ -45,6 +45,7 @@ UNITS = {
     "lambda_o": "m^2/s",
     "q": "-",
     "forgetting": "-",
+    "stabilized_forgetting": "-",
     "w_pos": "m",
     "w_vel": "m/s",
     "dtheta": "-",

@@ -43,6 +43,51 @@ def test_rls_matches_batch_weighted_least_squares():
     np.testing.assert_allclose(b.C, C_batch, atol=1e-6)
 
 
+def test_stabilized_forgetting_is_the_prior_regularised_weighted_least_squares():
+    """Forgetting toward the prior: C(k) = argmin sum lambda^(k-i) |e_i|^2 + |C - C0|^2 / gain0.
+
+    The prior's weight stays 1 / gain0 at every k (lambda^k + (1 - lambda) sum lambda^j = 1),
+    where (15) lets it decay as lambda^k.
+    """
+    _, _, x, u = _system(0, 60)
+    lam, gain0 = 0.9, 0.05
+    C0 = np.array([[1.0, 0.1, 0.0], [0.0, 1.0, 0.2]])
+    b = _belief(forgetting=lam, gain0=gain0, C0=C0, stabilized=True)
+    for k in range(61):
+        b.update(x[k], u[k])
+    phi = np.hstack([x[:-1], u[:-1]])
+    w = lam ** np.arange(59, -1, -1.0)
+    R = phi.T @ (w[:, None] * phi) + np.eye(3) / gain0
+    C_batch = np.linalg.solve(R, phi.T @ (w[:, None] * x[1:]) + C0.T / gain0).T
+    np.testing.assert_allclose(b.C, C_batch, atol=1e-9)
+    np.testing.assert_allclose(b.F, np.linalg.inv(R), rtol=1e-9)
+    plain = _belief(forgetting=lam, gain0=gain0, C0=C0)
+    for k in range(61):
+        plain.update(x[k], u[k])
+    assert np.abs(plain.C - C_batch).max() > 1e-3  # (15) does not regularise: a real difference
+
+
+def test_stabilized_forgetting_keeps_a_standing_humans_velocity_prior():
+    """A standing human's rebuilt velocity is noise: (15) fits it, the stabilized RLS keeps v' = v.
+
+    x = [p, v] per axis with p fixed and v white noise (0.05 m/s); the prior is the
+    constant-velocity model. The learnt velocity coefficient A[1, 1] of (15) falls
+    toward the noise's regression (0); forgetting toward the prior keeps it near 1.
+    """
+    rng = np.random.default_rng(4)
+    C0 = np.array([[1.0, 0.1, 0.0], [0.0, 1.0, 0.0]])
+    kw = dict(C0=C0, forgetting=0.98, gain0=0.1, theta_mse0=1.0, dtheta=1e-4)
+    plain, stable = _belief(**kw), _belief(**kw, stabilized=True)
+    for _ in range(300):
+        y = np.array([2.0, rng.normal(0, 0.05)])
+        plain.update(y, np.array([1.0]))
+        stable.update(y, np.array([1.0]))
+    assert plain.C[1, 1] < 0.5
+    assert abs(stable.C[1, 1] - 1.0) < 0.05
+    assert np.isfinite(stable.X_theta).all()
+    assert np.linalg.eigvalsh(stable.theta_mse()).min() > 0.0  # still a covariance
+
+
 def test_gain_is_the_small_rls_gain_of_eq15():
     b = _belief(forgetting=0.9, gain0=2.0)
     phi = np.array([0.3, -0.2, 1.0])
@@ -53,25 +98,39 @@ def test_gain_is_the_small_rls_gain_of_eq15():
     np.testing.assert_allclose(b.F, F1, rtol=1e-12)
 
 
-def test_msee_update_equals_eq40_with_full_matrices():
-    """The tensor update equals (40) written with the full Phi, F and X_theta."""
+@pytest.mark.parametrize("stabilized", [False, True])
+def test_msee_update_equals_eq40_with_full_matrices(stabilized):
+    """The tensor update equals (40) written with the full Phi, F and X_theta.
+
+    Stabilized, F(k+1) = (lambda F^-1 + (1 - lambda) / gain0 I + phi phi^T)^-1 and the
+    prior's pull (1 - lambda) / gain0 F(k+1) (C0 - C) is a known shift of the
+    estimate: (39-40) hold with the drift d_theta - pull.
+    """
     rng = np.random.default_rng(3)
     n, m = 2, 2
     p = n + m
-    b = _belief(n, m, dtheta=2e-3)
+    C0 = rng.normal(size=(n, p))
+    b = _belief(n, m, dtheta=2e-3, C0=C0, stabilized=stabilized)
     b.update(rng.normal(size=n), rng.normal(size=m))
     y0, u0 = rng.normal(size=n), rng.normal(size=m)
     b.update(y0, u0)  # one learning step happened; now record the state before the next
     X0, E0, F_small = b.theta_mse(), b.E_theta.reshape(-1).copy(), b.F.copy()
     phi = np.concatenate([y0, u0])
-    X_xx = b.prediction.cov
+    X_xx, C_before = b.prediction.cov, b.C.copy()
     b.update(rng.normal(size=n), rng.normal(size=m))
     lam = b.forgetting
-    Fp = F_small @ phi
-    F1 = (F_small - np.outer(Fp, Fp) / (lam + phi @ Fp)) / lam
+    if stabilized:
+        rho = (1 - lam) / 1.0  # gain0 = 1
+        F1 = np.linalg.inv(lam * np.linalg.inv(F_small) + rho * np.eye(p) + np.outer(phi, phi))
+        pull = (rho * (C0 - C_before) @ F1).reshape(-1)
+    else:
+        Fp = F_small @ phi
+        F1 = (F_small - np.outer(Fp, Fp) / (lam + phi @ Fp)) / lam
+        pull = 0.0
+    np.testing.assert_allclose(b.F, F1, rtol=1e-10)
     Phi = np.kron(np.eye(n), phi[None, :])  # (32)
     F = np.kron(np.eye(n), F1)
-    dth = np.full(n * p, 2e-3)
+    dth = np.full(n * p, 2e-3) - pull
     E1 = (np.eye(n * p) - F @ Phi.T @ Phi) @ E0 + dth  # (39)
     X1 = (
         F @ Phi.T @ X_xx @ Phi @ F
@@ -98,9 +157,10 @@ def test_prediction_covariance_is_eq36():
     np.testing.assert_allclose(step.prediction.mean, b.C @ phi, atol=1e-12)
 
 
-def test_parameters_converge_and_msee_bounds_the_errors():
+@pytest.mark.parametrize("stabilized", [False, True])
+def test_parameters_converge_and_msee_bounds_the_errors(stabilized):
     A, B, x, u = _system(1, 600)
-    b = _belief(W=0.01**2 * np.eye(2), dtheta=1e-4)
+    b = _belief(W=0.01**2 * np.eye(2), dtheta=1e-4, stabilized=stabilized)
     errors, sigmas = [], []
     for k in range(601):
         if b.prediction is not None:
@@ -211,13 +271,13 @@ def _recorded_run(seed, K, steps, **kw):  # noqa: N803
     return ys, us, cfg
 
 
-@pytest.mark.parametrize("tracking", [0.0, 0.9])
-def test_belief_bank_equals_human_belief_on_a_recorded_run(tracking):
+@pytest.mark.parametrize("tracking, stabilized", [(0.0, False), (0.9, False), (0.0, True)])
+def test_belief_bank_equals_human_belief_on_a_recorded_run(tracking, stabilized):
     """BeliefBank.update == K HumanBelief.update calls to 1e-9, missing rows and resets included."""
     from sea_mujoco.control.belief import BeliefBank
 
     K = 4  # noqa: N806
-    ys, us, cfg = _recorded_run(12, K, 300, dtheta_tracking=tracking)
+    ys, us, cfg = _recorded_run(12, K, 300, dtheta_tracking=tracking, stabilized=stabilized)
     ys[0][1] = np.nan  # an agent unseen at the start
     singles = [HumanBelief(**cfg) for _ in range(K)]
     bank = BeliefBank(K, **cfg)

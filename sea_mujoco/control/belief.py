@@ -52,6 +52,13 @@ class HumanBelief:
         dtheta_tracking: weight beta in [0, 1) of an online estimate of the rate:
             r <- beta r + (1 - beta) (theta_hat(k+1) - theta_hat(k)), and
             d_theta = dtheta + |r| elementwise. 0 keeps d_theta constant.
+        stabilized: forget toward the prior instead of forgetting into nothing
+            (stabilized forgetting, Kulhavy & Zarrop 1993): the information
+            F^-1 decays to lambda F^-1 + (1 - lambda) F(0)^-1 before phi phi^T is
+            added, and the estimate is pulled toward C0 with the same weight.
+            Where the data excite a direction of theta weakly (the velocity of a
+            standing human, whose rebuilt velocity is noise) the prior keeps it;
+            (15) alone fits the noise there. False: the paper's (15).
     """
 
     def __init__(
@@ -64,6 +71,7 @@ class HumanBelief:
         dtheta: float,
         gain_max_trace: float = np.inf,
         dtheta_tracking: float = 0.0,
+        stabilized: bool = False,
     ) -> None:
         C0 = np.array(C0, dtype=float)
         if C0.ndim != 2 or C0.shape[1] <= C0.shape[0]:
@@ -86,8 +94,11 @@ class HumanBelief:
         self.W = W
         self.forgetting = float(forgetting)
         self.gain_max_trace = float(gain_max_trace)
+        self.C0 = C0.copy()  # the prior the stabilized forgetting pulls toward
         self.C = C0  # [A_hat, B_hat]
         self.F = gain0 * np.eye(p)  # small RLS gain of (15)
+        # weight (1 - lambda) F(0)^-1 of the prior's information per step; 0: (15)
+        self.prior_pull = (1.0 - self.forgetting) / gain0 if stabilized else 0.0
         self.X_theta = theta_mse0 * np.eye(n * p).reshape(n, p, n, p)
         self.E_theta = np.zeros((n, p))  # E[theta_tilde] (39), rows of C
         self.dtheta_floor = float(dtheta)
@@ -159,18 +170,27 @@ class HumanBelief:
         return Prediction(mean, 0.5 * (cov + cov.T))
 
     def _learn(self, phi: np.ndarray, error: np.ndarray, x_cov: np.ndarray) -> None:
-        lam = self.forgetting
-        Fphi = self.F @ phi
-        F = (self.F - np.outer(Fphi, Fphi) / (lam + phi @ Fphi)) / lam  # (15)
+        lam, rho = self.forgetting, self.prior_pull
+        if rho > 0.0:  # (lambda F^-1 + rho I)^-1 = (lambda I + rho F)^-1 F: forget toward F(0)
+            F = np.linalg.solve(lam * np.eye(self.p) + rho * self.F, self.F)
+            F = 0.5 * (F + F.T)
+        else:
+            F = self.F / lam
+        Fphi = F @ phi
+        F = F - np.outer(Fphi, Fphi) / (1.0 + phi @ Fphi)  # (15), + phi phi^T
         trace = F.trace()
         if trace > self.gain_max_trace:
             F *= self.gain_max_trace / trace
         self.F = F  # symmetric: every term of (15) is, elementwise
         g = self.F @ phi  # F(k+1) phi(k): the gain of row i of C
-        step = np.outer(error, g)
+        pull = rho * (self.C0 - self.C) @ self.F  # the prior's pull, 0 for (15)
+        step = np.outer(error, g) + pull
         self.C = self.C + step  # (37), equivalently (14)
+        # The pull is a known shift of the estimate, so it enters (39-40) as a
+        # drift next to d_theta: the error theta - theta_hat moves by d_theta - pull.
+        drift = self.dtheta - pull
         # (39): E(k+1) = (I - F Phi^T Phi) E(k) + d_theta
-        E = self.E_theta - np.outer(self.E_theta @ phi, g) + self.dtheta
+        E = self.E_theta - np.outer(self.E_theta @ phi, g) + drift
         # (40) with Phi = I (x) phi^T, F = I (x) F_small, [i, a, j, b] indexing:
         # F Phi^T X_xx Phi F = X_xx[i, j] g[a] g[b]; X Phi^T Phi F = (X phi)[i, a, j] g[b];
         # F Phi^T Phi X is the transpose of the latter (X is symmetric).
@@ -178,7 +198,7 @@ class HumanBelief:
         # drift terms E d^T + d E^T - d d^T = O + O^T, (40) is X - Y - Y^T.
         k = self.n * self.p
         w = self.X_theta @ phi - 0.5 * x_cov[:, None, :] * g[None, :, None]
-        e, d = E.reshape(k), self.dtheta.reshape(k)
+        e, d = E.reshape(k), drift.reshape(k)
         Y = (w[..., None] * g).reshape(k, k) - np.outer(e - 0.5 * d, d)
         X = self.X_theta.reshape(k, k)
         self.E_theta = E
@@ -228,7 +248,7 @@ class BeliefBank:
     Args:
         n_agents: K >= 1.
         C0, W, forgetting, gain0, theta_mse0, dtheta, gain_max_trace,
-            dtheta_tracking: as for `HumanBelief`, shared by all K agents.
+            dtheta_tracking, stabilized: as for `HumanBelief`, shared by all K agents.
 
     API (what the controller uses):
         `update(y, u) -> BankStep`: y (K, n) measurements, a row with any
@@ -258,6 +278,7 @@ class BeliefBank:
         gain_max_trace: float = np.inf,
         dtheta_tracking: float = 0.0,
         forget_after: int | None = None,
+        stabilized: bool = False,
     ) -> None:
         if int(n_agents) != n_agents or n_agents < 1:
             raise ConfigError(f"n_agents must be an integer >= 1, got {n_agents!r}")
@@ -266,12 +287,19 @@ class BeliefBank:
         self._forget = -1 if forget_after is None else int(forget_after)
         # one HumanBelief validates the parameters and gives the prior state
         proto = HumanBelief(
-            C0, W, forgetting, gain0, theta_mse0, dtheta, gain_max_trace, dtheta_tracking
-        )
+            C0, W, forgetting, gain0, theta_mse0, dtheta, gain_max_trace, dtheta_tracking,
+            stabilized,
+        )  # fmt: skip
         self._proto = proto
         self.K, self.n, self.p = K, n, p = int(n_agents), proto.n, proto.p
         self._params = np.array(
-            [proto.forgetting, proto.gain_max_trace, proto.dtheta_floor, proto.dtheta_tracking]
+            [
+                proto.forgetting,
+                proto.gain_max_trace,
+                proto.dtheta_floor,
+                proto.dtheta_tracking,
+                proto.prior_pull,
+            ]
         )
         self._W = proto.W.copy()
         self.C = np.empty((K, n, p))
@@ -336,6 +364,33 @@ def _x_phi(X, ph, n, p, out):  # noqa: N803
 
 
 @numba.njit(cache=True)
+def _spd_solve(M, B, out):  # noqa: N803
+    """out = M^-1 B for a symmetric positive-definite M (p, p), by Cholesky; M is overwritten."""
+    p = M.shape[0]
+    for c in range(p):  # M = R R^T, R lower, kept in M's lower triangle
+        s = M[c, c]
+        for q in range(c):
+            s -= M[c, q] * M[c, q]
+        M[c, c] = np.sqrt(s)
+        for r in range(c + 1, p):
+            s = M[r, c]
+            for q in range(c):
+                s -= M[r, q] * M[c, q]
+            M[r, c] = s / M[c, c]
+    for col in range(B.shape[1]):
+        for r in range(p):  # R z = b
+            s = B[r, col]
+            for q in range(r):
+                s -= M[r, q] * out[q, col]
+            out[r, col] = s / M[r, r]
+        for r in range(p - 1, -1, -1):  # R^T x = z
+            s = out[r, col]
+            for q in range(r + 1, p):
+                s -= M[q, r] * out[q, col]
+            out[r, col] = s / M[r, r]
+
+
+@numba.njit(cache=True)
 def _bank_update(  # noqa: C901
     C, F, X, E, dth, rate, phi, flags, mean, cov, W, params, y, u, post, err, acc,  # noqa: N803
     unseen, age, forget, C0, F0, X0,  # noqa: N803
@@ -353,8 +408,9 @@ def _bank_update(  # noqa: C901
             if not np.isfinite(u[j, a]):
                 return False
     k = n * p
-    lam, gmax, dfloor, beta = params[0], params[1], params[2], params[3]
+    lam, gmax, dfloor, beta, rho = params[0], params[1], params[2], params[3], params[4]
     Fphi = np.empty(p)
+    M, Fm, pull = np.empty((p, p)), np.empty((p, p)), np.zeros((n, p))
     g = np.empty(p)
     wv = np.empty((k, n))
     er = np.empty(k)
@@ -386,17 +442,30 @@ def _bank_update(  # noqa: C901
                 err[j, i] = y[j, i] - mean[j, i]  # (35)
         if accepted and has_pred and measured:  # learn: (15), (37), (39), (40)
             ph = phi[j]
-            den = lam
+            if rho > 0.0:  # (lambda I + rho F)^-1 F: forget toward F(0)
+                for a in range(p):
+                    for b in range(p):
+                        M[a, b] = rho * F[j, a, b] + (lam if a == b else 0.0)
+                _spd_solve(M, F[j], Fm)
+                for a in range(p):
+                    for b in range(a + 1, p):
+                        avg = 0.5 * (Fm[a, b] + Fm[b, a])
+                        Fm[a, b], Fm[b, a] = avg, avg
+            else:
+                for a in range(p):
+                    for b in range(p):
+                        Fm[a, b] = F[j, a, b] / lam
+            den = 1.0
             for a in range(p):
                 s = 0.0
                 for b in range(p):
-                    s += F[j, a, b] * ph[b]
+                    s += Fm[a, b] * ph[b]
                 Fphi[a] = s
                 den += ph[a] * s
             tr = 0.0
             for a in range(p):
                 for b in range(p):
-                    F[j, a, b] = (F[j, a, b] - Fphi[a] * Fphi[b] / den) / lam
+                    F[j, a, b] = Fm[a, b] - Fphi[a] * Fphi[b] / den
                 tr += F[j, a, a]
             if tr > gmax:
                 f = gmax / tr
@@ -408,20 +477,27 @@ def _bank_update(  # noqa: C901
                 for b in range(p):
                     s += F[j, a, b] * ph[b]
                 g[a] = s
-            for i in range(n):  # E(k+1) = E - (E phi) g^T + d (39), C += e g^T (37)
+            if rho > 0.0:  # the prior's pull rho F (C0 - C); it stays 0 for (15)
+                for i in range(n):
+                    for a in range(p):
+                        s = 0.0
+                        for b in range(p):
+                            s += F[j, a, b] * (C0[i, b] - C[j, i, b])
+                        pull[i, a] = rho * s
+            for i in range(n):  # E(k+1) = E - (E phi) g^T + d - pull (39), C += e g^T + pull (37)
                 ephi = 0.0
                 for a in range(p):
                     ephi += E[j, i, a] * ph[a]
                 for a in range(p):
-                    C[j, i, a] += err[j, i] * g[a]
-                    E[j, i, a] = E[j, i, a] - ephi * g[a] + dth[j, i, a]
+                    C[j, i, a] += err[j, i] * g[a] + pull[i, a]
+                    E[j, i, a] = E[j, i, a] - ephi * g[a] + dth[j, i, a] - pull[i, a]
             _x_phi(X[j], ph, n, p, Xphi)  # X phi, as [i, a, j']
             # (40) as X - Y - Y^T, Y = (X phi - X_xx g / 2) g^T - (e - d/2) d^T, per row r = (i, a)
             # and column c = (jj, b); Y + Y^T is symmetric, so the upper triangle suffices
             for r in range(k):
                 i, a = r // p, r % p
-                er[r] = E[j, i, a] - 0.5 * dth[j, i, a]
-                dd[r] = dth[j, i, a]
+                dd[r] = dth[j, i, a] - pull[i, a]  # the drift, pull included
+                er[r] = E[j, i, a] - 0.5 * dd[r]
                 for jj in range(n):
                     wv[r, jj] = Xphi[i, a, jj] - 0.5 * cov[j, i, jj] * g[a]
             Xj = X[j]  # noqa: N806
@@ -440,7 +516,8 @@ def _bank_update(  # noqa: C901
             if beta > 0.0:
                 for i in range(n):
                     for a in range(p):
-                        rate[j, i, a] = beta * rate[j, i, a] + (1.0 - beta) * err[j, i] * g[a]
+                        step = err[j, i] * g[a] + pull[i, a]
+                        rate[j, i, a] = beta * rate[j, i, a] + (1.0 - beta) * step
                         dth[j, i, a] = dfloor + abs(rate[j, i, a])
         elif has_pred and drift:  # (38-40) with F = 0
             for i in range(n):

@@ -175,6 +175,7 @@ class SafetyController:
             cfg.gain_max_trace,
             cfg.dtheta_tracking,
             forget_after=int(round(cfg.forget_after / cfg.ts)),  # unseen this long: forgotten
+            stabilized=cfg.stabilized_forgetting,
         )
         self._u_cl = np.zeros((self.n_humans, 6))  # u_H^cl = [x_R, G_H] (10) per human
         self._u_cl[:, 4:] = self.human_goals
