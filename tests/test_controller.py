@@ -215,3 +215,36 @@ def test_a_walker_cutting_in_is_met_by_the_largest_fraction_that_fits():
     )  # fmt: skip
     m = metrics(exp.run("ssa", 41)[1], exp.cfg())
     assert m["collision_events"] == 0 and m["min_distance"] > CONTACT_DISTANCE
+
+
+def _standing_walker(cfg: Config) -> tuple[float, float]:
+    """(median predicted acceleration norm in m/s^2 over the last 14 s, learnt A_vv) of a
+    human who walks at 1 m/s for 6 s and then stands, seen through 0.01 m of noise and
+    the rebuilder's low pass by a robot creeping past at 0.3 m/s."""
+    from sea_mujoco.world.sensing import HumanStateRebuilder
+
+    ctrl = SafetyController(cfg, 1, "sea")
+    rebuild = HumanStateRebuilder(cfg.ts, cfg.velocity_smoothing, 0.01, cfg.manoeuvre_false_alarm)
+    rng = np.random.default_rng(7)
+    human, accel = np.array([2.0, 6.0]), []
+    for k in range(250):
+        if k < 60:
+            human = human + np.array([1.0, 0.0]) * cfg.ts
+        x_r = np.array([0.03 * k, 0.0, 0.3, 0.0])
+        rel = human + rng.normal(0, 0.01, 2) - x_r[:2]
+        y = rebuild.update(x_r, np.hypot(*rel), np.arctan2(rel[1], rel[0]))[None, :]
+        step = ctrl.step(x_r, Unicycle, y, np.zeros(2))
+        if k >= 110:
+            accel.append(np.linalg.norm(step.x_pred[0, 2:] - step.x_post[0, 2:]) / cfg.ts)
+    return float(np.median(accel)), float(ctrl.beliefs.C[0, 2, 2])
+
+
+def test_stabilized_forgetting_reaches_the_controllers_belief():
+    """Config.stabilized_forgetting: the human who stopped keeps the constant-velocity
+    model (A_vv 0.99 against 0.74 under (15)), and his predicted acceleration is less
+    than half of (15)'s (0.017 against 0.045 m/s^2 median on this seed)."""
+    plain, plain_avv = _standing_walker(Config())
+    stable, stable_avv = _standing_walker(Config(stabilized_forgetting=True))
+    assert plain_avv < 0.9
+    assert abs(stable_avv - 1.0) < 0.03
+    assert stable < 0.5 * plain, (stable, plain)
