@@ -27,7 +27,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 
-from sea_mujoco.cli import _key_value  # noqa: E402
+from sea_mujoco.cli import config_changes  # noqa: E402
 from sea_mujoco.experiments.episode import metrics  # noqa: E402
 from sea_mujoco.experiments.experiment import Experiment  # noqa: E402
 
@@ -109,7 +109,7 @@ def main() -> None:
     parser.add_argument("--walkers", type=int, default=2, help="humans per episode")
     parser.add_argument("--set", default="", help="config changes, e.g. 'evasion=false'")
     args = parser.parse_args()
-    changes = dict(_key_value(kv) for kv in args.set.split(",") if kv)  # as the CLI's --set
+    changes = config_changes(args.set)
     tracks_dir = tempfile.TemporaryDirectory(prefix="sea_mujoco_tracks_")  # removed at exit
     tracks = Path(tracks_dir.name)
     index = None if args.index == "approach" else "paper"

@@ -24,7 +24,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np  # noqa: E402
 
 from sea_mujoco import suite  # noqa: E402
-from sea_mujoco.cli import _key_value  # noqa: E402
+from sea_mujoco.cli import config_changes  # noqa: E402
 from sea_mujoco.experiments.filter import run_filtered_episode  # noqa: E402
 from sea_mujoco.experiments.metrics import pooled_feasible_fraction  # noqa: E402
 from sea_mujoco.robots.defaults import robot_config  # noqa: E402
@@ -59,7 +59,7 @@ def main() -> None:
     domains = args.domains.split(",")
     tasks = suite.TASKS  # every domain has every task, a robot by path too
     cells = [(d, t, p) for d in domains for t in tasks for p in ("goal", "random")]
-    changes = dict(_key_value(kv) for kv in args.set.split(",") if kv)  # as the CLI's --set
+    changes = config_changes(args.set)
     jobs = [
         (d, t, p, a, s, args.index, changes)
         for (d, t, p), a, s in itertools.product(cells, ("sea", "ssa"), range(args.seeds))

@@ -27,7 +27,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np  # noqa: E402
 
 from sea_mujoco import suite  # noqa: E402
-from sea_mujoco.cli import _key_value  # noqa: E402
+from sea_mujoco.cli import config_changes  # noqa: E402
 from sea_mujoco.control import controller as ctl  # noqa: E402
 from sea_mujoco.control.qp import INFEASIBLE, is_feasible_2d  # noqa: E402
 from sea_mujoco.control.safety import approach_params, approach_tiers, safe_set  # noqa: E402
@@ -103,7 +103,7 @@ def main() -> None:
     parser.add_argument("--cells", default=CELLS, help="domain/task/policy/filter, comma-separated")
     parser.add_argument("--set", default="", help="config changes, e.g. 'approach_brake=0'")
     args = parser.parse_args()
-    changes = dict(_key_value(kv) for kv in args.set.split(",") if kv)  # as the CLI's --set
+    changes = config_changes(args.set)
     cells = [tuple(c.split("/")) for c in args.cells.split(",")]
     jobs = [(*c, s, changes) for c in cells for s in range(args.seeds)]
     with multiprocessing.Pool(args.workers) as pool:

@@ -22,7 +22,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np  # noqa: E402
 
 from sea_mujoco import suite  # noqa: E402
-from sea_mujoco.cli import _key_value  # noqa: E402
+from sea_mujoco.cli import config_changes  # noqa: E402
 from sea_mujoco.control import controller as ctl  # noqa: E402
 from sea_mujoco.experiments.episode import run_episode  # noqa: E402
 from sea_mujoco.experiments.filter import SafetyFilter, make_policy  # noqa: E402
@@ -58,7 +58,7 @@ def main() -> None:
     parser.add_argument("cells", nargs="*", default=["diff_drive/overtaking/goal/ssa/0"])
     parser.add_argument("--set", default="", help="config changes, e.g. 'human_accel_max=0'")
     args = parser.parse_args()
-    changes = dict(_key_value(kv) for kv in args.set.split(",") if kv)
+    changes = config_changes(args.set)
     print("| cell | human | periods | predicted median (p90) | true median (p90) |")
     print("|---|---|---|---|---|")
     for cell in args.cells:

@@ -200,6 +200,16 @@ def _key_value(item: str) -> tuple[str, object]:
     return key, value
 
 
+def config_changes(text: str) -> dict[str, object]:
+    """The config changes of a scripts' `--set 'KEY=VALUE,KEY=VALUE'` (comma-separated),
+    each VALUE read as the CLI's --set reads it (`_key_value`); "" gives {}.
+
+    Raises:
+        ConfigError: an item that is not KEY=VALUE.
+    """
+    return dict(_key_value(item) for item in text.split(",") if item)
+
+
 def _tomllib():
     if sys.version_info >= (3, 11):
         import tomllib

@@ -145,3 +145,14 @@ def test_feasibility_keys_in_run_and_suite_outputs_and_valid_json(tmp_path):
     assert main(["reproduce", "--index", "paper", "--out", str(tmp_path / "paper")]) == 0
     paper = json.loads((tmp_path / "paper" / "metrics.json").read_text())
     assert paper["index"] == "paper" and paper["sea"]["feasible_fraction"] < 0.1
+
+
+def test_config_changes_reads_the_scripts_set_as_the_cli_reads_its_own():
+    from sea_mujoco.cli import config_changes
+    from sea_mujoco.errors import ConfigError
+
+    changes = config_changes("stabilized_forgetting=true,horizon=4,index=paper")
+    assert changes == {"stabilized_forgetting": True, "horizon": 4, "index": "paper"}
+    assert config_changes("") == {}
+    with pytest.raises(ConfigError, match="KEY=VALUE, got 'horizon'"):
+        config_changes("horizon")
