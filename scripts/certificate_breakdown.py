@@ -23,6 +23,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 
+from sea_mujoco.cli import config_changes  # noqa: E402
 from sea_mujoco.control import synthesis  # noqa: E402
 from sea_mujoco.control.approach import closest_approach  # noqa: E402
 from sea_mujoco.robots.defaults import robot_config  # noqa: E402
@@ -46,7 +47,7 @@ def main() -> None:
     args = parser.parse_args()
     cfg = robot_config(args.robot)
     robot = World(args.robot, 1, cfg).robot
-    for key, value in (kv.split("=") for kv in args.set.split(",") if kv):
+    for key, value in config_changes(args.set).items():
         if not hasattr(robot, key):
             raise SystemExit(f"robot {args.robot!r} has no limit {key!r}")
         setattr(robot, key, float(value))

@@ -183,7 +183,7 @@ class HumanBelief:
             F *= self.gain_max_trace / trace
         self.F = F  # symmetric: every term of (15) is, elementwise
         g = self.F @ phi  # F(k+1) phi(k): the gain of row i of C
-        pull = rho * (self.C0 - self.C) @ self.F  # the prior's pull, 0 for (15)
+        pull = rho * (self.C0 - self.C) @ self.F if rho > 0.0 else 0.0  # the prior's pull
         step = np.outer(error, g) + pull
         self.C = self.C + step  # (37), equivalently (14)
         # The pull is a known shift of the estimate, so it enters (39-40) as a
