@@ -1,7 +1,7 @@
 """Feasibility, collisions and goals of every suite cell, and the paper scenario.
 
 Usage: python scripts/feasibility_table.py [--seeds N] [--index approach|paper]
-       [--workers W] [--domains a,b] [--out FILE.json]
+       [--workers W] [--domains a,b] [--tasks a,b] [--out FILE.json]
 
 Runs every (domain, task, policy) of `sea_mujoco.suite` under SEA and SSA over
 N seeds (the issue's bars: feasible_fraction >= 0.99 over 20 seeds, 0 collision
@@ -46,6 +46,9 @@ def main() -> None:
         default=",".join(sorted(suite.TASKS_BY_DOMAIN)),
         help="suite domains or paths to robots' MJCF, comma-separated",
     )
+    parser.add_argument(
+        "--tasks", default=",".join(suite.TASKS), help="suite tasks, comma-separated"
+    )
     parser.add_argument("--out", help="also write every episode's row as JSON")
     parser.add_argument("--table-from", help="print the table of a JSON written by --out; no run")
     parser.add_argument(
@@ -57,7 +60,7 @@ def main() -> None:
     parser.add_argument("--set", default="", help="config changes, e.g. 'horizon=4,evasion=false'")
     args = parser.parse_args()
     domains = args.domains.split(",")
-    tasks = suite.TASKS  # every domain has every task, a robot by path too
+    tasks = args.tasks.split(",")  # every domain has every task, a robot by path too
     cells = [(d, t, p) for d in domains for t in tasks for p in ("goal", "random")]
     changes = config_changes(args.set)
     jobs = [

@@ -10,6 +10,10 @@ and compares it with the true human's: per cell, over the periods where the huma
 stands (true speed < 0.05 m/s) and where he walks (> 0.3 m/s), the median and 90th
 percentile of its norm (m/s^2). For a standing human the true value is 0, so the
 predicted one is the belief's noise (the Rayleigh median is 1.18 sigma per axis).
+The last column asks whether a significance test could tell the two apart: the
+median, after the first second, of |v_hat(k+1|k) - v_hat(k|k)| over the standard
+deviation the parameters' MSEE alone gives it, sqrt(trace of Phi X_theta Phi^T) on
+the velocity (X(k+1|k) less W).
 """
 
 from __future__ import annotations
@@ -30,14 +34,18 @@ from sea_mujoco.robots.defaults import robot_config  # noqa: E402
 
 
 def predicted_and_true(domain: str, task: str, policy: str, algo: str, seed: int, changes=None):
-    """(predicted (T, K), true (T, K) acceleration norms, true speeds (T, K)), m/s^2, m/s."""
-    seen = []
+    """(predicted (T, K), true (T, K) acceleration norms, true speeds (T, K), the predicted
+    velocity change over its parameter-only std (T, K)), m/s^2, m/s, -."""
+    seen, ratio = [], []
     step = ctl.SafetyController.step
 
     def hooked(self, *args, **kwargs):
         out = step(self, *args, **kwargs)
         rate = (out.x_pred[:, 2:] - out.x_post[:, 2:]) / self.cfg.ts
         seen.append(np.linalg.norm(rate, axis=1))
+        vel_cov = out.X_pred[:, 2:, 2:] - self.cfg.W[2:, 2:]  # Phi X_theta Phi^T on v
+        sd = np.sqrt(np.trace(vel_cov, axis1=1, axis2=2).clip(0.0))
+        ratio.append(seen[-1] * self.cfg.ts / np.maximum(sd, 1e-9))
         return out
 
     ctl.SafetyController.step = hooked
@@ -50,7 +58,8 @@ def predicted_and_true(domain: str, task: str, policy: str, algo: str, seed: int
     n = min(len(seen), log.steps - 1)
     velocity = log.humans[:, :, 2:]
     true = np.linalg.norm(np.diff(velocity, axis=0), axis=2) / env.cfg.ts
-    return np.array(seen[:n]), true[:n], np.linalg.norm(velocity, axis=2)[:n]
+    speed = np.linalg.norm(velocity, axis=2)[:n]
+    return np.array(seen[:n]), true[:n], speed, np.array(ratio[:n])
 
 
 def main() -> None:
@@ -59,17 +68,24 @@ def main() -> None:
     parser.add_argument("--set", default="", help="config changes, e.g. 'human_accel_max=0'")
     args = parser.parse_args()
     changes = config_changes(args.set)
-    print("| cell | human | periods | predicted median (p90) | true median (p90) |")
-    print("|---|---|---|---|---|")
+    print(
+        "| cell | human | periods | predicted median (p90) | true median (p90) "
+        "| over its parameter std, median |"
+    )
+    print("|---|---|---|---|---|---|")
     for cell in args.cells:
         domain, task, policy, algo, seed = cell.split("/")
-        predicted, true, speed = predicted_and_true(domain, task, policy, algo, int(seed), changes)
+        predicted, true, speed, ratio = predicted_and_true(
+            domain, task, policy, algo, int(seed), changes
+        )
+        learnt = np.arange(len(ratio))[:, None] > 10  # after the first second (accel_after)
         for name, sel in (("standing", speed < 0.05), ("walking", speed > 0.3)):
             if sel.any():
                 p, t = predicted[sel], true[sel]
+                r = ratio[sel & learnt & np.isfinite(ratio)]
                 print(f"| {cell} | {name} | {sel.sum()} | {np.median(p):.2f} "
                       f"({np.percentile(p, 90):.2f}) | {np.median(t):.2f} "
-                      f"({np.percentile(t, 90):.2f}) |")  # fmt: skip
+                      f"({np.percentile(t, 90):.2f}) | {np.median(r):.2f} |")  # fmt: skip
 
 
 if __name__ == "__main__":
