@@ -42,6 +42,7 @@ EXAMPLES = {
     "example: sea-mujoco reproduce --index paper --out out/paper_index",
     "bench": "example: sea-mujoco bench --out out/bench.json",
     "synthesize": "example: sea-mujoco synthesize --robot unicycle --out out/unicycle_index.json",
+    "robot": "example: sea-mujoco robot --robot path/to/robot.xml --out out/robot.json",
     "suite": "example: sea-mujoco suite list\n"
     "example: sea-mujoco suite run --domain unicycle --task crossing --filter sea "
     "--policy goal --episodes 5 --seed 0 --out out/suite.json",
@@ -452,6 +453,68 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_robot(args: argparse.Namespace) -> int:
+    from sea_mujoco.world.drive import RESPONSE_BAND, input_responses
+    from sea_mujoco.world.scene import World
+
+    world = World(args.robot, 1, _config(args))
+    robot, desc = world.robot, world.robot.description
+    responses = input_responses(world, args.fraction, args.duration)
+    print(f"robot {desc.name!r}: {desc.kind} ({type(robot).__name__}), {desc.source}")
+    print(f"  drive: {desc.drive or 'by role names'}; reference {list(desc.reference)} m")
+    limits = {"v_max": robot.v_max, "a_max": robot.a_max, "omega_max": robot.omega_max}
+    print("  " + ", ".join(f"{k} {v:g}" for k, v in {**limits, **desc.limits}.items()))
+    print(f"  T_s {world.ts:g} s = {world.decimation} x {world.model.opt.timestep:g} s")
+    print(
+        f"step responses from rest, each input held {responses[0].duration:g} s at "
+        f"{args.fraction:g} of its bound (mean change of the state entry it moves):"
+    )
+    print(f"  {'input':>10} {'asked':>8} {'entry':>6} {'modelled':>9} {'realised':>9} ratio")
+    for r in responses:
+        print(
+            f"  {robot.input_names[r.input]:>10} {r.asked:+8.3f} "
+            f"{robot.state_names[r.entry]:>6} {r.modelled:+9.3f} {r.realised:+9.3f} "
+            f"{r.ratio:5.2f}" + ("  <- outside the band" if r.flagged else "")
+        )
+    flagged = [r for r in responses if r.flagged]
+    if flagged:
+        lo, hi = RESPONSE_BAND
+        print(
+            f"warning: {len(flagged)} of {len(responses)} responses lie outside "
+            f"{lo:g}-{hi:g} x the model's: the servos do not realise the class model "
+            "there, so the filter's rows describe another robot (see the README, "
+            "Bring your own robot)"
+        )
+    if args.out:
+        _write_json(
+            args.out,
+            {
+                "robot": args.robot,
+                "name": desc.name,
+                "kind": desc.kind,
+                "source": desc.source,
+                "limits": limits,
+                "ts": world.ts,
+                "decimation": world.decimation,
+                "responses": [
+                    {
+                        "input": robot.input_names[r.input],
+                        "asked": r.asked,
+                        "entry": robot.state_names[r.entry],
+                        "duration": r.duration,
+                        "modelled": r.modelled,
+                        "realised": r.realised,
+                        "ratio": r.ratio,
+                        "flagged": r.flagged,
+                    }
+                    for r in responses
+                ],
+            },
+        )
+        print(f"wrote {args.out}")
+    return 0
+
+
 #: What --robot (and suite --domain) accept.
 ROBOT_HELP = "unicycle, diff_drive, holonomic, car, a path to a robot's MJCF (.xml) or module:Class"
 
@@ -611,6 +674,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="envelope: human acceleration (m/s^2; default: the config's human_accel_max)",
     )
     p.add_argument("--out", required=True, help="the JSON certificate (a PNG map beside it)")
+    p = add(
+        "robot",
+        "Describe a robot as the controller sees it, and how its servos realise the inputs.",
+        cmd_robot,
+    )
+    p.add_argument("--robot", default="unicycle", help=ROBOT_HELP)
+    p.add_argument("--fraction", type=float, default=0.5, help="input held, fraction of its bound")
+    p.add_argument("--duration", type=float, default=1.0, help="seconds each input is held")
+    p.add_argument("--out", help="also write the description and responses as JSON")
     p = add("suite", "List or run the dm_control tasks, with a safety filter.", cmd_suite)
     p.add_argument("action", choices=("list", "run"), help="list the tasks, or run episodes")
     p.add_argument(

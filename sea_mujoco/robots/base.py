@@ -139,6 +139,9 @@ class Robot(abc.ABC):
     kind: ClassVar[str]
     n_x: ClassVar[int] = 4
     n_u: ClassVar[int] = 2
+    #: Names of the entries of x and u (for reports).
+    state_names: ClassVar[tuple[str, ...]] = ("x", "y", "v", "theta")
+    input_names: tuple[str, ...] = ("v_dot", "theta_dot")
     #: Per input: whether `apply` integrates it onto a state over the period (v_dot
     #: onto the speed target v + v_dot T_s), or uses it as it is (a yaw-rate servo);
     #: the loop holds the integrated ones at the rate of the period (tasks/hri.py).
@@ -590,6 +593,8 @@ class Holonomic(Robot):
     xml = MODELS_DIR / "holonomic" / "holonomic.xml"
     kind = "holonomic"
     n_x, n_u = 5, 3
+    state_names = ("x", "y", "vx", "vy", "psi")
+    input_names = ("ax", "ay", "psi_dot")
     roles = ("vx", "vy", "yaw")
     n_limit_rows = 4
     integrated_inputs = (True, True, False)  # position servos: all three (see __init__)
@@ -818,6 +823,8 @@ class Bicycle(Robot):
     xml = MODELS_DIR / "car" / "car.xml"
     kind = "bicycle"
     n_x, n_u = 5, 2
+    state_names = ("x", "y", "v", "theta", "delta")
+    input_names = ("v_dot", "delta_dot")
     roles = ("drive", "steer")
     integrated_inputs = (True, True)  # speed target v + v_dot T_s, steering delta + delta_dot T_s
     n_limit_rows = 4
@@ -941,6 +948,7 @@ class Generic(Robot):
     name = "generic"
     kind = "generic"
     n_x = 5
+    state_names = ("x", "y", "vx", "vy", "psi")
     integrated_inputs = ()  # ctrl = u: set per model in __init__
     n_limit_rows = 4
 
@@ -957,6 +965,7 @@ class Generic(Robot):
         for a in self._act:
             _require_servo(model, a, desc.name)
         self.n_u = len(self._act)
+        self.input_names = tuple(model.actuator(a).name for a in self._act)
         self.integrated_inputs = (False,) * self.n_u  # ctrl = u, nothing integrated
         free = [
             n
