@@ -1,6 +1,7 @@
 """Step responses of a robot's inputs in its world (`world.drive`, `sea-mujoco robot`)."""
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -29,12 +30,20 @@ def test_the_unicycle_realises_its_model():
         assert 0.9 < r.ratio < 1.1 and not r.flagged
 
 
-def test_a_skid_steered_base_that_cannot_scrub_is_flagged():
-    """The skid-steered fixture (four wheels, kv 5 servos) drives straight but turns at a
-    quarter of the yaw rate asked (measured 0.255); the response equals the same
-    rollout written out here."""
-    with pytest.warns(UserWarning, match="declares no human sensor noise"):
-        world = World(str(SKID), 1, Config())
+def kinematic_skid_bot(tmp_path: Path) -> Path:
+    """The skid-steered fixture driven by its kinematic wheel differential."""
+    xml = tmp_path / "skid_bot.xml"
+    shutil.copy(SKID, xml)
+    (tmp_path / "skid_bot.toml").write_text('turn = "kinematic"\nsensor_noise = 0.01\n')
+    return xml
+
+
+def test_a_skid_steered_base_that_cannot_scrub_is_flagged(tmp_path):
+    """Driven by the kinematic differential, the skid-steered fixture (four wheels, kv 5
+    servos) drives straight but turns at a quarter of the yaw rate asked (measured
+    0.255); the response equals the same rollout written out here."""
+    world = World(str(kinematic_skid_bot(tmp_path)), 1, Config())
+    assert world.robot.turn_map is None
     rs = input_responses(world)
     forward, turn = rs[0], rs[2]
     assert not forward.flagged and 0.8 < forward.ratio < 1.0
@@ -58,8 +67,7 @@ def test_bad_arguments_are_named():
 
 def test_robot_command_prints_and_writes_the_responses(tmp_path, capsys):
     out = tmp_path / "skid.json"
-    with pytest.warns(UserWarning):
-        assert main(["robot", "--robot", str(SKID), "--out", str(out)]) == 0
+    assert main(["robot", "--robot", str(kinematic_skid_bot(tmp_path)), "--out", str(out)]) == 0
     text = capsys.readouterr().out
     assert "diff_drive" in text and "warning: 2 of 4 responses" in text
     result = json.loads(out.read_text())

@@ -443,6 +443,18 @@ class DiffDrive(Robot):
     the wheel actuators' ctrlrange caps them: v_max <= r w_max, omega_max <= r w_max
     / (b/2).
 
+    A skid-steered base turns by scrubbing its wheels sideways, which velocity servos
+    (a P loop, torque kv (target - spin)) pay for with a spin error: menagerie's
+    Clearpath Jackal (four wheels, kv 1) turns at 0.03 rad/s for the kinematic
+    differential of 1 rad/s, at 0.32 / 0.92 / 2.1 rad/s for that of 2 / 4 / 8: a
+    dead band, then a gain. With `turn = "identified"` (the default, "auto", for a
+    base with several wheels per side) the adapter measures that map once, at
+    construction, in a scratch copy of the world (`identify_turn`: the turn at rest
+    for the differentials 0.5, 1, 2 and 4 omega_max, each held 1.5 s), fits
+    theta_dot = G (c - D) for c > D, and asks c = theta_dot / G + D s(theta_dot),
+    s the sign ramped over |theta_dot| < TURN_RAMP; omega_max is capped at what the
+    wheels' top differential then reaches. "kinematic": c = theta_dot.
+
     The speed v of the state is the chassis' (the velocimeter on the reference point),
     or with `speed = "wheels"` in the description the wheels' odometry,
     r (omega_l + omega_r) / 2 from a `jointvel` on each wheel's hinge. Measured on
@@ -510,6 +522,17 @@ class DiffDrive(Robot):
                 self.v_max = min(self.v_max, spin * self.radius)
             if "omega_max" not in desc.limits:
                 self.omega_max = min(self.omega_max, spin * self.radius / self.half_track)
+        else:
+            spin = math.inf
+        skid = max(len(w) for w in self.wheels.values()) > 1
+        #: (G, D): the identified turn map of a skid-steered base; None: kinematic.
+        self.turn_map: tuple[float, float] | None = None
+        if desc.turn == "identified" or (desc.turn == "auto" and skid):
+            top = spin * self.radius / self.half_track  # the wheels' top differential
+            self.turn_map = identify_turn(self, model, top)
+            if self.turn_map is not None and "omega_max" not in desc.limits and top < math.inf:
+                gain, dead = self.turn_map
+                self.omega_max = min(self.omega_max, gain * (top - dead))
 
     @classmethod
     def extra_sensors(cls, spec: mujoco.MjSpec, description: RobotDescription) -> list:
@@ -534,10 +557,79 @@ class DiffDrive(Robot):
 
     def apply(self, data: mujoco.MjData, x_r: np.ndarray, u: np.ndarray, ts: float) -> None:
         v = x_r[2] + u[0] * ts
-        spin = u[1] * self.half_track
+        turn = float(u[1])
+        if self.turn_map is not None:
+            gain, dead = self.turn_map
+            turn = turn / gain + dead * _turn_sense(turn)
+        spin = turn * self.half_track
         for side, speed in (("left", v - spin), ("right", v + spin)):
             for a in self.wheels[side]:
                 data.ctrl[a] = speed / self.radius * self.sense[a] * self.gear[a]
+
+
+#: Yaw rate (rad/s) over which a skid-steered base's dead band D ramps in.
+TURN_RAMP = 0.2
+#: Turn maps this close to the kinematic one (|G - 1|, |D| / omega_max) are left out.
+_KINEMATIC_TURN = 0.15
+
+
+def _turn_sense(rate: float) -> float:
+    """sign(rate), ramped linearly over |rate| < TURN_RAMP (0 at rest)."""
+    return min(max(rate / TURN_RAMP, -1.0), 1.0)
+
+
+def identify_turn(
+    robot: DiffDrive, model: mujoco.MjModel, top: float
+) -> tuple[float, float] | None:
+    """The turn map (G, D) of a diff drive, theta_dot = G (c - D) for c > D (rad/s), c
+    the kinematic wheel differential; None when it is within _KINEMATIC_TURN of G = 1,
+    D = 0.
+
+    Measured at rest in a scratch MjData, the robot 500 m from the model's origin (the
+    humans' mocap bodies stand where the model puts them): the mean yaw rate over the
+    last 0.5 s of each differential c in (0.5, 1, 2, 4) omega_max (at most 0.95 of
+    `top`, the wheels' top differential), held 1.5 s; a line through the points that
+    turn (> 0.05 c). Fewer than two, or a line that falls: a warning, and None.
+    """
+    data = mujoco.MjData(model)
+    root = model.body(robot.description.root).id
+    dt = float(model.opt.timestep)
+    hold, tail = round(1.5 / dt), round(0.5 / dt)
+    points, measured = [], []
+    for c in sorted({min(k * robot.omega_max, 0.95 * top) for k in (0.5, 1.0, 2.0, 4.0)}):
+        mujoco.mj_resetData(model, data)
+        robot.set_pose(data, 500.0, 500.0, 0.0)
+        for side, speed in (("left", -c * robot.half_track), ("right", c * robot.half_track)):
+            for a in robot.wheels[side]:
+                data.ctrl[a] = speed / robot.radius * robot.sense[a] * robot.gear[a]
+        yaw = []
+        for i in range(hold):
+            mujoco.mj_step(model, data)
+            if i >= hold - tail - 1:
+                yaw.append(math.atan2(data.xmat[root][3], data.xmat[root][0]))
+        turned = float(np.sum(np.remainder(np.diff(yaw) + math.pi, 2 * math.pi) - math.pi))
+        rate = turned / (dt * (len(yaw) - 1))
+        measured.append((c, rate))
+        if rate > 0.05 * c:
+            points.append((c, rate))
+    robot.reset()
+    gain = offset = 0.0
+    if len(points) >= 2:
+        c, rate = np.array(points).T
+        gain, offset = np.polyfit(c, rate, 1)
+    if gain <= 0.0:
+        warnings.warn(
+            f"robot {robot.description.name!r} (diff_drive): its wheels do not turn it at "
+            "rest as they should; measured (differential, yaw rate) "
+            f"{np.round(measured, 3).tolist()} rad/s; driven by the kinematic "
+            'differential (set turn = "kinematic" to silence this)',
+            stacklevel=3,
+        )
+        return None
+    dead = -offset / gain
+    if abs(gain - 1.0) < _KINEMATIC_TURN and abs(dead) < _KINEMATIC_TURN * robot.omega_max:
+        return None
+    return float(gain), float(max(dead, 0.0))
 
 
 def _lateral(data: mujoco.MjData, root: int, body: int) -> float:

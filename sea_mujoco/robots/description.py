@@ -10,6 +10,7 @@ Every key is optional where the model lets it be inferred::
     sensor_noise = 0.01      # std (m) of each human's measured position (else the config's)
     collision_group = 3      # the geom group of the robot's collision geoms
     speed = "chassis"        # diff_drive: the state's v from the chassis, or "wheels" (odometry)
+    turn = "auto"            # diff_drive: "kinematic", or "identified" (skid-steered: the default)
 
     [drive]                  # actuators by role (see each kind in `sea_mujoco.robots.base`)
     left = "left_wheel"      # holonomic on omni wheels: wheels = ["w1", "w2", "w3"]
@@ -47,11 +48,14 @@ LIMITS = (
     "wheel_radius",
 )  # fmt: skip
 _KEYS = (
-    "kind", "root", "reference", "sensor_noise", "collision_group", "speed", "drive", "limits",
-    "name",
+    "kind", "root", "reference", "sensor_noise", "collision_group", "speed", "turn", "drive",
+    "limits", "name",
 )  # fmt: skip
 #: Where a diff drive's speed v comes from: the chassis' velocimeter, or the wheels' odometry.
 SPEEDS = ("chassis", "wheels")
+#: How a diff drive maps its yaw rate to wheel speeds: the kinematic differential, or
+#: the turn map identified in its world ("auto": identified for a skid-steered base).
+TURNS = ("auto", "kinematic", "identified")
 #: Name of the MJCF custom text that may hold the description.
 CUSTOM_TEXT = "sea_robot"
 
@@ -70,6 +74,7 @@ class RobotDescription:
         collision_group: geom group of the robot's collision geoms (menagerie: 3).
         speed: a diff drive's speed v of the state: "chassis" (a velocimeter on the
             reference point) or "wheels" (odometry, r (omega_l + omega_r) / 2).
+        turn: how a diff drive maps its yaw rate to wheel speeds (TURNS; `DiffDrive`).
         drive: actuator (or joint) names by role.
         limits: this robot's limits (keys of LIMITS).
         source: where the description came from (for messages).
@@ -83,6 +88,7 @@ class RobotDescription:
     sensor_noise: float | None = None
     collision_group: int = 3
     speed: str = "chassis"
+    turn: str = "auto"
     drive: dict[str, Any] = dataclasses.field(default_factory=dict)
     limits: dict[str, float] = dataclasses.field(default_factory=dict)
     source: str = ""
@@ -93,6 +99,8 @@ class RobotDescription:
             raise ModelError(f"robot kind must be one of {KINDS}, got {self.kind!r}{where}")
         if self.speed not in SPEEDS:
             raise ModelError(f"speed must be one of {SPEEDS}, got {self.speed!r}{where}")
+        if self.turn not in TURNS:
+            raise ModelError(f"turn must be one of {TURNS}, got {self.turn!r}{where}")
         ref = tuple(float(v) for v in self.reference)
         if len(ref) != 3:
             raise ModelError(f"reference must be 3 numbers (m), got {self.reference!r}{where}")
