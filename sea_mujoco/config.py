@@ -116,6 +116,10 @@ class Config:
     # predicted acceleration (0 before): the first predictions are the prior's,
     # perturbed by the first noisy velocity differences (1-3 m/s^2 seen).
     accel_after: float = 1.0
+    # Human speed (m/s) under which the rows scale the predicted acceleration by
+    # (|v| / accel_speed)^2, |v| the estimated speed: to 0 at rest, where it is
+    # fitted noise (~0.3 m/s^2, weighed by tau*); 0: off.
+    accel_speed: float = 0.0
     # SSA's constant margin (m), and SEA's bound for other uncertainties (m)
     # added to its 3-sigma margin (27).
     ssa_margin: float = 0.3
@@ -247,6 +251,7 @@ class Config:
             "sea_margin_o",
             "human_accel_max",
             "accel_after",
+            "accel_speed",
             "human_sensor_noise",
         )
         if self.qp_rate not in QP_RATES:

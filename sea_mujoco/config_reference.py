@@ -37,6 +37,7 @@ UNITS = {
     "evasion": "-",
     "human_accel_max": "m/s^2",
     "accel_after": "s",
+    "accel_speed": "m/s",
     "ssa_margin": "m",
     "sea_margin_o": "m",
     "k_phi": "s",

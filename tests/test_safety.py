@@ -180,6 +180,36 @@ def test_human_rates_difference_mask_and_saturate():
     np.testing.assert_allclose(masked[1], [0.0, 0.5, 0.0, 0.0])
 
 
+def test_a_slow_humans_acceleration_is_scaled_by_its_speed_squared():
+    """With accel_speed = 0.3 m/s, a human at 0.06 m/s (a standing one's rebuilt noise)
+    keeps (0.06 / 0.3)^2 = 0.04 of its saturated acceleration, one at 0.3 m/s and more
+    all of it; the positions' rates are untouched. The approach rows see the same
+    scaling: the rows of the gated human equal those of a prediction whose velocity
+    change is the scaled one, the gate off."""
+    from sea_mujoco.control.safety import _rates, safe_set
+    from sea_mujoco.robots.base import Unicycle
+
+    gated, plain = Config(accel_speed=0.3), Config()
+    x_post = np.array([[4.0, 1.0, 0.06, 0.0], [5.0, -1.0, 0.0, 0.3], [6.0, 0.0, -1.0, 0.0]])
+    x_pred = x_post.copy()
+    x_pred[:, :2] += 0.1 * x_post[:, 2:]
+    x_pred[:, 2:] += [[0.0, 0.03], [0.02, 0.0], [0.1, 0.2]]  # 0.3, 0.2, 2.2 -> 0.5 m/s^2
+    r_plain, r_gated = _rates(x_post, x_pred, plain), _rates(x_post, x_pred, gated)
+    np.testing.assert_allclose(r_gated[:, :2], r_plain[:, :2])
+    np.testing.assert_allclose(r_gated[0, 2:], 0.04 * r_plain[0, 2:], rtol=1e-12)
+    np.testing.assert_allclose(r_gated[1:, 2:], r_plain[1:, 2:], rtol=1e-12)
+    assert np.linalg.norm(r_plain[2, 2:]) == pytest.approx(plain.human_accel_max)
+    x_r = np.array([0.0, 0.0, 0.8, 0.2])
+    X = np.tile(np.eye(4) * 0.01, (3, 1, 1))
+    scaled = x_pred.copy()
+    scaled[0, 2:] = x_post[0, 2:] + 0.04 * (x_pred[0, 2:] - x_post[0, 2:])
+    for algo in ("ssa", "sea"):
+        a = safe_set(x_r, Unicycle, x_post, x_pred, X, gated, algo)
+        b = safe_set(x_r, Unicycle, x_post, scaled, X, plain, algo)
+        np.testing.assert_allclose(a.S, b.S, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(a.L, b.L, rtol=1e-12, atol=1e-12)
+
+
 @pytest.mark.parametrize("seed", range(3))
 def test_the_paper_index_acts_on_the_reference_point_of_any_class(seed):
     """Holonomic x = [x, y, vx, vy, psi]: phi and its gradient from the base's own velocity."""

@@ -221,15 +221,16 @@ def safe_set(
 def approach_params(cfg: Config, algorithm: str, braking: bool = False) -> np.ndarray:
     """The parameters `prm` of the approach index's kernels for `algorithm` ("ssa", "sea").
 
-    prm = [T_s, human_accel_max, margin, d_min, l, T, tau_0, eta, INACTIVE_S, a_b]; the
-    margin is SEA's bound for other uncertainties or SSA's constant; a_b is
-    `cfg.approach_brake` for the braking backup (`braking`), else 0 (the velocity held).
+    prm = [T_s, human_accel_max, margin, d_min, l, T, tau_0, eta, INACTIVE_S, a_b,
+    accel_speed]; the margin is SEA's bound for other uncertainties or SSA's constant;
+    a_b is `cfg.approach_brake` for the braking backup (`braking`), else 0 (the velocity
+    held).
     """
     sea = algorithm == "sea"
     return np.array([
         cfg.ts, cfg.human_accel_max, cfg.sea_margin_o if sea else cfg.ssa_margin,
         cfg.d_min, cfg.lookahead, cfg.horizon, cfg.tau_min, cfg.approach_eta, INACTIVE_S,
-        cfg.approach_brake if braking else 0.0,
+        cfg.approach_brake if braking else 0.0, cfg.accel_speed,
     ])  # fmt: skip
 
 
@@ -309,7 +310,8 @@ def _approach_set(  # noqa: C901
 ):  # fmt: skip
     """The approach index's `SafeSet` in one pass (compiled): unknown humans, rates, rows, masks.
 
-    prm = [T_s, human_accel_max, margin, d_min, l, T, tau_0, eta, INACTIVE_S, brake].
+    prm = [T_s, human_accel_max, margin, d_min, l, T, tau_0, eta, INACTIVE_S, brake,
+    accel_speed].
     An unknown human (a NaN row) is replaced by a far-away stand-in and masked.
     The rates are `_rates`'.
     """
@@ -325,7 +327,7 @@ def _approach_set(  # noqa: C901
         prm[7],
         prm[8],
     )
-    brake = prm[9]
+    brake, v_gate = prm[9], prm[10]
     x_h, rate, X = np.empty((K, 4)), np.empty((K, 4)), np.zeros((K, 4, 4))  # noqa: N806
     for j in range(K):
         known[j] = True
@@ -337,7 +339,7 @@ def _approach_set(  # noqa: C901
             continue
         x_h[j] = x_post[j]
         X[j] = X_pred[j]
-        _human_rate(x_post[j], x_pred[j], learnt[j], ts, a_max, rate[j])
+        _human_rate(x_post[j], x_pred[j], learnt[j], ts, a_max, v_gate, rate[j])
     margins = np.full(K, m0)
     grad_r, grad_h = np.empty((K, J_p.shape[2])), np.empty((K, 4))
     d_c, n, tau = np.empty(K), np.empty((K, 2)), np.empty(K)
@@ -393,7 +395,7 @@ def _approach_tiers(
 
 
 @numba.njit(cache=True)
-def _human_rate(x_post, x_pred, learnt, ts, a_max, out):
+def _human_rate(x_post, x_pred, learnt, ts, a_max, v_gate, out):
     """x_hat_dot of (9), (28) for one human into out (4,); see `_rates`."""
     for i in range(4):
         out[i] = (x_pred[i] - x_post[i]) / ts
@@ -403,12 +405,17 @@ def _human_rate(x_post, x_pred, learnt, ts, a_max, out):
     if acc > a_max:
         out[2] *= a_max / acc
         out[3] *= a_max / acc
+    if v_gate > 0.0:
+        slow = (x_post[2] ** 2 + x_post[3] ** 2) / v_gate**2  # (|v| / v_gate)^2
+        if slow < 1.0:
+            out[2] *= slow
+            out[3] *= slow
 
 
 @numba.njit(cache=True)
-def _human_rates(x_post, x_pred, learnt, ts, a_max, out):
+def _human_rates(x_post, x_pred, learnt, ts, a_max, v_gate, out):
     for j in range(x_post.shape[0]):
-        _human_rate(x_post[j], x_pred[j], learnt[j], ts, a_max, out[j])
+        _human_rate(x_post[j], x_pred[j], learnt[j], ts, a_max, v_gate, out[j])
 
 
 def _rates(
@@ -420,7 +427,9 @@ def _rates(
     cfg.human_accel_max: the belief's predicted velocity change is junk until the
     RLS has learnt (a few m/s^2 in the first steps), and the approach index weighs
     it by tau* (up to T seconds); beyond the certified envelope it only makes rows
-    infeasible.
+    infeasible. Below the speed cfg.accel_speed (when > 0) it is scaled by
+    (|v| / accel_speed)^2, |v| the human's estimated speed: to 0 at rest, where it is
+    fitted noise.
     """
     K = x_post.shape[0]  # noqa: N806
     learnt = np.ones(K, dtype=np.bool_) if learnt is None else np.asarray(learnt, dtype=np.bool_)
@@ -431,6 +440,7 @@ def _rates(
         learnt,
         float(cfg.ts),
         float(cfg.human_accel_max),
+        float(cfg.accel_speed),
         out,
     )
     return out
