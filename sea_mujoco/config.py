@@ -118,7 +118,10 @@ class Config:
     accel_after: float = 1.0
     # Human speed (m/s) under which the rows scale the predicted acceleration by
     # (|v| / accel_speed)^2, |v| the estimated speed: to 0 at rest, where it is
-    # fitted noise (~0.3 m/s^2, weighed by tau*); 0: off.
+    # fitted noise (~0.3 m/s^2, weighed by tau*); 0: off. At 0.3, 20 seeds of the
+    # unicycle and diff drive cells under 0.99 went 5 -> 2, but on the noisy tracks
+    # (400 episodes) SSA 5 (3 at fault) -> 8 (6) and SEA 0 -> 1 (1): a walker who
+    # pauses sets off unseen (README, "A speed gate").
     accel_speed: float = 0.0
     # SSA's constant margin (m), and SEA's bound for other uncertainties (m)
     # added to its 3-sigma margin (27).
