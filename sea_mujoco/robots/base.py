@@ -561,7 +561,12 @@ class DiffDrive(Robot):
         if self.turn_map is not None:
             gain, dead = self.turn_map
             turn = turn / gain + dead * _turn_sense(turn)
-        spin = turn * self.half_track
+        self.drive(data, v, turn)
+
+    def drive(self, data: mujoco.MjData, v: float, differential: float) -> None:
+        """Write the wheel speeds (v -+ c b/2) / r for a forward speed v (m/s) and a
+        kinematic differential c (rad/s), each wheel's sense and gear applied."""
+        spin = differential * self.half_track
         for side, speed in (("left", v - spin), ("right", v + spin)):
             for a in self.wheels[side]:
                 data.ctrl[a] = speed / self.radius * self.sense[a] * self.gear[a]
@@ -599,9 +604,7 @@ def identify_turn(
     for c in sorted({min(k * robot.omega_max, 0.95 * top) for k in (0.5, 1.0, 2.0, 4.0)}):
         mujoco.mj_resetData(model, data)
         robot.set_pose(data, 500.0, 500.0, 0.0)
-        for side, speed in (("left", -c * robot.half_track), ("right", c * robot.half_track)):
-            for a in robot.wheels[side]:
-                data.ctrl[a] = speed / robot.radius * robot.sense[a] * robot.gear[a]
+        robot.drive(data, 0.0, c)
         yaw = []
         for i in range(hold):
             mujoco.mj_step(model, data)
