@@ -12,7 +12,8 @@ chassis' velocimeter is noisy at any one instant), with the model's own rollout
 A ratio realised / modelled of 1 means the servos realise the model; outside
 `RESPONSE_BAND` the filter's rows describe another robot. Measured: menagerie's
 Clearpath Jackal (four skid-steered wheels on kv 1 velocity servos) realises 3% of
-a 1 rad/s yaw rate held for 1 s.
+a 1 rad/s yaw rate held for 1 s on the kinematic wheel differential (86% through the
+turn map its adapter identifies, `robots.base.identify_turn`).
 """
 
 from __future__ import annotations
@@ -36,8 +37,8 @@ class InputResponse(NamedTuple):
     asked: float  # the input held (its units: m/s^2, rad/s, ...)
     entry: int  # index into x of the state entry compared
     duration: float  # s
-    modelled: float  # change of x[entry] in the model's rollout (its units)
-    realised: float  # change of x[entry] in MuJoCo
+    modelled: float  # mean change of x[entry] from rest over the model's periods (its units)
+    realised: float  # the same in MuJoCo
 
     @property
     def ratio(self) -> float:
