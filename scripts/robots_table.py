@@ -33,6 +33,7 @@ from sea_mujoco.control.synthesis import (  # noqa: E402
 )
 from sea_mujoco.experiments.filter import run_filtered_episode  # noqa: E402
 from sea_mujoco.experiments.metrics import pooled_feasible_fraction  # noqa: E402
+from sea_mujoco.robots.base import resolve_robot  # noqa: E402
 from sea_mujoco.robots.defaults import robot_config  # noqa: E402
 from sea_mujoco.world.scene import World  # noqa: E402
 
@@ -70,21 +71,13 @@ def table(rows: list[dict], certificates: dict) -> str:
         c = f"{cert['sampled']:.4f} / {cert['abeam_at_rest']:.3f} / {cert['head_on_top_speed']:.3f}"
         events = sum(r["collision_events"] for r in sel)
         fault = sum(r["at_fault_collision_events"] for r in sel)
-        name = f"{Path(domain).stem} ({KINDS.get(domain, 'by path')})"
+        name = f"{Path(domain).stem} ({resolve_robot(domain).description.kind})"
         lines.append(
             f"| {name} | {c} | {task} | {events} ({fault}) | "
             f"{pooled_feasible_fraction(sel):.4f} | {sum(r['reached_goal'] for r in sel)}/"
             f"{len(sel)} | {min(r['min_distance'] for r in sel):.2f} |"
         )
     return "\n".join(lines)
-
-
-KINDS = {
-    "unicycle": "unicycle",
-    "diff_drive": "diff_drive",
-    "holonomic": "holonomic",
-    "car": "bicycle",
-}
 
 
 def main() -> None:
