@@ -144,17 +144,14 @@ def bench_belief(cfg: Config, n: int = 2000, seed: int = 0) -> dict[str, float]:
 
     Inputs are random-walk human states (5% unmeasured) and u_cl = [x_R, G_H].
     """
-    from sea_mujoco.control.controller import human_prior
+    from sea_mujoco.control.controller import belief_parameters
 
-    args = (
-        human_prior(cfg.ts), cfg.W, cfg.forgetting, cfg.gain0, cfg.theta_mse0, cfg.dtheta,
-        cfg.gain_max_trace, cfg.dtheta_tracking,
-    )  # fmt: skip
+    params = belief_parameters(cfg)
     rng = np.random.default_rng(seed)
     out = {}
     for K, label in ((1, "1_human"), (10, "10_humans")):  # noqa: N806
-        bank = BeliefBank(K, *args, stabilized=cfg.stabilized_forgetting)
-        singles = [HumanBelief(*args, stabilized=cfg.stabilized_forgetting) for _ in range(K)]
+        bank = BeliefBank(K, **params)
+        singles = [HumanBelief(**params) for _ in range(K)]
         pos = np.cumsum(rng.normal(0, 0.1, (n, K, 2)), axis=0)
         y = np.concatenate([pos, np.gradient(pos, cfg.ts, axis=0)], axis=2)
         y[rng.random((n, K)) < 0.05] = np.nan

@@ -7,7 +7,7 @@ control-affine f, g) and the humans only through measurements.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import NamedTuple, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numba
 import numpy as np
@@ -75,6 +75,22 @@ def human_prior(ts: float) -> np.ndarray:
     A = np.eye(4)
     A[0, 2] = A[1, 3] = ts
     return np.hstack([A, np.zeros((4, 6))])
+
+
+def belief_parameters(cfg: Config) -> dict[str, Any]:
+    """The keyword arguments `HumanBelief` and `BeliefBank` share, from the config: the
+    prior `human_prior(cfg.ts)` and the RLS-PAA / MSEE settings (13-15, 30-41)."""
+    return dict(
+        C0=human_prior(cfg.ts),
+        W=cfg.W,
+        forgetting=cfg.forgetting,
+        gain0=cfg.gain0,
+        theta_mse0=cfg.theta_mse0,
+        dtheta=cfg.dtheta,
+        gain_max_trace=cfg.gain_max_trace,
+        dtheta_tracking=cfg.dtheta_tracking,
+        stabilized=cfg.stabilized_forgetting,
+    )
 
 
 class SafetyController:
@@ -166,16 +182,8 @@ class SafetyController:
         cfg = self.cfg
         self.beliefs = BeliefBank(
             self.n_humans,
-            human_prior(cfg.ts),
-            cfg.W,
-            cfg.forgetting,
-            cfg.gain0,
-            cfg.theta_mse0,
-            cfg.dtheta,
-            cfg.gain_max_trace,
-            cfg.dtheta_tracking,
             forget_after=int(round(cfg.forget_after / cfg.ts)),  # unseen this long: forgotten
-            stabilized=cfg.stabilized_forgetting,
+            **belief_parameters(cfg),
         )
         self._u_cl = np.zeros((self.n_humans, 6))  # u_H^cl = [x_R, G_H] (10) per human
         self._u_cl[:, 4:] = self.human_goals
