@@ -1,6 +1,20 @@
 """Checks shared by several test modules."""
 
+from pathlib import Path
+
 import mujoco
+
+SKID_BOT = Path(__file__).parent / "fixtures" / "skid_bot" / "skid_bot.xml"
+
+
+def skid_bot_copy(folder: Path, toml: str = "", kv: str = "5") -> Path:
+    """The skid-steered fixture copied into `folder` with its wheel servos at `kv` and a
+    description beside it: sensor_noise = 0.01 (no warning), then `toml`."""
+    folder.mkdir(parents=True, exist_ok=True)
+    xml = folder / "skid_bot.xml"
+    xml.write_text(SKID_BOT.read_text().replace('kv="5"', f'kv="{kv}"'))
+    (folder / "skid_bot.toml").write_text(f"sensor_noise = 0.01\n{toml}")
+    return xml
 
 
 def assert_every_element_named(model: mujoco.MjModel) -> None:

@@ -1,11 +1,10 @@
 """Step responses of a robot's inputs in its world (`world.drive`, `sea-mujoco robot`)."""
 
 import json
-import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
+from checks import skid_bot_copy
 
 from sea_mujoco.cli import main
 from sea_mujoco.config import Config
@@ -13,7 +12,6 @@ from sea_mujoco.errors import ConfigError
 from sea_mujoco.world.drive import input_responses
 from sea_mujoco.world.scene import World
 
-SKID = Path(__file__).parent / "fixtures" / "skid_bot" / "skid_bot.xml"
 FAR = np.array([[1.0e3, 1.0e3, 0.0, 0.0]])
 
 
@@ -30,19 +28,11 @@ def test_the_unicycle_realises_its_model():
         assert 0.9 < r.ratio < 1.1 and not r.flagged
 
 
-def kinematic_skid_bot(tmp_path: Path) -> Path:
-    """The skid-steered fixture driven by its kinematic wheel differential."""
-    xml = tmp_path / "skid_bot.xml"
-    shutil.copy(SKID, xml)
-    (tmp_path / "skid_bot.toml").write_text('turn = "kinematic"\nsensor_noise = 0.01\n')
-    return xml
-
-
 def test_a_skid_steered_base_that_cannot_scrub_is_flagged(tmp_path):
     """Driven by the kinematic differential, the skid-steered fixture (four wheels, kv 5
     servos) drives straight but turns at a quarter of the yaw rate asked (measured
     0.255); the response equals the same rollout written out here."""
-    world = World(str(kinematic_skid_bot(tmp_path)), 1, Config())
+    world = World(str(skid_bot_copy(tmp_path, 'turn = "kinematic"\n')), 1, Config())
     assert world.robot.turn_map is None
     rs = input_responses(world)
     forward, turn = rs[0], rs[2]
@@ -67,7 +57,8 @@ def test_bad_arguments_are_named():
 
 def test_robot_command_prints_and_writes_the_responses(tmp_path, capsys):
     out = tmp_path / "skid.json"
-    assert main(["robot", "--robot", str(kinematic_skid_bot(tmp_path)), "--out", str(out)]) == 0
+    xml = skid_bot_copy(tmp_path, 'turn = "kinematic"\n')
+    assert main(["robot", "--robot", str(xml), "--out", str(out)]) == 0
     text = capsys.readouterr().out
     assert "diff_drive" in text and "warning: 2 of 4 responses" in text
     result = json.loads(out.read_text())

@@ -6,6 +6,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from checks import skid_bot_copy
 
 from sea_mujoco import suite
 from sea_mujoco.config import Config
@@ -348,22 +349,13 @@ def test_a_skid_steered_base_is_a_diff_drive_with_its_wheels_by_side():
     assert left[0] == left[1] and right[0] == right[1] and right[0] > left[0]
 
 
-def _skid_copy(tmp_path, toml: str, kv: str = "5") -> Path:
-    tmp_path.mkdir(parents=True, exist_ok=True)
-    xml = tmp_path / "skid_bot.xml"
-    src = (Path(__file__).parent / "fixtures" / "skid_bot" / "skid_bot.xml").read_text()
-    xml.write_text(src.replace('kv="5"', f'kv="{kv}"'))
-    (tmp_path / "skid_bot.toml").write_text(f"sensor_noise = 0.01\n{toml}")
-    return xml
-
-
 def test_a_skid_steered_base_turns_through_its_identified_map(tmp_path):
     """Its four wheels scrub: the kinematic differential c turns it at G (c - D), G = 0.26,
     D = 0.17 rad/s (measured). The identified map asks c = theta_dot / G + D s, so
     1 rad/s held 1 s turns it 0.9-1.0 rad/s over the last 0.5 s (kinematic: 0.2-0.3);
     a two-wheel diff drive keeps the kinematic differential."""
-    identified = World(str(_skid_copy(tmp_path / "a", "")), 1, Config())
-    kinematic = World(str(_skid_copy(tmp_path / "b", 'turn = "kinematic"\n')), 1, Config())
+    identified = World(str(skid_bot_copy(tmp_path / "a", "")), 1, Config())
+    kinematic = World(str(skid_bot_copy(tmp_path / "b", 'turn = "kinematic"\n')), 1, Config())
     gain, dead = identified.robot.turn_map
     assert 0.2 < gain < 0.35 and 0.05 < dead < 0.3
     assert kinematic.robot.turn_map is None
@@ -388,10 +380,10 @@ def test_a_skid_steered_base_that_cannot_turn_is_named(tmp_path):
     """Servos too weak to scrub (kv 0.02): no map to identify; it is driven by the
     kinematic differential, as before, with a warning that gives the measurements."""
     with pytest.warns(UserWarning, match=r"do not turn it at rest.*turn = \"kinematic\""):
-        w = World(str(_skid_copy(tmp_path, "", kv="0.02")), 1, Config())
+        w = World(str(skid_bot_copy(tmp_path, "", kv="0.02")), 1, Config())
     assert w.robot.turn_map is None
     with pytest.raises(ModelError, match=r"turn must be one of \('auto', 'kinematic'"):
-        World(str(_skid_copy(tmp_path, 'turn = "pivot"\n')), 1, Config())
+        World(str(skid_bot_copy(tmp_path, 'turn = "pivot"\n')), 1, Config())
 
 
 OMNI = Path(__file__).parent / "fixtures" / "omni_wheel_bot" / "omni_wheel_bot.xml"
