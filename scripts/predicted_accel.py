@@ -35,7 +35,8 @@ from sea_mujoco.robots.defaults import robot_config  # noqa: E402
 
 def predicted_and_true(domain: str, task: str, policy: str, algo: str, seed: int, changes=None):
     """(predicted (T, K), true (T, K) acceleration norms, true speeds (T, K), the predicted
-    velocity change over its parameter-only std (T, K)), m/s^2, m/s, -."""
+    velocity change over its parameter-only std (T, K), NaN until learnt for accel_after),
+    m/s^2, m/s, -."""
     seen, ratio = [], []
     step = ctl.SafetyController.step
 
@@ -59,7 +60,9 @@ def predicted_and_true(domain: str, task: str, policy: str, algo: str, seed: int
     velocity = log.humans[:, :, 2:]
     true = np.linalg.norm(np.diff(velocity, axis=0), axis=2) / env.cfg.ts
     speed = np.linalg.norm(velocity, axis=2)[:n]
-    return np.array(seen[:n]), true[:n], speed, np.array(ratio[:n])
+    ratio = np.array(ratio[:n])
+    ratio[: round(env.cfg.accel_after / env.cfg.ts) + 1] = np.nan  # not yet learnt
+    return np.array(seen[:n]), true[:n], speed, ratio
 
 
 def main() -> None:
@@ -78,11 +81,10 @@ def main() -> None:
         predicted, true, speed, ratio = predicted_and_true(
             domain, task, policy, algo, int(seed), changes
         )
-        learnt = np.arange(len(ratio))[:, None] > 10  # after the first second (accel_after)
         for name, sel in (("standing", speed < 0.05), ("walking", speed > 0.3)):
             if sel.any():
                 p, t = predicted[sel], true[sel]
-                r = ratio[sel & learnt & np.isfinite(ratio)]
+                r = ratio[sel & np.isfinite(ratio)]
                 print(f"| {cell} | {name} | {sel.sum()} | {np.median(p):.2f} "
                       f"({np.percentile(p, 90):.2f}) | {np.median(t):.2f} "
                       f"({np.percentile(t, 90):.2f}) | {np.median(r):.2f} |")  # fmt: skip
