@@ -92,6 +92,12 @@ class Config:
     # path back, so two humans flanking the path, who ask the first for
     # opposite turns, both ask it to brake. 0: the first backup only.
     approach_brake: float = 1.0
+    # A robot whose state holds its path's curvature (the bicycle: tan(delta) / L)
+    # is judged on the arc it drives with its steering held, instead of the
+    # straight line of its velocity, so its steering rate bends the judged path
+    # (a lever ~ v^2 tau*^2 / 2 L per rad against l v tau* / L on the line).
+    # Other robots ignore it.
+    approach_arc: bool = False
     # eta (m/s): required decrease rate of phi where phi >= 0.
     approach_eta: float = 0.05
     # Also ask, when the QP allows it, that a shortfall phi > 0 close by the time
@@ -242,7 +248,7 @@ class Config:
         _positive(self, "zbf_gamma", "sss_gamma")
         if self.tau_min > self.horizon:
             raise ConfigError(f"tau_min must be <= horizon, got {self.tau_min} > {self.horizon}")
-        for name in ("approach_resolve", "evasion", "stabilized_forgetting"):
+        for name in ("approach_resolve", "approach_arc", "evasion", "stabilized_forgetting"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
         _nonnegative(

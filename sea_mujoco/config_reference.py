@@ -33,6 +33,7 @@ UNITS = {
     "tau_min": "s",
     "approach_eta": "m/s",
     "approach_brake": "m/s^2",
+    "approach_arc": "-",
     "approach_resolve": "-",
     "evasion": "-",
     "human_accel_max": "m/s^2",

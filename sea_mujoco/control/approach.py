@@ -178,6 +178,123 @@ def _backup(r0, r1, v0, v1, h0, h1, horizon, tau_min, brake):
     return d, 1.0, 0.0, t, h, k
 
 
+#: Grid cells searched for the closest point of an arc (then refined): at the car's
+#: full lock and top speed (2.7 rad/s) a cell of a 5 s window turns it 0.4 rad.
+_ARC_CELLS = 32
+#: |kappa s| below this takes the arc's series (its closed forms divide by kappa^2).
+_ARC_SERIES = 1e-2
+
+
+@numba.njit(cache=True)
+def _arc_offset(s, kappa, look):
+    """(a0, a1, b0, b1, q0, q1, k0, k1) of the point l ahead of a rear axle that drives
+    an arc length s at curvature kappa, in the frame [e_theta, e_perp] of its start.
+
+    a = the offset from the start; b = d a / ds (the unit tangent plus the
+    look-ahead's turn); q = d a / dtheta (a turned by 90 deg); k = d a / d kappa.
+    """
+    z = kappa * s
+    cz, sz = np.cos(z), np.sin(z)
+    if abs(z) < _ARC_SERIES:  # A = sin(z) / kappa, B = (1 - cos z) / kappa and their d/dkappa
+        z2 = z * z
+        A, B = s * (1.0 - z2 / 6.0 + z2 * z2 / 120.0), s * (0.5 * z - z * z2 / 24.0)  # noqa: N806
+        A_k = s * s * (-z / 3.0 + z * z2 / 30.0)  # noqa: N806
+        B_k = s * s * (0.5 - z2 / 8.0 + z2 * z2 / 144.0)  # noqa: N806
+    else:
+        A, B = sz / kappa, (1.0 - cz) / kappa  # noqa: N806
+        A_k = (z * cz - sz) / (kappa * kappa)  # noqa: N806
+        B_k = (z * sz - 1.0 + cz) / (kappa * kappa)  # noqa: N806
+    a0, a1 = A + look * cz, B + look * sz
+    b0, b1 = cz - look * kappa * sz, sz + look * kappa * cz
+    return a0, a1, b0, b1, -a1, a0, A_k - look * s * sz, B_k + look * s * cz
+
+
+@numba.njit(cache=True)
+def _arc_length(t, v, tau_min, brake):
+    """(s, ds/dv, ds/dt): the arc length (m, signed) driven by t under the backup: speed
+    v held (brake 0), or held for tau_0 and then braked at a_b to a stop."""
+    if brake <= 0.0 or t <= tau_min:
+        return v * t, t, v
+    sp = abs(v)
+    t_stop = tau_min + sp / brake
+    if t < t_stop:
+        dl = t - tau_min
+        return v * t - np.sign(v) * 0.5 * brake * dl * dl, t, v - np.sign(v) * brake * dl
+    return v * (tau_min + 0.5 * sp / brake), tau_min + sp / brake, 0.0
+
+
+@numba.njit(cache=True)
+def _arc_gap(t, x0, x1, v, c, sn, kappa, look, h0, h1, hv0, hv1, tau_min, brake):
+    """The look-ahead point on the arc minus the human, at time t (world frame)."""
+    s = _arc_length(t, v, tau_min, brake)[0]
+    a0, a1 = _arc_offset(s, kappa, look)[:2]
+    return x0 + c * a0 - sn * a1 - h0 - hv0 * t, x1 + sn * a0 + c * a1 - h1 - hv1 * t
+
+
+@numba.njit(cache=True)
+def _arc_backup(x0, x1, v, theta, kappa, look, h0, h1, hv0, hv1, horizon, tau_min, brake):
+    """(d, n0, n1, t, g_x, g_y, g_v, g_theta, g_kappa): the closest approach over [tau_0, T]
+    of a robot that holds its path's curvature (a bicycle: kappa = tan(delta) / L) and
+    its speed v (brake 0) or brakes at a_b after tau_0, judged at its point l ahead of
+    the rear axle, to a human walking on at [hv0, hv1]. d at t = t*, its unit direction
+    n (human to robot) and dd/d[x, y, v, theta, kappa] there (the envelope theorem).
+    The arc can curl back within T, so the search is a grid then a golden section.
+    """
+    c, sn = np.cos(theta), np.sin(theta)
+    step = (horizon - tau_min) / _ARC_CELLS
+    best, f_best = tau_min, np.inf
+    for i in range(_ARC_CELLS + 1):
+        t = tau_min + i * step
+        r0, r1 = _arc_gap(t, x0, x1, v, c, sn, kappa, look, h0, h1, hv0, hv1, tau_min, brake)
+        f = r0 * r0 + r1 * r1
+        if f < f_best:
+            best, f_best = t, f
+    cell_lo, cell_hi = max(best - step, tau_min), min(best + step, horizon)
+    lo, hi = cell_lo, cell_hi
+    for _ in range(50):  # golden section on the best cell
+        if hi - lo < 1e-9:
+            break
+        ta = hi - 0.6180339887498949 * (hi - lo)
+        tb = lo + 0.6180339887498949 * (hi - lo)
+        ra = _arc_gap(ta, x0, x1, v, c, sn, kappa, look, h0, h1, hv0, hv1, tau_min, brake)
+        rb = _arc_gap(tb, x0, x1, v, c, sn, kappa, look, h0, h1, hv0, hv1, tau_min, brake)
+        if ra[0] * ra[0] + ra[1] * ra[1] < rb[0] * rb[0] + rb[1] * rb[1]:
+            hi = tb
+        else:
+            lo = ta
+    mid = 0.5 * (lo + hi)
+    r0, r1 = _arc_gap(mid, x0, x1, v, c, sn, kappa, look, h0, h1, hv0, hv1, tau_min, brake)
+    t = mid if r0 * r0 + r1 * r1 <= f_best else best
+    for _ in range(2):  # Gauss-Newton on r.r_dot = 0: the section leaves t* to ~1e-7 s
+        s, ds_dv, ds_dt = _arc_length(t, v, tau_min, brake)
+        a0, a1, b0, b1, q0, q1, k0, k1 = _arc_offset(s, kappa, look)
+        r0, r1 = x0 + c * a0 - sn * a1 - h0 - hv0 * t, x1 + sn * a0 + c * a1 - h1 - hv1 * t
+        u0, u1 = (c * b0 - sn * b1) * ds_dt - hv0, (sn * b0 + c * b1) * ds_dt - hv1  # r_dot
+        uu = u0 * u0 + u1 * u1
+        if uu <= _STILL:
+            break
+        tn = min(max(t - (r0 * u0 + r1 * u1) / uu, cell_lo), cell_hi)
+        g0, g1 = _arc_gap(tn, x0, x1, v, c, sn, kappa, look, h0, h1, hv0, hv1, tau_min, brake)
+        if g0 * g0 + g1 * g1 > (r0 * r0 + r1 * r1) * (1.0 + 1e-12):  # worse: keep t
+            break
+        t = tn
+    s, ds_dv, _ = _arc_length(t, v, tau_min, brake)
+    a0, a1, b0, b1, q0, q1, k0, k1 = _arc_offset(s, kappa, look)
+    r0, r1 = x0 + c * a0 - sn * a1 - h0 - hv0 * t, x1 + sn * a0 + c * a1 - h1 - hv1 * t
+    d = np.sqrt(r0 * r0 + r1 * r1)
+    if d >= 1e-12:
+        n0, n1 = r0 / d, r1 / d
+    else:  # through the human: the side is arbitrary, take the path's left
+        n0, n1 = -(sn * b0 + c * b1), c * b0 - sn * b1
+        norm = np.sqrt(n0 * n0 + n1 * n1)
+        n0, n1 = (n0 / norm, n1 / norm) if norm > 0.0 else (1.0, 0.0)
+    ne, np_ = n0 * c + n1 * sn, -n0 * sn + n1 * c  # n in the start's frame
+    g_v = (ne * b0 + np_ * b1) * ds_dv
+    g_theta = ne * q0 + np_ * q1
+    g_kappa = ne * k0 + np_ * k1
+    return d, n0, n1, t, n0, n1, g_v, g_theta, g_kappa
+
+
 @numba.njit(cache=True)
 def nearest_pass(p_ref: np.ndarray, v_ref: np.ndarray, x_h: np.ndarray, horizon: float) -> float:
     """The least distance (m) over t in [0, T] between p_ref + v_ref t and the known
@@ -268,22 +385,34 @@ class ApproachRows(NamedTuple):
 
 @numba.njit(cache=True)
 def _rows(  # noqa: C901
-    p_ref, v_ref, J_p, J_v, f, g, x_h, x_h_dot, margin, X_pred, sea,  # noqa: N803
+    p_ref, v_ref, J_p, J_v, f, g, x_r, arc, x_h, x_h_dot, margin, X_pred, sea,  # noqa: N803
     d_min, lookahead, horizon, tau_min, eta, brake,
     phi, m_out, L, S, S_res, grad_r, grad_h, d_c, n, tau, phi_now, L_now, S_now,  # noqa: N803
 ):  # fmt: skip
     """Every row of `approach_rows`; the robot arrays have N rows or 1 (shared by all)."""
     nx, nu = g.shape[1], g.shape[2]
+    dd = np.empty(nx)  # dd_c/dx_R
     for i in range(x_h.shape[0]):
         k = i if p_ref.shape[0] > 1 else 0
         r0, r1 = p_ref[k, 0] - x_h[i, 0], p_ref[k, 1] - x_h[i, 1]
         w0, w1 = v_ref[k, 0] - x_h[i, 2], v_ref[k, 1] - x_h[i, 3]
-        d_c[i], n0, n1, t, hv, kv = _backup(
-            r0, r1, v_ref[k, 0], v_ref[k, 1], x_h[i, 2], x_h[i, 3], horizon, tau_min, brake
-        )
-        sp = np.sqrt(v_ref[k, 0] ** 2 + v_ref[k, 1] ** 2)
-        ne = kv * (n0 * v_ref[k, 0] + n1 * v_ref[k, 1]) / sp**2 if sp > 1e-12 else 0.0
-        gv0, gv1 = hv * n0 + ne * v_ref[k, 0], hv * n1 + ne * v_ref[k, 1]  # dd_c/dv_ref
+        if arc > 0.0:  # the arc of the curvature held, x_R = [x, y, v, theta, delta]
+            cd = np.cos(x_r[k, 4])
+            d_c[i], n0, n1, t, dd[0], dd[1], dd[2], dd[3], g_kappa = _arc_backup(
+                x_r[k, 0], x_r[k, 1], x_r[k, 2], x_r[k, 3], np.tan(x_r[k, 4]) / arc, lookahead,
+                x_h[i, 0], x_h[i, 1], x_h[i, 2], x_h[i, 3], horizon, tau_min, brake,
+            )  # fmt: skip
+            dd[4] = g_kappa / (arc * cd * cd)  # dkappa/ddelta = 1 / (L cos^2 delta)
+        else:  # dd_c/dx_R = n J_p + (h n + k (n.e) e) J_v (envelope theorem)
+            d_c[i], n0, n1, t, hv, kv = _backup(
+                r0, r1, v_ref[k, 0], v_ref[k, 1], x_h[i, 2], x_h[i, 3], horizon, tau_min, brake
+            )
+            sp = np.sqrt(v_ref[k, 0] ** 2 + v_ref[k, 1] ** 2)
+            ne = kv * (n0 * v_ref[k, 0] + n1 * v_ref[k, 1]) / sp**2 if sp > 1e-12 else 0.0
+            gv0, gv1 = hv * n0 + ne * v_ref[k, 0], hv * n1 + ne * v_ref[k, 1]  # dd_c/dv_ref
+            for j in range(nx):
+                dd[j] = n0 * J_p[k, 0, j] + n1 * J_p[k, 1, j] + gv0 * J_v[k, 0, j]
+                dd[j] += gv1 * J_v[k, 1, j]
         n[i, 0], n[i, 1], tau[i] = n0, n1, t
         grad_h[i, 0], grad_h[i, 1], grad_h[i, 2], grad_h[i, 3] = n0, n1, t * n0, t * n1
         m, m_now = margin[i], margin[i]
@@ -302,9 +431,8 @@ def _rows(  # noqa: C901
         for a in range(nu):
             L[i, a] = 0.0
             L_now[i, a] = 0.0
-        for j in range(nx):  # dphi/dx_R = -n J_p - (h n + k (n.e) e) J_v (envelope theorem)
-            gj = -(n0 * J_p[k, 0, j] + n1 * J_p[k, 1, j])
-            gj -= gv0 * J_v[k, 0, j] + gv1 * J_v[k, 1, j]
+        for j in range(nx):  # dphi/dx_R = -dd_c/dx_R
+            gj = -dd[j]
             gn = -(e0 * J_p[k, 0, j] + e1 * J_p[k, 1, j])
             grad_r[i, j] = gj
             s -= gj * f[k, j]
@@ -333,6 +461,8 @@ def approach_rows(
     eta: float,
     X_pred: np.ndarray | None = None,  # noqa: N803
     brake: float = 0.0,
+    x_r: np.ndarray | None = None,
+    arc: float = 0.0,
 ) -> ApproachRows:
     """phi, L and S of the closest-approach index for N pairs (compiled: `_rows`).
 
@@ -352,6 +482,10 @@ def approach_rows(
         X_pred: (N, 4, 4) the a-priori MSEE X_j(k+1|k); when given (SEA), its
             3-sigma extent along the gradient is added to the margin (27).
         brake: a_b (m/s^2) of the braking backup (`_backup`); 0: the velocity held.
+        x_r, arc: with arc = the wheelbase L (m) > 0, the backup holds the path's
+            curvature tan(delta) / L instead of its velocity (`_arc_backup`): x_r
+            (N or 1, 5) are the bicycle states [x, y, v, theta, delta] at the rear
+            axle, and the look-ahead point is l ahead of it. 0: the straight line.
     Returns:
         `ApproachRows`; L u <= S is phi_dot <= -eta, the safe set (6) (rows are
         meant to be used where phi >= 0); L u <= S_resolve also asks that the
@@ -370,8 +504,14 @@ def approach_rows(
     phi, m_out, S, S_res, d_c, tau, phi_now, S_now = (np.empty(N) for _ in range(8))  # noqa: N806
     L, L_now, grad_r = np.empty((N, nu)), np.empty((N, nu)), np.empty((N, nx))  # noqa: N806
     grad_h, n = np.empty((N, 4)), np.empty((N, 2))
+    if arc > 0.0:
+        if x_r is None:
+            raise ValueError("arc > 0 needs the bicycle states x_r")
+        x_arc = np.ascontiguousarray(np.atleast_2d(x_r), dtype=float)
+    else:
+        x_arc = np.zeros((1, nx))
     _rows(
-        *robot, x_h, x_h_dot, margin, X, sea,
+        *robot, x_arc, float(arc), x_h, x_h_dot, margin, X, sea,
         float(d_min), float(lookahead), float(horizon), float(tau_min), float(eta), float(brake),
         phi, m_out, L, S, S_res, grad_r, grad_h, d_c, n, tau, phi_now, L_now, S_now,
     )  # fmt: skip

@@ -207,7 +207,7 @@ def safe_set(
         return paper_safe_set(x_r, f_r, g_r, x_post, x_pred, X_pred, cfg, algorithm, robot)
     K = x_post.shape[0]  # noqa: N806
     learnt = np.ones(K, dtype=np.bool_) if learnt is None else np.asarray(learnt, dtype=np.bool_)
-    side = _robot_side(x_r, robot, cfg.lookahead)
+    side = _robot_side(x_r, robot, cfg.lookahead, cfg.approach_arc)
     rows = _new_rows(K, side[5].shape[2])
     humans = (np.ascontiguousarray(a, dtype=float) for a in (x_post, x_pred, X_pred))
     _approach_set(
@@ -222,15 +222,15 @@ def approach_params(cfg: Config, algorithm: str, braking: bool = False) -> np.nd
     """The parameters `prm` of the approach index's kernels for `algorithm` ("ssa", "sea").
 
     prm = [T_s, human_accel_max, margin, d_min, l, T, tau_0, eta, INACTIVE_S, a_b,
-    accel_speed]; the margin is SEA's bound for other uncertainties or SSA's constant;
+    accel_speed, arc]; the margin is SEA's bound for other uncertainties or SSA's constant;
     a_b is `cfg.approach_brake` for the braking backup (`braking`), else 0 (the velocity
-    held).
+    held); arc is 1 where `cfg.approach_arc` asks for the arc of a robot's curvature.
     """
     sea = algorithm == "sea"
     return np.array([
         cfg.ts, cfg.human_accel_max, cfg.sea_margin_o if sea else cfg.ssa_margin,
         cfg.d_min, cfg.lookahead, cfg.horizon, cfg.tau_min, cfg.approach_eta, INACTIVE_S,
-        cfg.approach_brake if braking else 0.0, cfg.accel_speed,
+        cfg.approach_brake if braking else 0.0, cfg.accel_speed, float(cfg.approach_arc),
     ])  # fmt: skip
 
 
@@ -276,7 +276,7 @@ def approach_tiers(
     Returns:
         (the SafeSet, whether any window or present row is active).
     """
-    side = _robot_side(x_r, robot, float(prm[4]))  # prm[4]: the look-ahead l
+    side = _robot_side(x_r, robot, float(prm[4]), bool(prm[11]))  # prm[4]: l, prm[11]: arc
     rows = _new_rows(x_post.shape[0], side[5].shape[2])
     any_active = _approach_tiers(
         *side, x_post, x_pred, X_pred, age, float(accel_after), sea, prm,
@@ -287,12 +287,15 @@ def approach_tiers(
     return rows, any_active
 
 
-def _robot_side(x_r: np.ndarray, robot, lookahead: float) -> list[np.ndarray]:
-    """p_ref, v_ref, J_p, J_v, f, g of one robot, each with a leading axis of 1 (all K rows)."""
+def _robot_side(x_r: np.ndarray, robot, lookahead: float, arc: bool) -> list:
+    """p_ref, v_ref, J_p, J_v, f, g, x_R of one robot, each with a leading axis of 1 (all
+    K rows), and the wheelbase of its arc (`arc_wheelbase`; 0: the straight line)."""
     p_ref, v_ref, J_p, J_v = robot.reference(x_r[None], lookahead)  # noqa: N806
     c = np.ascontiguousarray
+    wheelbase = float(getattr(robot, "arc_wheelbase", 0.0)) if arc else 0.0
     return [c(p_ref, float), c(v_ref, float), c(J_p, float), c(J_v, float),
-            c(robot.f(x_r)[None], float), c(robot.g(x_r)[None], float)]  # fmt: skip
+            c(robot.f(x_r)[None], float), c(robot.g(x_r)[None], float),
+            c(x_r[None], float), wheelbase]  # fmt: skip
 
 
 def _new_rows(K: int, nu: int) -> SafeSet:  # noqa: N803
@@ -304,14 +307,14 @@ def _new_rows(K: int, nu: int) -> SafeSet:  # noqa: N803
 
 @numba.njit(cache=True)
 def _approach_set(  # noqa: C901
-    p_ref, v_ref, J_p, J_v, f, g, x_post, x_pred, X_pred, learnt, sea, prm,  # noqa: N803
+    p_ref, v_ref, J_p, J_v, f, g, x_r, arc, x_post, x_pred, X_pred, learnt, sea, prm,  # noqa: N803
     phi, margin, d_star, S, S_res, S_now, phi_now, L, L_now,  # noqa: N803
     known, active, active_now,
 ):  # fmt: skip
     """The approach index's `SafeSet` in one pass (compiled): unknown humans, rates, rows, masks.
 
     prm = [T_s, human_accel_max, margin, d_min, l, T, tau_0, eta, INACTIVE_S, brake,
-    accel_speed].
+    accel_speed, arc]; `arc` (the argument) is the wheelbase of `_robot_side`.
     An unknown human (a NaN row) is replaced by a far-away stand-in and masked.
     The rates are `_rates`'.
     """
@@ -344,7 +347,8 @@ def _approach_set(  # noqa: C901
     grad_r, grad_h = np.empty((K, J_p.shape[2])), np.empty((K, 4))
     d_c, n, tau = np.empty(K), np.empty((K, 2)), np.empty(K)
     _rows(
-        p_ref, v_ref, J_p, J_v, f, g, x_h, rate, margins, X, sea, d_min, look, T, tau0, eta, brake,
+        p_ref, v_ref, J_p, J_v, f, g, x_r, arc, x_h, rate, margins, X, sea,
+        d_min, look, T, tau0, eta, brake,
         phi, margin, L, S, S_res, grad_r, grad_h, d_c, n, tau, phi_now, L_now, S_now,
     )  # fmt: skip
     for j in range(K):
@@ -363,7 +367,7 @@ def _approach_set(  # noqa: C901
 
 @numba.njit(cache=True)
 def _approach_tiers(
-    p_ref, v_ref, J_p, J_v, f, g, x_post, x_pred, X_pred, age, accel_after, sea, prm,  # noqa: N803
+    p_ref, v_ref, J_p, J_v, f, g, x_r, arc, x_post, x_pred, X_pred, age, accel_after, sea, prm,  # noqa: N803
     phi, margin, d_star, S, S_res, S_now, L_win, L_now, active, active_now,  # noqa: N803
     L_lim, S_lim, resolve, fractions, L, tiers,  # noqa: N803
 ):  # fmt: skip
@@ -373,7 +377,7 @@ def _approach_tiers(
     learnt = age * prm[0] > accel_after  # prm[0]: T_s
     phi_now, known = np.empty(K), np.empty(K, dtype=np.bool_)
     _approach_set(
-        p_ref, v_ref, J_p, J_v, f, g, x_post, x_pred, X_pred, learnt, sea, prm,
+        p_ref, v_ref, J_p, J_v, f, g, x_r, arc, x_post, x_pred, X_pred, learnt, sea, prm,
         phi, margin, d_star, S, S_res, S_now, phi_now, L_win, L_now, known, active, active_now,
     )  # fmt: skip
     r, A = S_lim.shape[0], fractions.shape[0]  # noqa: N806

@@ -18,10 +18,12 @@ be promised. Two adversarial families are checked on grids of their own:
 the robot at rest with the human abeam and closing at top speed, and a
 head-on approach with both at top speed.
 
-`synthesize` searches a grid of (lookahead, horizon, tau_min)
-in two stages. The certificate keeps the candidates whose feasible fraction is
-within `tolerance` of the best (the candidates differ by under 1%) and, of
-those, the ones most feasible on the stress families. The
+`synthesize` searches a grid of (lookahead, horizon, tau_min), and for a robot
+whose state holds its curvature (a car) also the path it is judged on
+(`Config.approach_arc`: the straight line or the arc), in two stages. The
+certificate keeps the candidates whose feasible fraction is within `tolerance`
+of the best (the candidates differ by under 1%) and, of those, the ones most
+feasible on the stress families. The
 certificate alone cannot tell a sound index from one that looks away from a
 close human (a large tau_0 judges the gap 1 s ahead, not now), so the second
 stage runs each kept candidate in closed loop on the paper scenario and a
@@ -208,6 +210,8 @@ def _certify_backup(cfg: Config, states: States, robot, brake: float) -> tuple[n
         cfg.tau_min,
         cfg.approach_eta,
         brake=brake,
+        x_r=x,
+        arc=float(getattr(robot, "arc_wheelbase", 0.0)) if cfg.approach_arc else 0.0,
     )
     active = rows.phi >= 0.0
     L = rows.L
@@ -361,6 +365,8 @@ def synthesize(
     """
     envelope = envelope or Envelope()
     grid = grid or GRID
+    if float(getattr(robot, "arc_wheelbase", 0.0)) > 0.0 and "approach_arc" not in grid:
+        grid = {**grid, "approach_arc": (False, True)}  # the line or the arc it drives
     states = sample_states(cfg, envelope, samples, seed, robot)
     candidates = []
     for values in itertools.product(*grid.values()):

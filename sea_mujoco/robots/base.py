@@ -146,6 +146,9 @@ class Robot(abc.ABC):
     #: onto the speed target v + v_dot T_s), or uses it as it is (a yaw-rate servo);
     #: the loop holds the integrated ones at the rate of the period (tasks/hri.py).
     integrated_inputs: ClassVar[tuple[bool, ...]] = (True, False)
+    #: The wheelbase L (m) of a robot whose state x = [x, y, v, theta, delta] holds its
+    #: path's curvature tan(delta) / L (the bicycle), for `Config.approach_arc`; 0: none.
+    arc_wheelbase: float = 0.0
     #: Drive roles: required, then optional.
     roles: ClassVar[tuple[str, ...]] = ()
     optional_roles: ClassVar[tuple[str, ...]] = ()
@@ -936,6 +939,7 @@ class Bicycle(Robot):
         self.wheelbase = float(desc.limits.get("wheelbase", base))
         if self.wheelbase <= 0.0:
             raise ModelError(f"robot {desc.name!r}: its wheelbase is 0 (name it in [limits])")
+        self.arc_wheelbase = self.wheelbase
         missing = [k for k in ("steer_max", "steer_rate_max") if k not in desc.limits]
         if missing:
             raise ModelError(f"robot {desc.name!r} (bicycle) needs {missing} in its [limits]")
