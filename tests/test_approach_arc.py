@@ -4,7 +4,7 @@ differences and the straight line it becomes with the wheels straight."""
 import numpy as np
 import pytest
 
-from sea_mujoco.control.approach import approach_rows
+from sea_mujoco.control.approach import ARC_TURN, approach_rows
 from sea_mujoco.robots.dynamics import bicycle_f, bicycle_g, bicycle_reference
 
 WHEELBASE, LOOK, T, TAU0, D_MIN = 0.4, 0.1, 5.0, 0.25, 3.0
@@ -32,8 +32,9 @@ def _rows(x_r, x_h, rate, brake, arc=WHEELBASE):
 
 def _integrated_path(x, brake, dt):
     """(times, look-ahead points) of the bicycle x = [x, y, v, theta, delta] integrated
-    with RK4 at dt, its steering held and its speed held (brake 0) or braked at `brake`
-    after tau_0 to a stop: an independent account of the arc."""
+    with RK4 at dt, its steering held until the heading has turned by ARC_TURN (then
+    straight) and its speed held (brake 0) or braked at `brake` after tau_0 to a stop:
+    an independent account of the arc."""
 
     def rhs(z, t):
         accel = 0.0
@@ -43,17 +44,33 @@ def _integrated_path(x, brake, dt):
             z[2] * np.cos(z[3]), z[2] * np.sin(z[3]), accel, z[2] * np.tan(z[4]) / WHEELBASE, 0.0,
         ])  # fmt: skip
 
+    def rk4(z, t, h):
+        k1 = rhs(z, t)
+        k2 = rhs(z + h / 2 * k1, t + h / 2)
+        k3 = rhs(z + h / 2 * k2, t + h / 2)
+        k4 = rhs(z + h * k3, t + h)
+        z = z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        if brake > 0.0 and t + h > TAU0 and np.sign(z[2]) != np.sign(x[2]):
+            z[2] = 0.0  # stopped: braking does not reverse it
+        return z
+
+    def turned(z):
+        return abs(z[3] - x[3])
+
     times = np.arange(0.0, T + dt / 2, dt)
     z, points = x.astype(float).copy(), []
     for t in times:
         points.append(z[:2] + LOOK * np.array([np.cos(z[3]), np.sin(z[3])]))
-        k1 = rhs(z, t)
-        k2 = rhs(z + dt / 2 * k1, t + dt / 2)
-        k3 = rhs(z + dt / 2 * k2, t + dt / 2)
-        k4 = rhs(z + dt * k3, t + dt)
-        z = z + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        if brake > 0.0 and t >= TAU0 and np.sign(z[2]) != np.sign(x[2]):
-            z[2] = 0.0  # stopped: braking does not reverse it
+        nxt = rk4(z, t, dt)
+        if z[4] != 0.0 and turned(nxt) > ARC_TURN:  # straighten exactly at the quarter turn
+            lo, hi = 0.0, dt
+            for _ in range(50):
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if turned(rk4(z, t, mid)) < ARC_TURN else (lo, mid)
+            z = rk4(z, t, lo)
+            z[4] = 0.0
+            nxt = rk4(z, t + lo, dt - lo)
+        z = nxt
     return times, np.array(points)
 
 
@@ -75,10 +92,17 @@ def test_arc_approach_is_the_minimum_along_the_integrated_path(brake):
 
 @pytest.mark.parametrize("brake", [0.0, 1.0])
 def test_arc_rows_match_finite_differences(brake):
-    """dd_c/dx_R (the envelope theorem through the arc) against central differences."""
+    """dd_c/dx_R (the envelope theorem through the arc) against central differences,
+    away from the quarter turn's corner: a closest approach right there has a kink in
+    delta (the look-ahead's heading turns with kappa s before it, not after)."""
     rng = np.random.default_rng(11 + int(brake))
     x_r, x_h, rate = _states(rng, 200)
-    grad = _rows(x_r, x_h, rate, brake).grad_r
+    rows = _rows(x_r, x_h, rate, brake)
+    t, v = rows.approach.tau, x_r[:, 2]
+    dl = np.clip(t - TAU0, 0.0, np.abs(v) / brake) if brake > 0.0 else 0.0
+    s = v * np.minimum(t, TAU0) + v * dl - np.sign(v) * 0.5 * brake * dl**2 if brake else v * t
+    smooth = np.abs(np.abs(np.tan(x_r[:, 4]) / WHEELBASE * s) - ARC_TURN) > 1e-3
+    assert smooth.mean() > 0.98
     eps = 1e-6
     for j in range(5):
         e = np.zeros(5)
@@ -86,9 +110,8 @@ def test_arc_rows_match_finite_differences(brake):
         fd = (_rows(x_r + e, x_h, rate, brake).phi - _rows(x_r - e, x_h, rate, brake).phi) / (
             2 * eps
         )
-        np.testing.assert_allclose(grad[:, j], fd, rtol=1e-5, atol=1e-5)
+        np.testing.assert_allclose(rows.grad_r[smooth, j], fd[smooth], rtol=1e-5, atol=1e-5)
     # the human's side: dphi/dx_H = [n, t* n]
-    rows = _rows(x_r, x_h, rate, brake)
     for j in range(4):
         e = np.zeros(4)
         e[j] = eps

@@ -183,6 +183,9 @@ def _backup(r0, r1, v0, v1, h0, h1, horizon, tau_min, brake):
 _ARC_CELLS = 32
 #: |kappa s| below this takes the arc's series (its closed forms divide by kappa^2).
 _ARC_SERIES = 1e-2
+#: The most the arc turns the heading (rad); the judged path goes on along its tangent:
+#: held over T at full lock the car would circle (2.7 rad/s), past humans it has left.
+ARC_TURN = 0.5 * np.pi
 
 
 @numba.njit(cache=True)
@@ -194,6 +197,13 @@ def _arc_offset(s, kappa, look):
     look-ahead's turn); q = d a / dtheta (a turned by 90 deg); k = d a / d kappa.
     """
     z = kappa * s
+    if abs(z) > ARC_TURN:  # turned a quarter: on along the tangent, heading theta + z_c
+        zc = ARC_TURN if z > 0.0 else -ARC_TURN
+        cz, sz, k2 = np.cos(zc), np.sin(zc), kappa * kappa
+        run = s - zc / kappa + look  # the straight run after the turn, to the look-ahead
+        a0, a1 = sz / kappa + run * cz, (1.0 - cz) / kappa + run * sz
+        k0, k1 = (zc * cz - sz) / k2, (zc * sz - 1.0 + cz) / k2
+        return a0, a1, cz, sz, -a1, a0, k0, k1
     cz, sz = np.cos(z), np.sin(z)
     if abs(z) < _ARC_SERIES:  # A = sin(z) / kappa, B = (1 - cos z) / kappa and their d/dkappa
         z2 = z * z
