@@ -93,10 +93,10 @@ class Config:
     # opposite turns, both ask it to brake. 0: the first backup only.
     approach_brake: float = 1.0
     # A robot whose state holds its path's curvature (the bicycle: tan(delta) / L)
-    # is judged on the arc it drives with its steering held, instead of the
-    # straight line of its velocity, so its steering rate bends the judged path
-    # (a lever ~ v^2 tau*^2 / 2 L per rad against l v tau* / L on the line).
-    # Other robots ignore it.
+    # is judged on the arc it drives with its steering held (turning at most a
+    # quarter, then on along the tangent), instead of the straight line of its
+    # velocity, so its steering rate bends the judged path (a lever ~ v^2 tau*^2 /
+    # 2 L per rad against l v tau* / L on the line). Other robots ignore it.
     approach_arc: bool = False
     # eta (m/s): required decrease rate of phi where phi >= 0.
     approach_eta: float = 0.05
