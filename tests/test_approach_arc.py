@@ -153,6 +153,10 @@ def test_arc_needs_the_states():
     with pytest.raises(ValueError, match="x_r"):
         approach_rows(p, v, J_p, J_v, bicycle_f(x_r, WHEELBASE), bicycle_g(x_r)[None], x_h,
                       rate, 0.3, D_MIN, LOOK, T, TAU0, 0.05, arc=WHEELBASE)  # fmt: skip
+    with pytest.raises(ValueError, match=r"\(2, 5\).*got shape \(2, 4\)"):
+        approach_rows(p, v, J_p, J_v, bicycle_f(x_r, WHEELBASE), bicycle_g(x_r)[None], x_h,
+                      rate, 0.3, D_MIN, LOOK, T, TAU0, 0.05, x_r=x_r[:, :4],
+                      arc=WHEELBASE)  # fmt: skip
 
 
 def test_the_controllers_rows_take_the_cars_arc_when_asked():

@@ -518,6 +518,11 @@ def approach_rows(
         if x_r is None:
             raise ValueError("arc > 0 needs the bicycle states x_r")
         x_arc = np.ascontiguousarray(np.atleast_2d(x_r), dtype=float)
+        if x_arc.shape != (robot[0].shape[0], 5):
+            raise ValueError(
+                f"x_r must be ({robot[0].shape[0]}, 5) bicycle states [x, y, v, theta, delta]"
+                f" (one per row of p_ref), got shape {np.shape(x_r)}"
+            )
     else:
         x_arc = np.zeros((1, nx))
     _rows(
