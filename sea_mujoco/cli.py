@@ -439,8 +439,8 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
     envelope = Envelope(v_h_max=args.v_h_max, a_h_max=a_h_max)
     out = Path(args.out)
 
-    def progress(done: int, total: int) -> None:
-        print(f"closed-loop check {done}/{total}", file=sys.stderr, flush=True)
+    def progress(line: str) -> None:
+        print(line, file=sys.stderr, flush=True)
 
     result = synthesize(cfg, robot, envelope, args.samples, args.seed, progress=progress)
     chosen = dataclasses.replace(cfg, **result["parameters"])

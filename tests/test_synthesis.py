@@ -148,3 +148,54 @@ def test_where_no_candidate_holds_d_min_the_suite_breaks_the_tie(monkeypatch):
     assert sorted(calls) == [(0.1, 0.5), (0.3, 0.5), (0.3, 1.0)]
     assert result["parameters"]["lookahead"] == 0.1 and result["parameters"]["tau_min"] == 0.5
     assert result["closed_loop"]["suite_min_distance"] == 2.80
+
+
+def test_a_car_is_also_judged_on_its_arc(monkeypatch):
+    """For a robot whose state holds its curvature the grid gains `approach_arc`:
+    each (l, T, tau_0) is certified on the line and on the arc, and the arc's
+    certificate is the higher one on the car (0.941 -> 0.992 on 100,000 states)."""
+    from sea_mujoco.control import synthesis as syn
+    from sea_mujoco.world.scene import World
+
+    def closed_loop(cfg, seeds=(0, 1), robot=None):
+        return {"min_distance": 3.2, "holds_d_min": True, "mean_time_to_goal": 20.0,
+                "head_on_min_distance": 3.1, "head_on_collision_events": 0}  # fmt: skip
+
+    monkeypatch.setattr(syn, "closed_loop_check", closed_loop)
+    car = World("car", 1, robot_config("car")).robot
+    grid = {"lookahead": (0.1,), "horizon": (5.0,), "tau_min": (0.25,)}
+    result = synthesize(robot_config("car"), car, Envelope(), samples=5000, seed=0, grid=grid)
+    by_path = {c["parameters"]["approach_arc"]: c for c in result["candidates"]}
+    assert set(by_path) == {False, True}
+    assert by_path[True]["feasible_fraction"] > by_path[False]["feasible_fraction"] + 0.02
+    # a unicycle's grid is left as it is
+    plain = synthesize(Config(), Unicycle, Envelope(), samples=2000, seed=0, grid=grid)
+    assert all("approach_arc" not in c["parameters"] for c in plain["candidates"])
+
+
+def test_synthesize_reports_every_check_of_every_stage(monkeypatch):
+    """`progress` hears of each closed-loop check: the kept candidates', then (none
+    sound) the fallback candidates' one by one, then the suite checks."""
+    from sea_mujoco.control import synthesis as syn
+
+    def closed_loop(cfg, seeds=(0, 1), robot=None):
+        return {"min_distance": 2.0 + cfg.lookahead, "holds_d_min": False,
+                "mean_time_to_goal": 30.0, "head_on_min_distance": 2.0,
+                "head_on_collision_events": 0}  # fmt: skip
+
+    def suite_runs(cfg, seeds=(0, 1, 2), robot=None):
+        return {"suite_min_distance": 2.5, "suite_collision_events": 0}
+
+    monkeypatch.setattr(syn, "closed_loop_check", closed_loop)
+    monkeypatch.setattr(syn, "suite_check", suite_runs)
+    grid = {"lookahead": (0.1, 0.2, 0.3), "horizon": (5.0,), "tau_min": (0.5, 1.0)}
+    lines = []
+    result = synthesize(Config(), Unicycle, Envelope(), samples=3000, seed=0, grid=grid,
+                        tolerance=0.0, wider=2, progress=lines.append)  # fmt: skip
+    kept = [line for line in lines if line.startswith("closed-loop check")]
+    fallbacks = [line for line in lines if line.startswith("fallback")]
+    checked = [c for c in result["candidates"] if "closed_loop" in c]
+    assert kept and kept[-1].endswith(f"{len(kept)}/{len(kept)}")
+    assert fallbacks and all(line.endswith(": not sound") for line in fallbacks)
+    assert len(kept) + len(fallbacks) == len(checked)
+    assert lines[len(checked) :] == ["suite check 1/2", "suite check 2/2"]

@@ -351,7 +351,9 @@ def synthesize(
     """Choose the approach index's parameters for `robot` under `cfg`'s bounds; certify.
 
     Args:
-        progress: called with (done, total) after each closed-loop check.
+        progress: called with a line of text after each closed-loop check of each
+            stage (the kept candidates, the fallback candidates, the suite checks),
+            e.g. "closed-loop check 3/9"; the CLI prints it.
         wider: where no candidate holds d_min in `closed_loop_check`, this many of
             those closest to it also run `suite_check`; the one with the fewest
             collision events there, then the largest smallest distance over all its
@@ -411,12 +413,18 @@ def synthesize(
         if check(c):
             sound.append(c)
         if progress is not None:
-            progress(i + 1, len(near))
+            progress(f"closed-loop check {i + 1}/{len(near)}")
     if not sound:  # the next most feasible candidates, as feasible on the stress
         # families, until one is sound in closed loop
         rest = [c for c in candidates if "closed_loop" not in c]
-        for c in sorted(rest, key=lambda c: -c["feasible_fraction"]):
-            if stress(c) >= best_adversarial and check(c):
+        for i, c in enumerate(sorted(rest, key=lambda c: -c["feasible_fraction"])):
+            if stress(c) < best_adversarial:
+                continue
+            ok = check(c)
+            if progress is not None:
+                verdict = "sound" if ok else "not sound"
+                progress(f"fallback {i + 1}/{len(rest)} {c['parameters']}: {verdict}")
+            if ok:
                 sound.append(c)
                 break
     if sound:
@@ -427,8 +435,10 @@ def synthesize(
         # one that keeps the largest distance over those runs and the suite's too
         tried = [c for c in candidates if "closed_loop" in c]
         tried.sort(key=lambda c: -_closest(c["closed_loop"]))
-        for c in tried[:wider]:
+        for i, c in enumerate(tried[:wider]):
             c["closed_loop"].update(suite_check(trial_cfg(c), robot=instance))
+            if progress is not None:
+                progress(f"suite check {i + 1}/{min(wider, len(tried))}")
         best = max(
             tried[:wider],
             key=lambda c: (
