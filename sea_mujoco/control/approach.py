@@ -421,8 +421,10 @@ def _rows(  # noqa: C901
             ne = kv * (n0 * v_ref[k, 0] + n1 * v_ref[k, 1]) / sp**2 if sp > 1e-12 else 0.0
             gv0, gv1 = hv * n0 + ne * v_ref[k, 0], hv * n1 + ne * v_ref[k, 1]  # dd_c/dv_ref
             for j in range(nx):
-                dd[j] = n0 * J_p[k, 0, j] + n1 * J_p[k, 1, j] + gv0 * J_v[k, 0, j]
-                dd[j] += gv1 * J_v[k, 1, j]
+                # summed as (n J_p) + (g_v J_v), the order the rows were measured in
+                dd[j] = (n0 * J_p[k, 0, j] + n1 * J_p[k, 1, j]) + (
+                    gv0 * J_v[k, 0, j] + gv1 * J_v[k, 1, j]
+                )
         n[i, 0], n[i, 1], tau[i] = n0, n1, t
         grad_h[i, 0], grad_h[i, 1], grad_h[i, 2], grad_h[i, 3] = n0, n1, t * n0, t * n1
         m, m_now = margin[i], margin[i]
