@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test lint bench clean clean-cache
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -24,5 +24,10 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/sea-mujoco bench --out out/bench.json
 
-clean:
+# numba's cache=True does not notice when a compiled function in another file changes
+# (safety._approach_set keeps the _rows of approach.py it was compiled with).
+clean-cache:
+	find sea_mujoco -name '*.nbi' -delete -o -name '*.nbc' -delete
+
+clean: clean-cache
 	rm -rf $(VENV) out build dist *.egg-info
