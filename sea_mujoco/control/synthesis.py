@@ -30,8 +30,8 @@ stage runs each kept candidate in closed loop on the paper scenario and a
 head-on walker (SSA and SEA, two noise seeds) and keeps those that hold d_min
 in both (where none of them does, the other candidates are tried in order of
 their certificate, as feasible on the stress families, until one does; where
-none at all does, the four closest to d_min in both also run the suite's crossing
-and random tasks (`suite_check`, ten seeds), and the one with the largest
+none at all does, the four closest to d_min in both also run the suite's crossing,
+random and head-on tasks (`suite_check`, ten seeds), and the one with the largest
 smallest distance over all its runs wins); the fastest to the
 goal wins, ties going to the least active. The robot enters through its
 vectorised f, g and reference point (see `dynamics.unicycle_reference`); a
@@ -307,14 +307,17 @@ def _robot_spec(robot) -> str:
 
 
 #: The suite cells of `suite_check`: (task, policy); each under SSA and SEA.
-SUITE_CELLS = (("crossing", "goal"), ("random", "goal"))
+#: The head-on task is there because the car's tau_0 = 1 s won on the other two by
+#: 0.02 m and then collided there (seed 18 of 20; README, "The car's certificate").
+SUITE_CELLS = (("crossing", "goal"), ("random", "goal"), ("head_on", "goal"))
 
 
 def suite_check(
     cfg: Config, seeds: tuple[int, ...] = tuple(range(10)), robot=None
 ) -> dict[str, Any]:
-    """The smallest distance in the suite's crossing and random tasks (goal policy),
-    each under SSA and SEA over `seeds`, on the robot's MuJoCo world.
+    """The smallest distance in the suite's crossing, random and head-on tasks (goal
+    policy, `SUITE_CELLS`), each under SSA and SEA over `seeds`, on the robot's MuJoCo
+    world.
 
     `synthesize` runs it where no candidate holds d_min in `closed_loop_check`: on the
     diff drive, l = 0.3 m came closest to d_min there (2.95 m in the paper run, 3.10 m
