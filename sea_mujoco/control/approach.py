@@ -188,6 +188,12 @@ _ARC_SERIES = 1e-2
 ARC_TURN = 0.5 * np.pi
 
 
+def arc_wheelbase(robot) -> float:
+    """The wheelbase L (m) of the arc a robot's state holds (`Robot.arc_wheelbase`: the
+    bicycle's), for `Config.approach_arc`; 0.0 for a robot without one (the line)."""
+    return float(getattr(robot, "arc_wheelbase", 0.0))
+
+
 @numba.njit(cache=True)
 def _arc_offset(s, kappa, look):
     """(a0, a1, b0, b1, q0, q1, k0, k1) of the point l ahead of a rear axle that drives
@@ -235,10 +241,12 @@ def _arc_length(t, v, tau_min, brake):
 
 @numba.njit(cache=True)
 def _arc_gap(t, x0, x1, v, c, sn, kappa, look, h0, h1, hv0, hv1, tau_min, brake):
-    """The look-ahead point on the arc minus the human, at time t (world frame)."""
-    s = _arc_length(t, v, tau_min, brake)[0]
-    a0, a1 = _arc_offset(s, kappa, look)[:2]
-    return x0 + c * a0 - sn * a1 - h0 - hv0 * t, x1 + sn * a0 + c * a1 - h1 - hv1 * t
+    """(r0, r1, ds/dv, ds/dt, offset): the look-ahead point on the arc minus the human at
+    time t (world frame), the arc length's derivatives and `_arc_offset` there."""
+    s, ds_dv, ds_dt = _arc_length(t, v, tau_min, brake)
+    a = _arc_offset(s, kappa, look)
+    r0 = x0 + c * a[0] - sn * a[1] - h0 - hv0 * t
+    return r0, x1 + sn * a[0] + c * a[1] - h1 - hv1 * t, ds_dv, ds_dt, a
 
 
 @numba.njit(cache=True)
@@ -255,8 +263,8 @@ def _arc_backup(x0, x1, v, theta, kappa, look, h0, h1, hv0, hv1, horizon, tau_mi
     best, f_best = tau_min, np.inf
     for i in range(_ARC_CELLS + 1):
         t = tau_min + i * step
-        r0, r1 = _arc_gap(t, x0, x1, v, c, sn, kappa, look, h0, h1, hv0, hv1, tau_min, brake)
-        f = r0 * r0 + r1 * r1
+        r = _arc_gap(t, x0, x1, v, c, sn, kappa, look, h0, h1, hv0, hv1, tau_min, brake)
+        f = r[0] * r[0] + r[1] * r[1]
         if f < f_best:
             best, f_best = t, f
     cell_lo, cell_hi = max(best - step, tau_min), min(best + step, horizon)
@@ -273,24 +281,26 @@ def _arc_backup(x0, x1, v, theta, kappa, look, h0, h1, hv0, hv1, horizon, tau_mi
         else:
             lo = ta
     mid = 0.5 * (lo + hi)
-    r0, r1 = _arc_gap(mid, x0, x1, v, c, sn, kappa, look, h0, h1, hv0, hv1, tau_min, brake)
-    t = mid if r0 * r0 + r1 * r1 <= f_best else best
+    r = _arc_gap(mid, x0, x1, v, c, sn, kappa, look, h0, h1, hv0, hv1, tau_min, brake)
+    t = mid if r[0] * r[0] + r[1] * r[1] <= f_best else best
     for _ in range(2):  # Gauss-Newton on r.r_dot = 0: the section leaves t* to ~1e-7 s
-        s, ds_dv, ds_dt = _arc_length(t, v, tau_min, brake)
-        a0, a1, b0, b1, q0, q1, k0, k1 = _arc_offset(s, kappa, look)
-        r0, r1 = x0 + c * a0 - sn * a1 - h0 - hv0 * t, x1 + sn * a0 + c * a1 - h1 - hv1 * t
+        r0, r1, _, ds_dt, a = _arc_gap(
+            t, x0, x1, v, c, sn, kappa, look, h0, h1, hv0, hv1, tau_min, brake
+        )
+        b0, b1 = a[2], a[3]
         u0, u1 = (c * b0 - sn * b1) * ds_dt - hv0, (sn * b0 + c * b1) * ds_dt - hv1  # r_dot
         uu = u0 * u0 + u1 * u1
         if uu <= _STILL:
             break
         tn = min(max(t - (r0 * u0 + r1 * u1) / uu, cell_lo), cell_hi)
-        g0, g1 = _arc_gap(tn, x0, x1, v, c, sn, kappa, look, h0, h1, hv0, hv1, tau_min, brake)
-        if g0 * g0 + g1 * g1 > (r0 * r0 + r1 * r1) * (1.0 + 1e-12):  # worse: keep t
+        g = _arc_gap(tn, x0, x1, v, c, sn, kappa, look, h0, h1, hv0, hv1, tau_min, brake)
+        if g[0] * g[0] + g[1] * g[1] > (r0 * r0 + r1 * r1) * (1.0 + 1e-12):  # worse: keep t
             break
         t = tn
-    s, ds_dv, _ = _arc_length(t, v, tau_min, brake)
-    a0, a1, b0, b1, q0, q1, k0, k1 = _arc_offset(s, kappa, look)
-    r0, r1 = x0 + c * a0 - sn * a1 - h0 - hv0 * t, x1 + sn * a0 + c * a1 - h1 - hv1 * t
+    r0, r1, ds_dv, _, a = _arc_gap(
+        t, x0, x1, v, c, sn, kappa, look, h0, h1, hv0, hv1, tau_min, brake
+    )
+    _, _, b0, b1, q0, q1, k0, k1 = a
     d = np.sqrt(r0 * r0 + r1 * r1)
     if d >= 1e-12:
         n0, n1 = r0 / d, r1 / d

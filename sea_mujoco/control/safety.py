@@ -29,7 +29,7 @@ import numba
 import numpy as np
 
 from sea_mujoco.config import Config
-from sea_mujoco.control.approach import _rows
+from sea_mujoco.control.approach import _rows, arc_wheelbase
 
 #: Right-hand side of a row that is not active (phi < 0): the row is 0 u <= 1.
 INACTIVE_S = 1.0
@@ -292,7 +292,7 @@ def _robot_side(x_r: np.ndarray, robot, lookahead: float, arc: bool) -> list:
     K rows), and the wheelbase of its arc (`arc_wheelbase`; 0: the straight line)."""
     p_ref, v_ref, J_p, J_v = robot.reference(x_r[None], lookahead)  # noqa: N806
     c = np.ascontiguousarray
-    wheelbase = float(getattr(robot, "arc_wheelbase", 0.0)) if arc else 0.0
+    wheelbase = arc_wheelbase(robot) if arc else 0.0
     return [c(p_ref, float), c(v_ref, float), c(J_p, float), c(J_v, float),
             c(robot.f(x_r)[None], float), c(robot.g(x_r)[None], float),
             c(x_r[None], float), wheelbase]  # fmt: skip

@@ -50,7 +50,7 @@ from typing import Any
 import numpy as np
 
 from sea_mujoco.config import CONTACT_DISTANCE, Config
-from sea_mujoco.control.approach import approach_rows
+from sea_mujoco.control.approach import approach_rows, arc_wheelbase
 
 
 @dataclasses.dataclass(frozen=True)
@@ -211,7 +211,7 @@ def _certify_backup(cfg: Config, states: States, robot, brake: float) -> tuple[n
         cfg.approach_eta,
         brake=brake,
         x_r=x,
-        arc=float(getattr(robot, "arc_wheelbase", 0.0)) if cfg.approach_arc else 0.0,
+        arc=arc_wheelbase(robot) if cfg.approach_arc else 0.0,
     )
     active = rows.phi >= 0.0
     L = rows.L
@@ -370,7 +370,7 @@ def synthesize(
     """
     envelope = envelope or Envelope()
     grid = grid or GRID
-    if float(getattr(robot, "arc_wheelbase", 0.0)) > 0.0 and "approach_arc" not in grid:
+    if arc_wheelbase(robot) > 0.0 and "approach_arc" not in grid:
         grid = {**grid, "approach_arc": (False, True)}  # the line or the arc it drives
     states = sample_states(cfg, envelope, samples, seed, robot)
     candidates = []
