@@ -150,13 +150,17 @@ def test_arc_with_the_wheels_straight_is_the_straight_index_plus_the_steering_le
 def test_arc_needs_the_states():
     x_r, x_h, rate = _states(np.random.default_rng(0), 2)
     p, v, J_p, J_v = bicycle_reference(x_r, LOOK, WHEELBASE)
+    f, g = bicycle_f(x_r, WHEELBASE), np.broadcast_to(bicycle_g(x_r), (2, 5, 2))
     with pytest.raises(ValueError, match="x_r"):
-        approach_rows(p, v, J_p, J_v, bicycle_f(x_r, WHEELBASE), bicycle_g(x_r)[None], x_h,
-                      rate, 0.3, D_MIN, LOOK, T, TAU0, 0.05, arc=WHEELBASE)  # fmt: skip
-    with pytest.raises(ValueError, match=r"\(2, 5\).*got shape \(2, 4\)"):
-        approach_rows(p, v, J_p, J_v, bicycle_f(x_r, WHEELBASE), bicycle_g(x_r)[None], x_h,
-                      rate, 0.3, D_MIN, LOOK, T, TAU0, 0.05, x_r=x_r[:, :4],
+        approach_rows(p, v, J_p, J_v, f, g, x_h, rate, 0.3, D_MIN, LOOK, T, TAU0, 0.05,
                       arc=WHEELBASE)  # fmt: skip
+    with pytest.raises(ValueError, match=r"\(2, 5\).*got shape \(2, 4\)"):
+        approach_rows(p, v, J_p, J_v, f, g, x_h, rate, 0.3, D_MIN, LOOK, T, TAU0, 0.05,
+                      x_r=x_r[:, :4], arc=WHEELBASE)  # fmt: skip
+    # one g for 2 rows of p_ref: `_rows` would read past it
+    with pytest.raises(ValueError, match=r"2 rows \(one per human\) or 1, got .* g \(1, 5, 2\)"):
+        approach_rows(p, v, J_p, J_v, f, g[:1], x_h, rate, 0.3, D_MIN, LOOK, T, TAU0, 0.05,
+                      x_r=x_r, arc=WHEELBASE)  # fmt: skip
 
 
 def test_the_controllers_rows_take_the_cars_arc_when_asked():

@@ -520,6 +520,11 @@ def approach_rows(
     robot = [np.ascontiguousarray(a, dtype=float) for a in (p_ref, v_ref, J_p, J_v, f, g)]
     x_h, x_h_dot = (np.ascontiguousarray(a, dtype=float) for a in (x_h, x_h_dot))
     N, (nx, nu) = x_h.shape[0], robot[5].shape[1:]  # noqa: N806
+    rows = {a.shape[0] for a in robot}
+    if len(rows) > 1 or rows.pop() not in (1, N):  # `_rows` indexes them all alike, unchecked
+        names = ("p_ref", "v_ref", "J_p", "J_v", "f", "g")
+        got = ", ".join(f"{k} {a.shape}" for k, a in zip(names, robot, strict=True))
+        raise ValueError(f"the robot arrays must all have {N} rows (one per human) or 1, got {got}")
     margin = np.ascontiguousarray(np.broadcast_to(np.asarray(margin, dtype=float), (N,)))
     sea = X_pred is not None
     X = np.ascontiguousarray(X_pred, dtype=float) if sea else _NO_MSEE  # noqa: N806
