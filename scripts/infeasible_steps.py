@@ -10,7 +10,10 @@ infeasible ones; those where two or more rows each fit alone but not together
 robot slower than 0.3 m/s ("single_slow"); those that would fit with the humans'
 predicted acceleration left out ("fit_without_accel"); and those whose braking
 backup's certified rows fit ("fit_braking", with `Config.approach_brake` or 1
-m/s^2 when it is 0; "conflict_fit_braking" among the conflicts). The README's
+m/s^2 when it is 0; "conflict_fit_braking" among the conflicts); and those where
+some manoeuvre keeps every human the belief knows off over the horizon
+("escapable", `control.synthesis.can_escape`: where it is not, no index could have
+left a safe control). The README's
 braking-backup paragraph quotes this script.
 """
 
@@ -31,6 +34,7 @@ from sea_mujoco.cli import config_changes  # noqa: E402
 from sea_mujoco.control import controller as ctl  # noqa: E402
 from sea_mujoco.control.qp import INFEASIBLE, is_feasible_2d  # noqa: E402
 from sea_mujoco.control.safety import approach_params, approach_tiers, safe_set  # noqa: E402
+from sea_mujoco.control.synthesis import can_escape  # noqa: E402
 from sea_mujoco.experiments.episode import run_episode  # noqa: E402
 from sea_mujoco.experiments.filter import SafetyFilter, make_policy  # noqa: E402
 from sea_mujoco.robots.defaults import robot_config  # noqa: E402
@@ -71,6 +75,9 @@ def _classify(job):
             count["single"] += 1
             speed = np.linalg.norm(robot.reference(x_r[None], 0.0)[1][0])
             count["single_slow"] += bool(speed < 0.3)
+        known = np.isfinite(step.x_post).all(axis=1) & np.isfinite(held.margin)
+        humans, margins = step.x_post[known], held.margin[known]
+        count["escapable"] += can_escape(cfg, robot, x_r, humans, margins)
         args = (x_r, robot, step.x_post, step.x_pred, b.covariance)
         still = safe_set(*args, cfg, self.algorithm, np.zeros(self.n_humans, bool))
         count["fit_without_accel"] += _fits(still, still.active, limits, lo, hi)
@@ -112,7 +119,7 @@ def main() -> None:
     for job, count in results:
         totals["/".join(job[:4])].update(count)
     keys = ("active", "infeasible", "conflict", "single", "single_slow")
-    keys += ("fit_without_accel", "fit_braking", "conflict_fit_braking")
+    keys += ("fit_without_accel", "fit_braking", "conflict_fit_braking", "escapable")
     print("| cell | " + " | ".join(keys) + " |\n|---|" + "---|" * len(keys))
     for cell, count in totals.items():
         print(f"| {cell} | " + " | ".join(str(count[k]) for k in keys) + " |")

@@ -447,7 +447,8 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
     png = feasibility_map(chosen, robot, envelope, out.with_suffix(".png"))
     result = {"robot": args.robot, "map": png.name, **result}
     _write_json(out, result)
-    summary = {k: result[k] for k in ("robot", "samples", "feasible_fraction", "parameters")}
+    keys = ("robot", "samples", "feasible_fraction", "escapable", "parameters")
+    summary = {k: result[k] for k in keys}
     print(json.dumps({**summary, "adversarial": result["adversarial"]}, indent=2))
     print(f"wrote {out} and {png}")
     return 0

@@ -87,25 +87,49 @@ def clearance(
         (C,) min over the steps t = dt, 2 dt, ..., horizon and the humans of
         |p_ref(t) - p_H(t)|, m. The robot integrates by the midpoint rule.
     """
-    C = U.shape[0]  # noqa: N806
-    X = np.repeat(np.asarray(x_r, dtype=float)[None], C, axis=0)  # noqa: N806
-    best = np.full(C, np.inf)
     if humans.shape[0] == 0:
-        return best
+        return np.full(U.shape[0], np.inf)
+    x = np.asarray(x_r, dtype=float)[None]
+    return clearances(robot, x, U, humans[None], horizon, dt, lookahead)[0].min(axis=-1)
+
+
+def clearances(
+    robot: _Rollable,
+    X: np.ndarray,  # noqa: N803
+    U: np.ndarray,  # noqa: N803
+    humans: np.ndarray,
+    horizon: float,
+    dt: float,
+    lookahead: float,
+) -> np.ndarray:
+    """`clearance` of B robot states at once, per human: (B, C, K) m.
+
+    X is (B, n); humans (B, K, 4), K >= 1, each state's own; U is (C, m), each
+    manoeuvre held over the window, or (C, S, m), S inputs held in turn for equal
+    parts of it. Entry [b, c, j] is the least distance of the reference point of
+    state b under manoeuvre c to human j over t = dt, ..., horizon.
+    """
+    U = np.asarray(U, dtype=float)  # noqa: N806
+    if U.ndim == 2:
+        U = U[:, None, :]  # noqa: N806
+    B, C, S = X.shape[0], U.shape[0], U.shape[1]  # noqa: N806
+    X = np.repeat(np.asarray(X, dtype=float), C, axis=0)  # noqa: N806  (B C, n)
+    best = np.full((B, C, humans.shape[1]), np.inf)
 
     def rate(x: np.ndarray, u: np.ndarray) -> np.ndarray:
         g = np.asarray(robot.g(x), dtype=float)
         gu = u @ g.T if g.ndim == 2 else np.einsum("cnm,cm->cn", g, u)
         return robot.f(x) + gu
 
-    for i in range(1, int(round(horizon / dt)) + 1):
-        u = limited(robot, X, U, dt)
+    steps = int(round(horizon / dt))
+    for i in range(1, steps + 1):
+        held = np.tile(U[:, min(S - 1, (i - 1) * S // steps)], (B, 1))  # (B C, m)
+        u = limited(robot, X, held, dt)
         X = X + dt * rate(X + 0.5 * dt * rate(X, u), u)  # noqa: N806
-        p = robot.reference(X, lookahead)[0]  # (C, 2)
-        h = humans[:, :2] + humans[:, 2:] * (i * dt)  # (K, 2)
-        d = np.linalg.norm(p[:, None, :] - h[None, :, :], axis=-1).min(axis=1)
-        np.minimum(best, d, out=best)
+        p = robot.reference(X, lookahead)[0].reshape(B, C, 1, 2)
+        h = humans[:, None, :, :2] + humans[:, None, :, 2:] * (i * dt)  # (B, 1, K, 2)
+        np.minimum(best, np.linalg.norm(p - h, axis=-1), out=best)
     return best
 
 
-__all__ = ["clearance", "limited", "manoeuvres"]
+__all__ = ["clearance", "clearances", "limited", "manoeuvres"]

@@ -51,6 +51,7 @@ import numpy as np
 
 from sea_mujoco.config import CONTACT_DISTANCE, Config
 from sea_mujoco.control.approach import approach_rows, arc_wheelbase
+from sea_mujoco.control.evasion import clearances, manoeuvres
 
 
 @dataclasses.dataclass(frozen=True)
@@ -214,17 +215,108 @@ def _certify_backup(cfg: Config, states: States, robot, brake: float) -> tuple[n
         arc=arc_wheelbase(robot) if cfg.approach_arc else 0.0,
     )
     active = rows.phi >= 0.0
-    L = rows.L
-    if _is_instance(robot):  # min over the box met with the robot's rows of L u
-        lo, hi = robot.limit_box(x, cfg.ts)
-        best = np.minimum(L * lo, L * hi).sum(axis=1)
-    else:
-        v = x[:, 2]
-        a_lo = np.maximum(-cfg.a_max, -(cfg.v_max + v) / cfg.ts)  # the speed-limit rows
-        a_hi = np.minimum(cfg.a_max, (cfg.v_max - v) / cfg.ts)
-        best = np.minimum(L[:, 0] * a_lo, L[:, 0] * a_hi) - np.abs(L[:, 1]) * cfg.omega_max
+    lo, hi = _boxed(cfg, robot).limit_box(x, cfg.ts)  # the box met with the robot's rows
+    best = np.minimum(rows.L * lo, rows.L * hi).sum(axis=1)  # min of L u over it
     feasible = ~active | (best <= rows.S + 1e-9)
     return active, feasible
+
+
+class _Vehicle:
+    """The paper's vehicle (a class or bare dynamics) in the config's box: a in
+    [-a_max, a_max] and no speed past v_max (the speed-limit rows), |omega| <= omega_max."""
+
+    def __init__(self, cfg: Config, dynamics) -> None:
+        self.f, self.g, self.reference = dynamics.f, dynamics.g, dynamics.reference
+        self.u_min = np.array([-cfg.a_max, -cfg.omega_max])
+        self.u_max = np.array([cfg.a_max, cfg.omega_max])
+        self._v_max = cfg.v_max
+
+    def limit_box(self, x: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
+        v = x[:, 2]
+        lo = np.column_stack([np.maximum(self.u_min[0], -(self._v_max + v) / ts),
+                              np.full(v.shape, self.u_min[1])])  # fmt: skip
+        hi = np.column_stack([np.minimum(self.u_max[0], (self._v_max - v) / ts),
+                              np.full(v.shape, self.u_max[1])])  # fmt: skip
+        return lo, hi
+
+
+def _boxed(cfg: Config, robot):
+    """The robot with its input box and limit rows: a Robot instance as it is, else
+    the paper's vehicle under the config's bounds."""
+    return robot if _is_instance(robot) else _Vehicle(cfg, robot)
+
+
+#: The switching manoeuvres of `escapable`: how many, and the numbers of equal parts
+#: of the window their inputs are held over (drawn in turn).
+ESCAPE_SEQUENCES = 600
+ESCAPE_PARTS = (2, 5, 10)
+
+
+def escape_manoeuvres(lo: np.ndarray, hi: np.ndarray, seed: int = 0) -> list[np.ndarray]:
+    """The manoeuvre families of `escapable`, each (C, S, m): the 3^m of
+    `evasion.manoeuvres` held over the window, then `ESCAPE_SEQUENCES` sequences of
+    them drawn at random (seeded), switching among them at equal parts of it."""
+    base = manoeuvres(lo, hi)
+    rng = np.random.default_rng(seed)
+    count = -(-ESCAPE_SEQUENCES // len(ESCAPE_PARTS))
+    return [base[:, None, :]] + [base[rng.integers(0, len(base), (count, s))] for s in ESCAPE_PARTS]
+
+
+def escapable(cfg: Config, states: States, robot, rows: int = 200_000) -> np.ndarray:
+    """(N,) bool: whether a safe control exists at all, judged by whole manoeuvres.
+
+    A state is escapable where some manoeuvre (`escape_manoeuvres`: every input at
+    a bound or 0, held or switched among, clipped into the robot's box each period)
+    keeps the robot's base (its reference point at l = 0) from the human walking on
+    at its velocity over the index's horizon T: never nearer than d_min + m, or than
+    it is now where it is nearer already, at t = T_s, ..., T. Where none does, no
+    index can promise phi_dot <= -eta there for long, whatever its form: the
+    certificate counts those states apart (`synthesize`'s `escapable`). The family
+    is finite, so a state it calls inescapable may still have an escape
+    (`tests/test_synthesis.py` measures how often against a denser search); the
+    human's acceleration is left out, which makes more states escapable, not fewer.
+    `rows` bounds the states times manoeuvres rolled out at once.
+    """
+    boxed = _boxed(cfg, robot)
+    return _escapes(cfg, boxed, states.x_r, states.x_h[:, None], states.margin[:, None], rows)
+
+
+def can_escape(cfg: Config, robot, x_r: np.ndarray, humans: np.ndarray, margin: np.ndarray) -> bool:
+    """`escapable` for one state of the robot, x_r (n,), among K humans (K, 4) [x, y,
+    vx, vy] (world frame) with their margins (K,) m: whether one manoeuvre keeps
+    every human off at once. True where K is 0."""
+    x = np.asarray(x_r, dtype=float)
+    humans, margin = np.asarray(humans, dtype=float), np.asarray(margin, dtype=float)
+    if (
+        x.ndim != 1
+        or humans.ndim != 2
+        or humans.shape[1] != 4
+        or margin.shape != humans[:, 0].shape
+    ):
+        raise ValueError(
+            f"can_escape expects x_r (n,), humans (K, 4) and margin (K,), got {x.shape}, "
+            f"{humans.shape} and {margin.shape}"
+        )
+    if not (np.isfinite(x).all() and np.isfinite(humans).all() and np.isfinite(margin).all()):
+        raise ValueError("can_escape got a non-finite robot state, human state or margin")
+    if len(humans) == 0:
+        return True
+    return bool(_escapes(cfg, _boxed(cfg, robot), x[None], humans[None], margin[None])[0])
+
+
+def _escapes(cfg, boxed, x_r, humans, margin, rows: int = 200_000) -> np.ndarray:
+    """(B,) bool: `escapable` for states x_r (B, n) among humans (B, K, 4), margins (B, K)."""
+    now = np.linalg.norm(boxed.reference(x_r, 0.0)[0][:, None] - humans[..., :2], axis=-1)
+    need = np.minimum(cfg.d_min + margin, now) - 1e-9  # (B, K)
+    out = np.zeros(x_r.shape[0], dtype=bool)
+    for U in escape_manoeuvres(boxed.u_min, boxed.u_max):  # noqa: N806
+        left = np.flatnonzero(~out)  # only the states no family has cleared yet
+        step = max(1, rows // U.shape[0])
+        for i in range(0, left.size, step):
+            part = left[i : i + step]
+            least = clearances(boxed, x_r[part], U, humans[part], cfg.horizon, cfg.ts, 0.0)
+            out[part] = (least >= need[part, None]).all(axis=2).any(axis=1)
+    return out
 
 
 def _fraction(active: np.ndarray, feasible: np.ndarray) -> float:
@@ -364,8 +456,10 @@ def synthesize(
     Returns:
         A JSON-ready dict: `samples`, `feasible_fraction` (of the active sampled
         states, chosen parameters), `active_fraction`, `parameters`,
-        `envelope`, `bounds`, `breakdown` (per human speed / acceleration bin),
-        `adversarial` (feasible fraction per stress family), `closed_loop`,
+        `envelope`, `bounds`, `escapable` (the active states with an escape,
+        `escapable`, and the feasible fraction with and without one), `breakdown`
+        (per human speed / acceleration bin), `adversarial` (feasible fraction per
+        stress family, split the same way), `closed_loop`,
         `candidates` (every candidate's certificate and closed-loop figures).
     """
     envelope = envelope or Envelope()
@@ -458,6 +552,7 @@ def synthesize(
             "states": len(family),
             "active": int(a.sum()),
             "feasible_fraction": _fraction(a, f),
+            **_escape_split(chosen, family, robot, a, f),
         }
     return {
         "samples": samples,
@@ -471,10 +566,25 @@ def synthesize(
         },
         "envelope": dataclasses.asdict(envelope),
         "bounds": _bounds(cfg, robot),
+        "escapable": {
+            "active": int(active.sum()),
+            **_escape_split(chosen, states, robot, active, feasible),
+        },
         "breakdown": breakdown(states, active, feasible),
         "adversarial": adversarial,
         "closed_loop": best["closed_loop"],
         "candidates": candidates,
+    }
+
+
+def _escape_split(cfg: Config, states: States, robot, active, feasible) -> dict[str, Any]:
+    """The certificate split by `escapable`: how many active states have an escape, and
+    the feasible fraction of those with one and of those without."""
+    esc = escapable(cfg, states, robot)
+    return {
+        "escapable": int((active & esc).sum()),
+        "escapable_feasible_fraction": _fraction(active & esc, feasible),
+        "inescapable_feasible_fraction": _fraction(active & ~esc, feasible),
     }
 
 
