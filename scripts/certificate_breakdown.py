@@ -8,7 +8,9 @@ synthesis's sampled states (`control.synthesis.sample_states`, seed 0) and print
 per bin, the active states and the feasible fraction: by the alignment |n . e_theta|
 of the direction of closest approach with the robot's heading (0: abeam), by the
 robot's speed, by the steering angle |delta| (a car), and how many infeasible states
-would fit with the human's predicted acceleration left out. `--set` changes the
+would fit with the human's predicted acceleration left out; and the certificate split
+by whether any manoeuvre of the box keeps the human off at all
+(`control.synthesis.escapable`). `--set` changes the
 robot's own limits (its description's [limits]) before the certificate; the README's
 red line on the car's certificate quotes this script.
 """
@@ -66,8 +68,15 @@ def main() -> None:
           f"{cfg.tau_min} s; {active.sum()} active of {len(states)}, {bad.sum()} infeasible, "
           f"feasible {feasible[active].mean():.4f}; {(bad & without).sum()} of the infeasible "
           "fit without the human's predicted acceleration")  # fmt: skip
+    esc = synthesis.escapable(cfg, states, robot)
+    for label, sel in (("with an escape", active & esc), ("without", active & ~esc)):
+        bad_here = (sel & ~feasible).sum()
+        print(f"{label} (synthesis.escapable): {sel.sum()} active, {bad_here} infeasible, "
+              f"feasible {feasible[sel].mean():.4f}")  # fmt: skip
     along = np.abs((near.n * heading).sum(axis=1))
     _table("\\|n . e_theta\\|", along, [0, 0.2, 0.4, 0.6, 0.8, 1.01], active, feasible)
+    _table("\\|n . e_theta\\|, escapable", along, [0, 0.2, 0.4, 0.6, 0.8, 1.01], active & esc,
+           feasible)  # fmt: skip
     _table("\\|v\\| (m/s)", np.abs(x[:, 2]), [0, 0.3, 0.7, 1.2, 2.01], active, feasible)
     if x.shape[1] == 5 and hasattr(robot, "steer_max"):
         edges = np.append(np.linspace(0, robot.steer_max, 6)[:-1], robot.steer_max + 1e-9)

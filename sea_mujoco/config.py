@@ -98,6 +98,11 @@ class Config:
     # velocity, so its steering rate bends the judged path (a lever ~ v^2 tau*^2 /
     # 2 L per rad against l v tau* / L on the line). Other robots ignore it.
     approach_arc: bool = False
+    # Such a robot judged on the straight line also tries the arc, as a last backup:
+    # where the line's rows (its velocity held, then its braking) leave no safe
+    # control, the arc's rows (held, then braking) are enforced if they fit. The
+    # index is safe while any of its backups is (the union of their safe sets).
+    approach_arc_backup: bool = False
     # eta (m/s): required decrease rate of phi where phi >= 0.
     approach_eta: float = 0.05
     # Also ask, when the QP allows it, that a shortfall phi > 0 close by the time
@@ -248,7 +253,13 @@ class Config:
         _positive(self, "zbf_gamma", "sss_gamma")
         if self.tau_min > self.horizon:
             raise ConfigError(f"tau_min must be <= horizon, got {self.tau_min} > {self.horizon}")
-        for name in ("approach_resolve", "approach_arc", "evasion", "stabilized_forgetting"):
+        for name in (
+            "approach_resolve",
+            "approach_arc",
+            "approach_arc_backup",
+            "evasion",
+            "stabilized_forgetting",
+        ):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
         _nonnegative(

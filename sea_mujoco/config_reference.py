@@ -34,6 +34,7 @@ UNITS = {
     "approach_eta": "m/s",
     "approach_brake": "m/s^2",
     "approach_arc": "-",
+    "approach_arc_backup": "-",
     "approach_resolve": "-",
     "evasion": "-",
     "human_accel_max": "m/s^2",

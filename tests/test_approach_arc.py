@@ -212,3 +212,43 @@ def test_the_arc_raises_the_cars_certificate():
     arc = synthesis.certify(dataclasses.replace(cfg, approach_arc=True), states, robot)
     fraction = [f[a].mean() for a, f in (line, arc)]
     assert fraction[0] < 0.95 and fraction[1] > 0.985, fraction
+
+
+def test_the_arc_is_the_cars_last_backup_where_the_line_leaves_no_safe_control():
+    """`Config.approach_arc_backup`: a car whose line rows, held and braking, leave the
+    set empty takes the arc's rows where they fit (`arc` says so), and meets them; a
+    car without the flag keeps the least-violation answer there. The certificate is
+    the union: line or arc, on the same sampled states."""
+    import dataclasses
+
+    from sea_mujoco.control import synthesis
+    from sea_mujoco.control.controller import SafetyController
+    from sea_mujoco.control.qp import INFEASIBLE, SOLVED
+    from sea_mujoco.robots.defaults import robot_config
+    from sea_mujoco.world.scene import World
+
+    cfg = robot_config("car", {"evasion": False})
+    robot = World("car", 1, cfg).robot
+    states = synthesis.sample_states(cfg, synthesis.Envelope(v_h_max=2.0), 3000, 4, robot)
+    backup = dataclasses.replace(cfg, approach_arc_backup=True)
+    active, line = synthesis.certify(cfg, states, robot)
+    union = synthesis.certify(backup, states, robot)[1]
+    arc = synthesis.certify(dataclasses.replace(cfg, approach_arc=True), states, robot)[1]
+    np.testing.assert_array_equal(union, line | arc)
+    assert union[active].mean() > line[active].mean() + 0.03
+    taken = 0
+    for i in np.flatnonzero(active & ~line & arc)[:40]:
+        y = states.x_h[i : i + 1]
+        u_ref = np.array([robot.u_max[0], 0.0])
+        plain = SafetyController(cfg, 1, "ssa").step(states.x_r[i], robot, y, u_ref)
+        step = SafetyController(backup, 1, "ssa").step(states.x_r[i], robot, y, u_ref)
+        assert not plain.arc and not step.evasive
+        if step.arc:
+            taken += 1
+            assert plain.status == INFEASIBLE and step.status == SOLVED
+            rows = step.safe_set
+            assert np.all(rows.L @ step.u <= rows.S + 1e-9)
+        else:  # the controller's belief is not the sampled state: its own rows decide
+            assert step.status == plain.status and np.array_equal(step.u, plain.u)
+    print(f"arc taken in {taken} of 40")
+    assert taken >= 30  # measured: 33 of 40

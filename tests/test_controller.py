@@ -108,12 +108,12 @@ def test_same_seed_same_run_and_log_roundtrip(tmp_path):
     assert back.algorithm == "sea" and back.meta["seed"] == 3
     with pytest.raises(FileNotFoundError, match="does not exist"):
         EpisodeLog.load(tmp_path / "missing.npz")
-    # a log written before the braking and evasive columns reads as never either
+    # a log written before the braking, arc and evasive columns reads as never any
     with np.load(path) as data:
-        old = {k: data[k] for k in data.files if k not in ("braking", "evasive")}
+        old = {k: data[k] for k in data.files if k not in ("braking", "arc", "evasive")}
     np.savez(tmp_path / "old.npz", **old)
     back = EpisodeLog.load(tmp_path / "old.npz")
-    assert not back.braking.any() and not back.evasive.any()
+    assert not back.braking.any() and not back.arc.any() and not back.evasive.any()
     assert back.evasive.shape == back.t.shape
     del old["u"]
     np.savez(tmp_path / "broken.npz", **old)

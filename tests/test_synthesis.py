@@ -109,6 +109,18 @@ def test_synthesize_picks_from_its_grid_and_reports(tmp_path):
     assert kept and all(c["closed_loop"]["min_distance"] > 0 for c in kept)
     # tau_0 = 1 s judges the gap 1 s ahead and lets the robot close in: it is not chosen
     assert result["parameters"]["tau_min"] == 0.5 and result["closed_loop"]["holds_d_min"]
+    for split in (result["escapable"], *result["adversarial"].values()):  # the two parts
+        n, k = split["active"], split["escapable"]  # make up the certificate
+        assert 0 < k <= n
+        whole = split["escapable_feasible_fraction"] * k
+        whole += split["inescapable_feasible_fraction"] * (n - k)
+        ff = (
+            result["feasible_fraction"]
+            if split is result["escapable"]
+            else split["feasible_fraction"]
+        )
+        assert whole / n == pytest.approx(ff, abs=1e-12)
+    assert result["escapable"]["active"] == round(result["active_fraction"] * 5000)
     png = feasibility_map(dataclasses.replace(cfg, **result["parameters"]), Unicycle,
                           Envelope(), tmp_path / "map.png")  # fmt: skip
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

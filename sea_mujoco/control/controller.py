@@ -6,6 +6,7 @@ control-affine f, g) and the humans only through measurements.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from typing import Any, NamedTuple, Protocol
 
@@ -13,7 +14,7 @@ import numba
 import numpy as np
 
 from sea_mujoco.config import CONTACT_DISTANCE, SAFE_SET_ALGORITHMS, Config
-from sea_mujoco.control.approach import nearest_pass
+from sea_mujoco.control.approach import arc_wheelbase, nearest_pass
 from sea_mujoco.control.belief import BeliefBank
 from sea_mujoco.control.evasion import clearance, limited, manoeuvres
 from sea_mujoco.control.qp import SOLVED, QPResult, SafeSetQP
@@ -65,6 +66,7 @@ class ControlStep(NamedTuple):
     fallback: bool = False  # the QP's certificate failed: an exact method answered
     braking: bool = False  # the rows are the braking backup's (approach index, `_approach`)
     evasive: bool = False  # the QP's answer ran into a human: a manoeuvre replaced it (`evasion`)
+    arc: bool = False  # the rows are the arc backup's (`Config.approach_arc_backup`)
 
 
 def human_prior(ts: float) -> np.ndarray:
@@ -128,6 +130,14 @@ class SafetyController:
         self._prm_brake = (  # the braking backup's (Config.approach_brake; 0: none)
             approach_params(cfg, algorithm, True) if filtered and cfg.approach_brake > 0 else None
         )
+        self._prm_arc = []  # the arc backup's, held then braking (Config.approach_arc_backup)
+        if filtered and cfg.approach_arc_backup and not cfg.approach_arc:
+            arc = dataclasses.replace(cfg, approach_arc=True)
+            self._prm_arc = [approach_params(arc, algorithm)]
+            if cfg.approach_brake > 0:
+                self._prm_arc.append(approach_params(arc, algorithm, True))
+        # (prm, braking, arc) of each backup, tried in turn where the line's set is empty
+        self._backups = [(self._prm_brake, True, False)] if self._prm_brake is not None else []
         # The approach index adds the present-distance rows and the speed limit.
         n_rows = 2 * self.n_humans + 2 if cfg.index == "approach" else self.n_humans
         self.qp = SafeSetQP(cfg.Q, cfg.u_min, cfg.u_max, n_rows)
@@ -158,6 +168,9 @@ class SafetyController:
             self.qp = SafeSetQP(Q, lo, hi, n_rows)
         self._lo, self._hi = lo, hi
         self._rows_for(n_rows, lo.size)
+        self._backups = [(self._prm_brake, True, False)] if self._prm_brake is not None else []
+        if arc_wheelbase(robot) > 0.0:  # a robot whose state holds its curvature
+            self._backups += [(prm, bool(prm[9] > 0), True) for prm in self._prm_arc]
 
     def _rows_for(self, n_rows: int, n_u: int) -> None:
         """Workspaces of the approach index's rows L (n_rows, n_u) and its tiers of S
@@ -266,9 +279,9 @@ class SafetyController:
                 u_box, u_ref, UNFILTERED, 0.0, 0.0, None, x_post, x_pred, b.covariance, b.error,
                 b.accepted,
             )  # fmt: skip
-        braking = False
+        braking = arc = False
         if cfg.index == "approach":
-            L, S, rows, braking = self._approach(x_r, robot, x_post, x_pred)  # noqa: N806
+            L, S, rows, braking, arc = self._approach(x_r, robot, x_post, x_pred)  # noqa: N806
         else:
             learnt = b.age * cfg.ts > cfg.accel_after
             rows = safe_set(x_r, robot, x_post, x_pred, b.covariance, cfg, self.algorithm, learnt)
@@ -301,6 +314,7 @@ class SafetyController:
             result.fallback,
             braking,
             evasive,
+            arc,
         )
 
     def _evade(
@@ -336,8 +350,8 @@ class SafetyController:
 
     def _approach(
         self, x_r: np.ndarray, robot: ControlAffine, x_post: np.ndarray, x_pred: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, SafeSet, bool]:
-        """(L, S, the SafeSet, braking) of the approach index for the QP.
+    ) -> tuple[np.ndarray, np.ndarray, SafeSet, bool, bool]:
+        """(L, S, the SafeSet, braking, arc) of the approach index for the QP.
 
         The tiers of `safety.approach_tiers` are tried in order and the first that
         fits wins (`_first_fitting`): with the present rows, the largest fraction of
@@ -346,8 +360,9 @@ class SafetyController:
         not. Where even it leaves the set empty, the braking backup's tiers are
         tried the same way (`Config.approach_brake`): the index is safe while either
         backup is (the union of their safe sets), so keeping the braking backup's
-        phi_dot <= -eta is a projection onto a certified safe set too. braking says
-        that its rows were taken.
+        phi_dot <= -eta is a projection onto a certified safe set too. A robot whose
+        state holds its curvature then tries the arc's rows, held and braking
+        (`Config.approach_arc_backup`). braking and arc say whose rows were taken.
         """
         b, cfg, qp = self._belief, self.cfg, self.qp
         sea, limits = self.algorithm == "sea", self._limit_rows(x_r)
@@ -362,16 +377,17 @@ class SafetyController:
         block, last = len(RESOLVE_FRACTIONS), len(tiers) - 1
         rows, any_active = fill(self._prm, L, tiers)
         if not any_active:
-            return L, tiers[last], rows, False
+            return L, tiers[last], rows, False, False
         tier = _first_fitting(qp, L, tiers, block)
-        if tier <= last or self._prm_brake is None:  # tier > last: not even (6) fits
-            return L, tiers[min(tier, last)], rows, False
+        if tier <= last:  # tier > last: not even (6) fits
+            return L, tiers[tier], rows, False, False
         L_b, tiers_b = self._L_brake, self._tiers_brake  # noqa: N806
-        backup, _ = fill(self._prm_brake, L_b, tiers_b)
-        tier_b = _first_fitting(qp, L_b, tiers_b, block)
-        if tier_b < len(tiers_b):
-            return L_b, tiers_b[tier_b], backup, True
-        return L, tiers[last], rows, False
+        for prm, braking, arc in self._backups:
+            backup, _ = fill(prm, L_b, tiers_b)
+            tier_b = _first_fitting(qp, L_b, tiers_b, block)
+            if tier_b < len(tiers_b):
+                return L_b, tiers_b[tier_b], backup, braking, arc
+        return L, tiers[last], rows, False, False
 
 
 def _first_fitting(qp: SafeSetQP, L: np.ndarray, tiers: np.ndarray, block: int) -> int:  # noqa: N803

@@ -178,12 +178,16 @@ def certify(cfg: Config, states: States, robot) -> tuple[np.ndarray, np.ndarray]
     config's a_max, omega_max and v_max apply (the paper's vehicle). active:
     phi >= 0 for the velocity held. feasible: some u in the box meets the rows of
     the velocity held, or, with `cfg.approach_brake` > 0, those of the braking
-    backup (the controller's order, `SafetyController._approach`); True where
-    phi < 0 too (nothing to satisfy).
+    backup, or, with `cfg.approach_arc_backup` and a robot whose state holds its
+    curvature, those of the arc (the controller's order,
+    `SafetyController._approach`); True where phi < 0 too (nothing to satisfy).
     """
     active, feasible = _certify_backup(cfg, states, robot, 0.0)
     if cfg.approach_brake > 0.0:
         feasible = feasible | _certify_backup(cfg, states, robot, cfg.approach_brake)[1]
+    if cfg.approach_arc_backup and not cfg.approach_arc and arc_wheelbase(robot) > 0.0:
+        along = dataclasses.replace(cfg, approach_arc=True)  # the arc's backups, as last
+        feasible = feasible | certify(along, states, robot)[1]
     return active, feasible
 
 

@@ -132,6 +132,10 @@ GLOSSARY: tuple[Metric, ...] = (
     Metric("braking_steps", "steps",
            "steps where the velocity held left no safe control and the braking "
            "backup's rows (Config.approach_brake) were enforced instead"),
+    Metric("arc_steps", "steps",
+           "steps where the line's rows, held and braking, left no safe control and the "
+           "arc backup's rows (Config.approach_arc_backup, a robot with a curvature) "
+           "were enforced instead"),
     Metric("evasive_steps", "steps",
            "steps where the QP's answer, held, was predicted to end in contact (no safe "
            "control, or a backup passing within contact) and the evasive manoeuvre of "
