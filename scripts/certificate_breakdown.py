@@ -10,8 +10,9 @@ of the direction of closest approach with the robot's heading (0: abeam), by the
 robot's speed, by the steering angle |delta| (a car), and how many infeasible states
 would fit with the human's predicted acceleration left out; and the certificate split
 by whether any manoeuvre of the box keeps the human off at all
-(`control.synthesis.escapable`). `--set` changes the
-robot's own limits (its description's [limits]) before the certificate; the README's
+(`control.synthesis.escapable`). `--set` changes config
+fields (e.g. approach_arc_backup=false) or the robot's own limits (its description's
+[limits]) before the certificate; the README's
 red line on the car's certificate quotes this script.
 """
 
@@ -26,6 +27,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np  # noqa: E402
 
 from sea_mujoco.cli import config_changes  # noqa: E402
+from sea_mujoco.config import Config  # noqa: E402
 from sea_mujoco.control import synthesis  # noqa: E402
 from sea_mujoco.control.approach import closest_approach  # noqa: E402
 from sea_mujoco.robots.defaults import robot_config  # noqa: E402
@@ -45,13 +47,19 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--robot", default="car")
     parser.add_argument("--samples", type=int, default=100_000)
-    parser.add_argument("--set", default="", help="robot limits, e.g. 'lateral_accel_max=1.0'")
+    parser.add_argument(
+        "--set", default="", help="config fields or robot limits, e.g. 'lateral_accel_max=1.0'"
+    )
     args = parser.parse_args()
-    cfg = robot_config(args.robot)
+    changes = config_changes(args.set)
+    fields = {f.name for f in dataclasses.fields(Config)}
+    cfg = robot_config(args.robot, {k: v for k, v in changes.items() if k in fields})
     robot = World(args.robot, 1, cfg).robot
-    for key, value in config_changes(args.set).items():
+    for key, value in changes.items():
+        if key in fields:
+            continue
         if not hasattr(robot, key):
-            raise SystemExit(f"robot {args.robot!r} has no limit {key!r}")
+            raise SystemExit(f"robot {args.robot!r} has no limit or config field {key!r}")
         setattr(robot, key, float(value))
     envelope = synthesis.Envelope(a_h_max=cfg.human_accel_max)
     states = synthesis.sample_states(cfg, envelope, args.samples, 0, robot)
@@ -68,7 +76,8 @@ def main() -> None:
           f"{cfg.tau_min} s; {active.sum()} active of {len(states)}, {bad.sum()} infeasible, "
           f"feasible {feasible[active].mean():.4f}; {(bad & without).sum()} of the infeasible "
           "fit without the human's predicted acceleration")  # fmt: skip
-    esc = synthesis.escapable(cfg, states, robot)
+    esc = np.zeros(len(states), dtype=bool)  # rolled out for the active states only
+    esc[active] = synthesis.escapable(cfg, states.subset(active), robot)
     for label, sel in (("with an escape", active & esc), ("without", active & ~esc)):
         bad_here = (sel & ~feasible).sum()
         print(f"{label} (synthesis.escapable): {sel.sum()} active, {bad_here} infeasible, "

@@ -102,7 +102,8 @@ class Config:
     # where the line's rows (its velocity held, then its braking) leave no safe
     # control, the arc's rows (held, then braking) are enforced if they fit. The
     # index is safe while any of its backups is (the union of their safe sets).
-    approach_arc_backup: bool = False
+    # The car's certificate: 0.941 -> 0.995; other robots ignore it.
+    approach_arc_backup: bool = True
     # eta (m/s): required decrease rate of phi where phi >= 0.
     approach_eta: float = 0.05
     # Also ask, when the QP allows it, that a shortfall phi > 0 close by the time

@@ -204,7 +204,7 @@ def test_the_arc_raises_the_cars_certificate():
     from sea_mujoco.robots.defaults import robot_config
     from sea_mujoco.world.scene import World
 
-    cfg = robot_config("car")
+    cfg = robot_config("car", {"approach_arc_backup": False})  # the line alone
     robot = World("car", 1, cfg).robot
     envelope = synthesis.Envelope(a_h_max=cfg.human_accel_max)
     states = synthesis.sample_states(cfg, envelope, 20_000, 0, robot)
@@ -227,7 +227,7 @@ def test_the_arc_is_the_cars_last_backup_where_the_line_leaves_no_safe_control()
     from sea_mujoco.robots.defaults import robot_config
     from sea_mujoco.world.scene import World
 
-    cfg = robot_config("car", {"evasion": False})
+    cfg = robot_config("car", {"evasion": False, "approach_arc_backup": False})
     robot = World("car", 1, cfg).robot
     states = synthesis.sample_states(cfg, synthesis.Envelope(v_h_max=2.0), 3000, 4, robot)
     backup = dataclasses.replace(cfg, approach_arc_backup=True)

@@ -174,9 +174,10 @@ def test_a_car_is_also_judged_on_its_arc(monkeypatch):
                 "head_on_min_distance": 3.1, "head_on_collision_events": 0}  # fmt: skip
 
     monkeypatch.setattr(syn, "closed_loop_check", closed_loop)
-    car = World("car", 1, robot_config("car")).robot
+    line = robot_config("car", {"approach_arc_backup": False})  # the line alone, against the arc
+    car = World("car", 1, line).robot
     grid = {"lookahead": (0.1,), "horizon": (5.0,), "tau_min": (0.25,)}
-    result = synthesize(robot_config("car"), car, Envelope(), samples=5000, seed=0, grid=grid)
+    result = synthesize(line, car, Envelope(), samples=5000, seed=0, grid=grid)
     by_path = {c["parameters"]["approach_arc"]: c for c in result["candidates"]}
     assert set(by_path) == {False, True}
     assert by_path[True]["feasible_fraction"] > by_path[False]["feasible_fraction"] + 0.02

@@ -13,8 +13,10 @@ reach) and its acceleration up to `a_h_max`, and margins up to `margin_max`.
 Parts of it have no safe control at all (a human who accelerates harder than
 the robot can, or a fast human closing on a robot at rest that faces the
 wrong way): the certificate reports the feasible fraction per bin of human
-speed and acceleration, so that the envelope says where safety can and cannot
-be promised. Two adversarial families are checked on grids of their own:
+speed and acceleration, and apart for the states where some manoeuvre of the
+box keeps the human off over the horizon and those where none does
+(`escapable`), so that the envelope says where safety can and cannot be
+promised. Two adversarial families are checked on grids of their own:
 the robot at rest with the human abeam and closing at top speed, and a
 head-on approach with both at top speed.
 
@@ -87,6 +89,10 @@ class States:
 
     def __len__(self) -> int:
         return self.x_r.shape[0]
+
+    def subset(self, index: np.ndarray) -> States:
+        """The states at `index` (integer indices or a boolean mask)."""
+        return States(self.x_r[index], self.x_h[index], self.x_h_dot[index], self.margin[index])
 
 
 def _human(d, bearing, speed, heading, accel, accel_dir) -> tuple[np.ndarray, np.ndarray]:
@@ -277,7 +283,7 @@ def escapable(cfg: Config, states: States, robot, rows: int = 200_000) -> np.nda
     index can promise phi_dot <= -eta there for long, whatever its form: the
     certificate counts those states apart (`synthesize`'s `escapable`). The family
     is finite, so a state it calls inescapable may still have an escape
-    (`tests/test_synthesis.py` measures how often against a denser search); the
+    (`tests/test_escape.py` measures how often against a denser search); the
     human's acceleration is left out, which makes more states escapable, not fewer.
     `rows` bounds the states times manoeuvres rolled out at once.
     """
@@ -567,6 +573,7 @@ def synthesize(
             **best["parameters"],
             "approach_eta": cfg.approach_eta,
             "approach_brake": cfg.approach_brake,
+            **({"approach_arc_backup": cfg.approach_arc_backup} if "approach_arc" in grid else {}),
         },
         "envelope": dataclasses.asdict(envelope),
         "bounds": _bounds(cfg, robot),
@@ -584,7 +591,8 @@ def synthesize(
 def _escape_split(cfg: Config, states: States, robot, active, feasible) -> dict[str, Any]:
     """The certificate split by `escapable`: how many active states have an escape, and
     the feasible fraction of those with one and of those without."""
-    esc = escapable(cfg, states, robot)
+    esc = np.zeros(len(states), dtype=bool)  # rolled out for the active states only
+    esc[active] = escapable(cfg, states.subset(active), robot)
     return {
         "escapable": int((active & esc).sum()),
         "escapable_feasible_fraction": _fraction(active & esc, feasible),
