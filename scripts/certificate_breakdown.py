@@ -76,8 +76,7 @@ def main() -> None:
           f"{cfg.tau_min} s; {active.sum()} active of {len(states)}, {bad.sum()} infeasible, "
           f"feasible {feasible[active].mean():.4f}; {(bad & without).sum()} of the infeasible "
           "fit without the human's predicted acceleration")  # fmt: skip
-    esc = np.zeros(len(states), dtype=bool)  # rolled out for the active states only
-    esc[active] = synthesis.escapable(cfg, states.subset(active), robot)
+    esc = synthesis.escapable(cfg, states, robot, among=active)
     for label, sel in (("with an escape", active & esc), ("without", active & ~esc)):
         bad_here = (sel & ~feasible).sum()
         print(f"{label} (synthesis.escapable): {sel.sum()} active, {bad_here} infeasible, "

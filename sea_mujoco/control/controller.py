@@ -130,14 +130,16 @@ class SafetyController:
         self._prm_brake = (  # the braking backup's (Config.approach_brake; 0: none)
             approach_params(cfg, algorithm, True) if filtered and cfg.approach_brake > 0 else None
         )
-        self._prm_arc = []  # the arc backup's, held then braking (Config.approach_arc_backup)
+        # (prm, braking, arc) of each backup, tried in turn where the line's set is
+        # empty: the braking backup, then the arc's, held and braking, for a robot
+        # whose state holds its curvature (Config.approach_arc_backup; `_bind`)
+        self._line_backups = [(self._prm_brake, True, False)] if self._prm_brake is not None else []
+        self._arc_backups = []
         if filtered and cfg.approach_arc_backup and not cfg.approach_arc:
             arc = dataclasses.replace(cfg, approach_arc=True)
-            self._prm_arc = [approach_params(arc, algorithm)]
-            if cfg.approach_brake > 0:
-                self._prm_arc.append(approach_params(arc, algorithm, True))
-        # (prm, braking, arc) of each backup, tried in turn where the line's set is empty
-        self._backups = [(self._prm_brake, True, False)] if self._prm_brake is not None else []
+            braking = (False, True) if cfg.approach_brake > 0 else (False,)
+            self._arc_backups = [(approach_params(arc, algorithm, b), b, True) for b in braking]
+        self._backups = self._line_backups
         # The approach index adds the present-distance rows and the speed limit.
         n_rows = 2 * self.n_humans + 2 if cfg.index == "approach" else self.n_humans
         self.qp = SafeSetQP(cfg.Q, cfg.u_min, cfg.u_max, n_rows)
@@ -168,9 +170,8 @@ class SafetyController:
             self.qp = SafeSetQP(Q, lo, hi, n_rows)
         self._lo, self._hi = lo, hi
         self._rows_for(n_rows, lo.size)
-        self._backups = [(self._prm_brake, True, False)] if self._prm_brake is not None else []
-        if arc_wheelbase(robot) > 0.0:  # a robot whose state holds its curvature
-            self._backups += [(prm, bool(prm[9] > 0), True) for prm in self._prm_arc]
+        curved = arc_wheelbase(robot) > 0.0  # a robot whose state holds its curvature
+        self._backups = self._line_backups + (self._arc_backups if curved else [])
 
     def _rows_for(self, n_rows: int, n_u: int) -> None:
         """Workspaces of the approach index's rows L (n_rows, n_u) and its tiers of S

@@ -272,7 +272,9 @@ def escape_manoeuvres(lo: np.ndarray, hi: np.ndarray, seed: int = 0) -> list[np.
     return [base[:, None, :]] + [base[rng.integers(0, len(base), (count, s))] for s in ESCAPE_PARTS]
 
 
-def escapable(cfg: Config, states: States, robot, rows: int = 200_000) -> np.ndarray:
+def escapable(
+    cfg: Config, states: States, robot, among: np.ndarray | None = None, rows: int = 200_000
+) -> np.ndarray:
     """(N,) bool: whether a safe control exists at all, judged by whole manoeuvres.
 
     A state is escapable where some manoeuvre (`escape_manoeuvres`: every input at
@@ -285,10 +287,16 @@ def escapable(cfg: Config, states: States, robot, rows: int = 200_000) -> np.nda
     is finite, so a state it calls inescapable may still have an escape
     (`tests/test_escape.py` measures how often against a denser search); the
     human's acceleration is left out, which makes more states escapable, not fewer.
-    `rows` bounds the states times manoeuvres rolled out at once.
+    `among` (an (N,) bool mask) rolls out only those states, the others are False
+    (the certificate asks it of the active ones); `rows` bounds the states times
+    manoeuvres rolled out at once.
     """
-    boxed = _boxed(cfg, robot)
-    return _escapes(cfg, boxed, states.x_r, states.x_h[:, None], states.margin[:, None], rows)
+    take = np.ones(len(states), dtype=bool) if among is None else np.asarray(among, dtype=bool)
+    part, out = states.subset(take), np.zeros(len(states), dtype=bool)
+    out[take] = _escapes(
+        cfg, _boxed(cfg, robot), part.x_r, part.x_h[:, None], part.margin[:, None], rows
+    )
+    return out
 
 
 def can_escape(cfg: Config, robot, x_r: np.ndarray, humans: np.ndarray, margin: np.ndarray) -> bool:
@@ -591,8 +599,7 @@ def synthesize(
 def _escape_split(cfg: Config, states: States, robot, active, feasible) -> dict[str, Any]:
     """The certificate split by `escapable`: how many active states have an escape, and
     the feasible fraction of those with one and of those without."""
-    esc = np.zeros(len(states), dtype=bool)  # rolled out for the active states only
-    esc[active] = escapable(cfg, states.subset(active), robot)
+    esc = escapable(cfg, states, robot, among=active)
     return {
         "escapable": int((active & esc).sum()),
         "escapable_feasible_fraction": _fraction(active & esc, feasible),
