@@ -46,6 +46,31 @@ def test_diff_drive_tracks_commanded_accelerations_and_turn_rates():
     assert abs(w.data.qpos[2] - 0.1) < 0.02
 
 
+@pytest.mark.parametrize("delta", [0.3, -0.5, 1e-9])
+def test_the_car_turns_every_wheel_about_the_bicycles_centre(delta):
+    """The turning centre of the bicycle at the rear axle is (0, R), R = L / tan(delta)
+    (root frame). Each front wheel must point at right angles to the line from it to
+    the centre, each rear wheel run at its distance from the centre over R; and the
+    state reads the bicycle's delta back from the steering angles."""
+    w = World("car", 1)
+    r, m, d = w.robot, w.model, w.data
+    L = r.wheelbase  # noqa: N806
+    R = L / np.tan(delta)  # noqa: N806
+    r.apply(d, np.array([0.0, 0.0, 1.0, 0.0, delta]), np.zeros(2), w.ts)
+    mujoco.mj_kinematics(m, d)
+    for act in r.actuators["steer"]:
+        x, y = d.xpos[m.jnt_bodyid[m.actuator_trnid[act][0]]][:2] - d.xpos[m.body("base").id][:2]
+        assert d.ctrl[act] == pytest.approx(np.arctan(x / (R - y)))  # its axle through it
+        d.qpos[m.jnt_qposadr[m.actuator_trnid[act][0]]] = d.ctrl[act]
+    for act in r.actuators["drive"]:
+        y = d.xpos[m.jnt_bodyid[m.actuator_trnid[act][0]]][1] - d.xpos[m.body("base").id][1]
+        assert d.ctrl[act] * r.radius == pytest.approx(abs(R - y) / abs(R))
+    left, right = (abs(d.ctrl[a]) for a in r.actuators["steer"])  # the inner wheel steers more
+    assert (left - right) * np.sign(delta) > (0.05 if abs(delta) > 0.1 else -1e-12)
+    mujoco.mj_forward(m, d)
+    assert r.state(d)[4] == pytest.approx(delta, abs=1e-9)
+
+
 def test_diff_drive_geometry_is_read_from_the_model():
     w = World("diff_drive", 1)
     assert w.robot.radius == pytest.approx(0.1) and w.robot.half_track == pytest.approx(0.21)

@@ -108,16 +108,16 @@ def _discrete_g(robot, x, ts, eps=1e-6):
     return expm(M * ts)[:n, n:]
 
 
-#: Measured on the contact robots (d x / d u over T_s, linearised at cruise, u = 0):
-#: diff_drive 0.27 T_s on v and 1.43 T_s on theta; car 1.18 T_s on v and 0.45 T_s on
-#: delta. The diff drive's chassis rocks on its axle, so its velocimeter reads the
-#: rocking and the speed target that follows it lags; with its speed from its wheels
+#: Measured on the diff drive (d x / d u over T_s, linearised at cruise, u = 0): 0.27 T_s
+#: on v and 1.43 T_s on theta. Its chassis rocks on its axle, so its velocimeter reads
+#: the rocking and the speed target that follows it lags; with its speed from its wheels
 #: (`speed = 'wheels'`) and kv 10 wheel servos it realises 1.03 / 1.01 T_s (README), but
 #: that variant made SSA miss its goal in the paper run (seed 1: 0.41 m short at 30 s),
-#: so it is not the shipped model. The car's steering lags, and its rear wheels (one
-#: speed target on a rigid axle) and parallel-steered front wheels scrub in a turn: at
-#: other cruise states the finite differences through the contacts jump (1e1 to 1e3
-#: T_s). Recorded, not tuned away.
+#: so it is not the shipped model. Rotor inertia on its wheel joints (armature 0.02)
+#: brings theta to 1.04 T_s but leaves v at 0.42 (0.39-0.43 at four cruise states).
+#: Recorded, not tuned away. (The car had the same gap, 1.18 T_s on v and 0.45 on delta,
+#: until its wheels shared one turning centre and its servos were given rotor inertia
+#: and a stiffer steering loop: see `test_the_cars_g_holds_through_its_turns`.)
 CONTACT_GAP = pytest.mark.xfail(
     strict=True, reason="wheel/steering servos miss g by more than 15% (see CONTACT_GAP)"
 )
@@ -142,7 +142,7 @@ OMNI_GAP = pytest.mark.xfail(
         "unicycle",
         "holonomic",
         pytest.param("diff_drive", marks=CONTACT_GAP),
-        pytest.param("car", marks=CONTACT_GAP),
+        "car",
         pytest.param(OMNI, marks=OMNI_GAP, id="omni_wheel_bot"),
     ],
 )
@@ -154,6 +154,20 @@ def test_g_matches_mujocos_transition_jacobians(robot):
     # each input moves its own state by about T_s (servo lag and tyres: within 15%)
     np.testing.assert_allclose(B[driven], B_model[driven], atol=0.15 * w.ts)
     assert np.abs(B[driven]).max() > 0.5 * w.ts
+
+
+@pytest.mark.parametrize("cruise", [[0.5, -0.3], [-0.3, 0.2], [0.2, 2.0], [1.0, -2.0]], ids=str)
+def test_the_cars_g_holds_through_its_turns(cruise, monkeypatch):
+    """Turning (delta -0.4 to +0.5 rad, the last two at full lock) and in reverse, the
+    car's tyres roll about one centre (Ackermann, `Bicycle`): measured, the largest gap
+    over these and three more cruises is 0.029 T_s. Steered in parallel (the rotor
+    inertia and the steering loop as shipped), d v / d v_dot was 8.8, 7.7, 1.7 and -5.3
+    T_s after the cruises [0.8, 0.1], [0.5, -0.3], [-0.3, 0.2] and [0.6, 0.3]."""
+    monkeypatch.setitem(CRUISE, "car", cruise)
+    w = _cruising("car")
+    x, B = _period_input_jacobian(w, np.zeros(2))
+    assert abs(x[4]) > 0.1  # steering
+    np.testing.assert_allclose(B[[2, 4]], _discrete_g(w.robot, x, w.ts)[[2, 4]], atol=0.15 * w.ts)
 
 
 @pytest.mark.parametrize("robot", ROBOTS, ids=[*ROBOTS[:4], "omni_wheel_bot"])

@@ -3,7 +3,11 @@
        wheels (velocity servos) and two steered front wheels (position servos on the
        steering hinges, free to roll). The root body's origin is the rear axle centre,
        the reference point of the kinematic bicycle model x = [x, y, v, theta, delta],
-       u = [v_dot, delta_dot]. Both front wheels steer by the same angle (a bicycle). -->
+       u = [v_dot, delta_dot]. The adapter steers the front wheels to Ackermann angles and
+       drives the rear ones as an electronic differential, about the bicycle's one centre.
+       The drive joints' armature is the motors' reflected rotor inertia: without it the
+       kv 20 servo on a 2e-3 kg m^2 wheel is far stiffer than the 4 ms step resolves, and
+       a speed step surged the chassis to 1.17-1.44 of it within a period. -->
   <compiler angle="radian" autolimits="true"/>
   <option integrator="implicitfast" timestep="0.004"/>
 
@@ -23,7 +27,7 @@
       </default>
       <joint damping="0.01"/>
       <default class="steer">
-        <joint type="hinge" axis="0 0 1" range="-0.6 0.6" damping="0.5" armature="0.01"/>
+        <joint type="hinge" axis="0 0 1" range="-0.7 0.7" damping="0.5" armature="0.01"/>
       </default>
     </default>
   </default>
@@ -40,12 +44,12 @@
       <site name="sensor_site" pos="0 0 0"/>
       <camera name="chase" mode="trackcom" pos="-5 0 3" xyaxes="0 -1 0 0.35 0 0.94" fovy="60"/>
       <body name="rear_left_wheel" pos="0 0.2 0" zaxis="0 1 0">
-        <joint name="rear_left_wheel" type="hinge" axis="0 0 1"/>
+        <joint name="rear_left_wheel" type="hinge" axis="0 0 1" armature="0.05"/>
         <geom name="rear_left_wheel_collision" class="wheel"/>
         <geom name="rear_left_wheel_visual" class="wheel_visual"/>
       </body>
       <body name="rear_right_wheel" pos="0 -0.2 0" zaxis="0 1 0">
-        <joint name="rear_right_wheel" type="hinge" axis="0 0 1"/>
+        <joint name="rear_right_wheel" type="hinge" axis="0 0 1" armature="0.05"/>
         <geom name="rear_right_wheel_collision" class="wheel"/>
         <geom name="rear_right_wheel_visual" class="wheel_visual"/>
       </body>
@@ -79,8 +83,8 @@
   <actuator>
     <velocity name="drive_left" joint="rear_left_wheel" kv="20" forcerange="-20 20"/>
     <velocity name="drive_right" joint="rear_right_wheel" kv="20" forcerange="-20 20"/>
-    <position name="steer_left" joint="front_left_steer" kp="60" kv="3" ctrlrange="-0.6 0.6"/>
-    <position name="steer_right" joint="front_right_steer" kp="60" kv="3" ctrlrange="-0.6 0.6"/>
+    <position name="steer_left" joint="front_left_steer" kp="400" kv="4" ctrlrange="-0.7 0.7"/>
+    <position name="steer_right" joint="front_right_steer" kp="400" kv="4" ctrlrange="-0.7 0.7"/>
   </actuator>
 
   <custom>

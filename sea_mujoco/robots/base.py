@@ -655,7 +655,7 @@ def _wheel_drive(model: mujoco.MjModel, desc: RobotDescription) -> dict[str, str
     root = model.body(desc.root).id if desc.root else None
 
     def lateral(name: str) -> float:
-        body = int(model.jnt_bodyid[model.actuator_trnid[model.actuator(name).id][0]])
+        body = _joint_body(model, model.actuator(name).id)
         return _lateral(data, root if root is not None else int(model.body_rootid[body]), body)
 
     left = [w for w in wheels if lateral(w) > 0.0]
@@ -859,7 +859,7 @@ def omni_wheel_map(model: mujoco.MjModel, desc: RobotDescription, wheels: list[i
     """
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
-    body0 = int(model.jnt_bodyid[model.actuator_trnid[wheels[0]][0]])
+    body0 = _joint_body(model, wheels[0])
     root = model.body(desc.root).id if desc.root else int(model.body_rootid[body0])
     rot = data.xmat[root].reshape(3, 3)
     rows = []
@@ -915,6 +915,18 @@ class Bicycle(Robot):
     Limits: steer_max (rad) and steer_rate_max (rad/s), in [limits]; optional
     lateral_accel_max (m/s^2), the most lateral acceleration v^2 tan|delta| / L its
     rows let it carry (none by default).
+
+    The bicycle's steering delta is a curvature kappa = tan(delta) / L, which every
+    wheel is driven to share (Ackermann steering and an electronic differential): a
+    wheel at (x_i, y_i) in the root body's frame (x from the driven axle, y to the
+    left) is steered to atan(x_i kappa / (1 - kappa y_i)), and a driven one turns at
+    v (1 - kappa y_i) / r. A wheel on the centre line (a single steered or driven
+    wheel) gets the plain bicycle's delta and v / r. The state's delta is
+    atan(L kappa), kappa the mean of tan(d_i) / (x_i + y_i tan(d_i)) over the steering
+    angles d_i. Measured on models/car: steered in parallel with one speed for both
+    rear wheels, the tyres scrub in a turn and MuJoCo's transition Jacobians through
+    the contacts jump (d v / d v_dot 1e1 to 1e3 T_s at three of five cruise states);
+    with the wheels sharing one centre they are 0.99-1.01 T_s (tests/test_robots_classes).
     """
 
     name = "car"
@@ -934,9 +946,16 @@ class Bicycle(Robot):
         self.actuators["drive"], self.actuators["steer"] = drive, steer
         wheel, radius = _wheel(model, drive[0])
         self.radius = float(desc.limits.get("wheel_radius", radius))
-        steer_body = int(model.jnt_bodyid[int(model.actuator_trnid[steer[0]][0])])
-        base = float(abs(_x_in_root(model, steer_body) - _x_in_root(model, wheel)))
-        self.wheelbase = float(desc.limits.get("wheelbase", base))
+        # each wheel's place (m) in the root body's frame at qpos0: x from the driven axle
+        data = mujoco.MjData(model)
+        mujoco.mj_kinematics(model, data)
+        root = model.body(desc.root).id if desc.root else int(model.body_rootid[wheel])
+        self._drive_y = np.array([_lateral(data, root, _joint_body(model, a)) for a in drive])
+        self._steer_x = np.array(
+            [_x_in_root(model, _joint_body(model, a)) - _x_in_root(model, wheel) for a in steer]
+        )
+        self._steer_y = np.array([_lateral(data, root, _joint_body(model, a)) for a in steer])
+        self.wheelbase = float(desc.limits.get("wheelbase", abs(self._steer_x[0])))
         if self.wheelbase <= 0.0:
             raise ModelError(f"robot {desc.name!r}: its wheelbase is 0 (name it in [limits])")
         self.arc_wheelbase = self.wheelbase
@@ -955,9 +974,12 @@ class Bicycle(Robot):
         return _joint_sensors(spec, description, steer, "steer{i}_angle", JOINTPOS)
 
     def state(self, data: mujoco.MjData) -> np.ndarray:
-        """x_R = [x, y, v, theta, delta] (delta: mean steering angle, rad)."""
+        """x_R = [x, y, v, theta, delta]; delta (rad): the bicycle's steering of the mean
+        curvature the steering angles turn the wheels about."""
         s = data.sensordata
-        delta = float(np.mean([s[a] for a in self._steer]))
+        t = np.tan([s[a] for a in self._steer])
+        kappa = float(np.mean(t / (self._steer_x + self._steer_y * t)))
+        delta = math.atan(self.wheelbase * kappa)
         return np.array([s[self._pos], s[self._pos + 1], s[self._vel], self._yaw(data), delta])
 
     def f(self, x: np.ndarray) -> np.ndarray:
@@ -1020,9 +1042,11 @@ class Bicycle(Robot):
 
     def apply(self, data: mujoco.MjData, x_r: np.ndarray, u: np.ndarray, ts: float) -> None:
         a = self.actuators
-        data.ctrl[a["drive"]] = (x_r[2] + u[0] * ts) / self.radius
-        target = float(np.clip(x_r[4] + u[1] * ts, -self.steer_max, self.steer_max))
-        data.ctrl[a["steer"]] = target
+        delta = float(np.clip(x_r[4] + u[1] * ts, -self.steer_max, self.steer_max))
+        kappa = math.tan(delta) / self.wheelbase  # every wheel about one centre
+        v = x_r[2] + u[0] * ts
+        data.ctrl[a["drive"]] = v * (1.0 - kappa * self._drive_y) / self.radius
+        data.ctrl[a["steer"]] = np.arctan(self._steer_x * kappa / (1.0 - kappa * self._steer_y))
 
 
 class Generic(Robot):
@@ -1248,6 +1272,11 @@ def _joint_sensors(
         label = name.format(i=i, actuator=act_name)
         out.append((label, kind, mujoco.mjtObj.mjOBJ_JOINT, act.target))
     return out
+
+
+def _joint_body(model: mujoco.MjModel, actuator: int) -> int:
+    """The body of the joint an actuator drives."""
+    return int(model.jnt_bodyid[int(model.actuator_trnid[actuator][0])])
 
 
 def _x_in_root(model: mujoco.MjModel, body: int) -> float:
