@@ -47,10 +47,11 @@ def test_the_committed_certificate_is_the_default_and_reproduces(robot):
 
 
 @pytest.mark.parametrize(
-    "robot", ["unicycle", pytest.param("diff_drive", marks=DIFF_DRIVE_SHORT_OF_D_MIN)]
+    "robot", ["unicycle", pytest.param("diff_drive", marks=DIFF_DRIVE_SHORT_OF_D_MIN), "car"]
 )
 def test_the_committed_index_holds_d_min_in_closed_loop(robot):
-    """The synthesis's closed-loop stage: the paper run and a walker head-on."""
+    """The synthesis's closed-loop stage: the paper run and a walker head-on. (The car's
+    held it from its Ackermann drive on: head-on 3.23 m, 2.80 m before it.)"""
     cert = json.loads((MODELS_DIR / robot / "safety_index.json").read_text())
     loop = cert["closed_loop"]
     assert loop["holds_d_min"] and loop["head_on_min_distance"] >= robot_config(robot).d_min
