@@ -114,12 +114,13 @@ def _discrete_g(robot, x, ts, eps=1e-6):
 #: (`speed = 'wheels'`) and kv 10 wheel servos it realises 1.03 / 1.01 T_s (README), but
 #: that variant made SSA miss its goal in the paper run (seed 1: 0.41 m short at 30 s),
 #: so it is not the shipped model. Rotor inertia on its wheel joints (armature 0.02)
-#: brings theta to 1.04 T_s but leaves v at 0.42 (0.39-0.43 at four cruise states).
+#: brings theta to 1.04 T_s but leaves v at 0.44 (0.39-0.44 at four cruise states).
 #: Recorded, not tuned away. (The car had the same gap, 1.18 T_s on v and 0.45 on delta,
 #: until its wheels shared one turning centre and its servos were given rotor inertia
 #: and a stiffer steering loop: see `test_the_cars_g_holds_through_its_turns`.)
 CONTACT_GAP = pytest.mark.xfail(
-    strict=True, reason="wheel/steering servos miss g by more than 15% (see CONTACT_GAP)"
+    strict=True,
+    reason="the diff drive's rocking chassis misses g by more than 15% (see CONTACT_GAP)",
 )
 
 
