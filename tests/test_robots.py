@@ -71,6 +71,19 @@ def test_the_car_turns_every_wheel_about_the_bicycles_centre(delta):
     assert r.state(d)[4] == pytest.approx(delta, abs=1e-9)
 
 
+def test_a_car_that_would_turn_about_a_point_within_its_wheels_is_a_model_error(tmp_path):
+    import shutil
+
+    from sea_mujoco.robots.base import MODELS_DIR
+
+    shutil.copytree(MODELS_DIR / "car", tmp_path / "car")
+    toml = tmp_path / "car" / "car.toml"
+    toml.write_text(toml.read_text().replace("steer_max = 0.5 ", "steer_max = 1.2 "))
+    # L = 0.4 m, wheels 0.2 m off the centre line: full lock must stay under atan(2)
+    with pytest.raises(ModelError, match=r"steer_max = 1.2 rad .* expected steer_max < 1.107"):
+        World(str(tmp_path / "car" / "car.xml"), 1)
+
+
 def test_diff_drive_geometry_is_read_from_the_model():
     w = World("diff_drive", 1)
     assert w.robot.radius == pytest.approx(0.1) and w.robot.half_track == pytest.approx(0.21)

@@ -925,8 +925,10 @@ class Bicycle(Robot):
     atan(L kappa), kappa the mean of tan(d_i) / (x_i + y_i tan(d_i)) over the steering
     angles d_i. Measured on models/car: steered in parallel with one speed for both
     rear wheels, the tyres scrub in a turn and MuJoCo's transition Jacobians through
-    the contacts jump (d v / d v_dot 1e1 to 1e3 T_s at three of five cruise states);
-    with the wheels sharing one centre they are 0.99-1.01 T_s (tests/test_robots_classes).
+    the contacts jump (d v / d v_dot 8.8, 7.7 and -5.3 T_s at three of five cruise
+    states, the servos as shipped); with the wheels sharing one centre they are
+    0.99-1.01 T_s (tests/test_robots_classes). The centre at full lock, L /
+    tan(steer_max) from the driven axle's middle, must lie beyond every wheel.
     """
 
     name = "car"
@@ -964,6 +966,15 @@ class Bicycle(Robot):
             raise ModelError(f"robot {desc.name!r} (bicycle) needs {missing} in its [limits]")
         self.steer_max = float(desc.limits["steer_max"])
         self.steer_rate_max = float(desc.limits["steer_rate_max"])
+        widest = float(np.abs(np.r_[self._drive_y, self._steer_y]).max())
+        radius = self.wheelbase / math.tan(min(max(self.steer_max, 1e-9), 1.5))  # full lock
+        if radius <= widest:
+            raise ModelError(
+                f"robot {desc.name!r}: at steer_max = {self.steer_max} rad it would turn "
+                f"about a point {radius:.3f} m from its centre line, within its wheels "
+                f"({widest:.3f} m); expected steer_max < "
+                f"{math.atan(self.wheelbase / widest):.3f} rad"
+            )
         self.lateral_accel_max = float(desc.limits.get("lateral_accel_max", math.inf))
         self._steer = [_sensor_adr(model, f"steer{i}_angle") for i in range(len(steer))]
 
