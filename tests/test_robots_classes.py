@@ -159,7 +159,7 @@ def test_g_matches_mujocos_transition_jacobians(robot):
 
 @pytest.mark.parametrize("cruise", [[0.5, -0.3], [-0.3, 0.2], [0.2, 2.0], [1.0, -2.0]], ids=str)
 def test_the_cars_g_holds_through_its_turns(cruise, monkeypatch):
-    """Turning (delta -0.4 to +0.5 rad, the last two at full lock) and in reverse, the
+    """Turning (delta -0.5 to +0.5 rad, the last two at full lock) and in reverse, the
     car's tyres roll about one centre (Ackermann, `Bicycle`): measured, the largest gap
     over these and three more cruises is 0.029 T_s. Steered in parallel (the rotor
     inertia and the steering loop as shipped), d v / d v_dot was 8.8, 7.7, 1.7 and -5.3
