@@ -952,11 +952,10 @@ class Bicycle(Robot):
         data = mujoco.MjData(model)
         mujoco.mj_kinematics(model, data)
         root = model.body(desc.root).id if desc.root else int(model.body_rootid[wheel])
+        steered = [_joint_body(model, a) for a in steer]
         self._drive_y = np.array([_lateral(data, root, _joint_body(model, a)) for a in drive])
-        self._steer_x = np.array(
-            [_x_in_root(model, _joint_body(model, a)) - _x_in_root(model, wheel) for a in steer]
-        )
-        self._steer_y = np.array([_lateral(data, root, _joint_body(model, a)) for a in steer])
+        self._steer_x = np.array([_x_in_root(model, b) - _x_in_root(model, wheel) for b in steered])
+        self._steer_y = np.array([_lateral(data, root, b) for b in steered])
         self.wheelbase = float(desc.limits.get("wheelbase", abs(self._steer_x[0])))
         if self.wheelbase <= 0.0:
             raise ModelError(f"robot {desc.name!r}: its wheelbase is 0 (name it in [limits])")
@@ -967,11 +966,11 @@ class Bicycle(Robot):
         self.steer_max = float(desc.limits["steer_max"])
         self.steer_rate_max = float(desc.limits["steer_rate_max"])
         widest = float(np.abs(np.r_[self._drive_y, self._steer_y]).max())
-        radius = self.wheelbase / math.tan(min(max(self.steer_max, 1e-9), 1.5))  # full lock
-        if radius <= widest:
+        lock = self.wheelbase / math.tan(min(max(self.steer_max, 1e-9), 1.5))  # turn radius
+        if lock <= widest:
             raise ModelError(
                 f"robot {desc.name!r}: at steer_max = {self.steer_max} rad it would turn "
-                f"about a point {radius:.3f} m from its centre line, within its wheels "
+                f"about a point {lock:.3f} m from its centre line, within its wheels "
                 f"({widest:.3f} m); expected steer_max < "
                 f"{math.atan(self.wheelbase / widest):.3f} rad"
             )
@@ -988,7 +987,7 @@ class Bicycle(Robot):
         """x_R = [x, y, v, theta, delta]; delta (rad): the bicycle's steering of the mean
         curvature the steering angles turn the wheels about."""
         s = data.sensordata
-        t = np.tan([s[a] for a in self._steer])
+        t = np.tan(s[self._steer])
         kappa = float(np.mean(t / (self._steer_x + self._steer_y * t)))
         delta = math.atan(self.wheelbase * kappa)
         return np.array([s[self._pos], s[self._pos + 1], s[self._vel], self._yaw(data), delta])
