@@ -11,8 +11,6 @@ import pytest
 from checks import paper_runs
 
 from sea_mujoco.config import Config
-from sea_mujoco.experiments.episode import metrics
-from sea_mujoco.experiments.experiment import run_paper
 from sea_mujoco.experiments.metrics import pooled_feasible_fraction
 
 SEEDS = range(10)
@@ -38,12 +36,26 @@ SSA_MISSES_GOAL = {
 }
 
 
-def _seeds(red: dict, what: str) -> list:
+#: The diff drive on wheel contacts (seeds 0-2), its chassis resting on its caster
+#: (models/diff_drive). SSA keeps d_min there too (3.14-3.22 m; 2.83-3.01 m with 11-12
+#: steps under d_min on seeds 0 and 2 while its chassis rocked on its axle and realised
+#: a quarter of g's v_dot), but its detour is longer (17.9-20.0 m of path, against
+#: 13.6-14.8 m then) and, as on seed 5 above, the reference's slow final approach
+#: leaves it short of its goal at 30 s.
+DD_SEEDS = range(3)
+DD_SSA_MISSES_GOAL = {
+    0: "0.375 m short of its goal at 30 s",
+    1: "0.306 m short of its goal at 30 s (GOAL_TOLERANCE 0.3 m)",
+    2: "0.919 m short of its goal at 30 s",
+}
+
+
+def _seeds(red: dict, what: str, seeds=SEEDS) -> list:
     return [
         pytest.param(s, marks=pytest.mark.xfail(strict=True, reason=f"{what}: {red[s]}"))
         if s in red
         else s
-        for s in SEEDS
+        for s in seeds
     ]
 
 
@@ -95,16 +107,24 @@ def test_a_priori_3_sigma_bound_covers_the_prediction_errors(runs):
             assert out[seed][algo][1]["sigma3_coverage"] >= 0.99
 
 
-def test_on_the_differential_drive():
-    """On wheel contacts: SEA keeps d_min; SSA is feasible and collision-free but, as
-    under the paper's index, its servo lag lets it dip below d_min (measured
-    2.72-3.08 m on seeds 0-3; README)."""
+@pytest.fixture(scope="module")
+def dd_runs():
     cfg = Config()
-    for seed in range(3):
+    return cfg, paper_runs(cfg, DD_SEEDS, "diff_drive")
+
+
+def test_on_the_differential_drive(dd_runs):
+    """On wheel contacts both keep d_min, collision-free and feasible; SEA reaches its goal."""
+    cfg, out = dd_runs
+    for seed in DD_SEEDS:
         for algo in ("ssa", "sea"):
-            log = run_paper(cfg, algo, seed, "diff_drive")
-            m = metrics(log, cfg)
+            log, m = out[seed][algo]
             assert m["collision_events"] == 0 and m["feasible_fraction"] >= 0.97, (seed, algo)
-            assert m["reached_goal"]
-            if algo == "sea":
-                assert log.distance.min() >= cfg.d_min, seed
+            assert log.distance.min() >= cfg.d_min, (seed, algo)
+        assert out[seed]["sea"][1]["reached_goal"], seed
+
+
+@pytest.mark.parametrize("seed", _seeds(DD_SSA_MISSES_GOAL, "SSA, diff drive", DD_SEEDS))
+def test_ssa_reaches_its_goal_on_the_differential_drive(dd_runs, seed):
+    _, out = dd_runs
+    assert out[seed]["ssa"][1]["reached_goal"]

@@ -108,22 +108,6 @@ def _discrete_g(robot, x, ts, eps=1e-6):
     return expm(M * ts)[:n, n:]
 
 
-#: Measured on the diff drive (d x / d u over T_s, linearised at cruise, u = 0): 0.27 T_s
-#: on v and 1.43 T_s on theta. Its chassis rocks on its axle, so its velocimeter reads
-#: the rocking and the speed target that follows it lags; with its speed from its wheels
-#: (`speed = 'wheels'`) and kv 10 wheel servos it realises 1.03 / 1.01 T_s (README), but
-#: that variant made SSA miss its goal in the paper run (seed 1: 0.41 m short at 30 s),
-#: so it is not the shipped model. Rotor inertia on its wheel joints (armature 0.02)
-#: brings theta to 1.04 T_s but leaves v at 0.44 (0.39-0.44 at four cruise states).
-#: Recorded, not tuned away. (The car had the same gap, 1.18 T_s on v and 0.45 on delta,
-#: until its wheels shared one turning centre and its servos were given rotor inertia
-#: and a stiffer steering loop: see `test_the_cars_g_holds_through_its_turns`.)
-CONTACT_GAP = pytest.mark.xfail(
-    strict=True,
-    reason="the diff drive's rocking chassis misses g by more than 15% (see CONTACT_GAP)",
-)
-
-
 #: Measured on the omni-wheel fixture (d x / d u over T_s, linearised at cruise). Its
 #: wheel speeds are held in the body frame for a period while the body turns, which the
 #: holonomic g (a world-frame velocity servo) leaves out; `apply` takes the mid-period
@@ -142,7 +126,7 @@ OMNI_GAP = pytest.mark.xfail(
     [
         "unicycle",
         "holonomic",
-        pytest.param("diff_drive", marks=CONTACT_GAP),
+        "diff_drive",
         "car",
         pytest.param(OMNI, marks=OMNI_GAP, id="omni_wheel_bot"),
     ],
@@ -157,18 +141,56 @@ def test_g_matches_mujocos_transition_jacobians(robot):
     assert np.abs(B[driven]).max() > 0.5 * w.ts
 
 
-@pytest.mark.parametrize("cruise", [[0.5, -0.3], [-0.3, 0.2], [0.2, 2.0], [1.0, -2.0]], ids=str)
-def test_the_cars_g_holds_through_its_turns(cruise, monkeypatch):
-    """Turning (delta -0.5 to +0.5 rad, the last two at full lock) and in reverse, the
-    car's tyres roll about one centre (Ackermann, `Bicycle`): measured, the largest gap
-    over these and three more cruises is 0.029 T_s. Steered in parallel (the rotor
-    inertia and the steering loop as shipped), d v / d v_dot was 8.8, 7.7, 1.7 and -5.3
-    T_s after the cruises [0.8, 0.1], [0.5, -0.3], [-0.3, 0.2] and [0.6, 0.3]."""
-    monkeypatch.setitem(CRUISE, "car", cruise)
-    w = _cruising("car")
-    x, B = _period_input_jacobian(w, np.zeros(2))
-    assert abs(x[4]) > 0.1  # steering
-    np.testing.assert_allclose(B[[2, 4]], _discrete_g(w.robot, x, w.ts)[[2, 4]], atol=0.15 * w.ts)
+#: Cruises that turn (the car to delta -0.5 and +0.5 rad, the last two at full lock) or
+#: reverse before the check.
+TURNS = [
+    *[("car", c) for c in ([0.5, -0.3], [-0.3, 0.2], [0.2, 2.0], [1.0, -2.0])],
+    *[("diff_drive", c) for c in ([0.5, -0.3], [-0.3, 0.5], [0.6, 1.0])],
+]
+
+
+@pytest.mark.parametrize(("robot", "cruise"), TURNS, ids=str)
+def test_g_holds_through_turns_and_in_reverse(robot, cruise, monkeypatch):
+    """Measured, the largest gap is 0.029 T_s on the car (over these cruises, the one
+    above and two more) and 0.051 T_s on the diff drive (these, the one above and
+    [0.3, 0]).
+
+    The car's tyres roll about one centre (Ackermann, `Bicycle`). Steered in parallel
+    (the rotor inertia and the steering loop as shipped), d v / d v_dot was 8.8, 7.7,
+    1.7 and -5.3 T_s after the cruises [0.8, 0.1], [0.5, -0.3], [-0.3, 0.2] and
+    [0.6, 0.3]. The diff drive's chassis rests on its caster (models/diff_drive): when
+    it balanced on its axle, the speed target that followed its rocking velocimeter
+    realised 0.20-0.27 T_s of v_dot and 1.42-1.45 T_s of theta_dot at those five cruises."""
+    monkeypatch.setitem(CRUISE, robot, cruise)
+    w = _cruising(robot)
+    x, B = _period_input_jacobian(w, np.zeros(w.robot.n_u))
+    if robot == "car":
+        assert abs(x[4]) > 0.1  # steering
+    driven = np.abs(w.robot.g(x)).sum(axis=1) > 0
+    B_model = _discrete_g(w.robot, x, w.ts)
+    np.testing.assert_allclose(B[driven], B_model[driven], atol=0.15 * w.ts)
+
+
+def test_the_diff_drive_rests_on_its_caster():
+    """9.7 kg, its battery 8 cm behind the axle: the caster carries the chassis through
+    the cruise, a period at u = 0 and one accelerating at a_max (measured: 20-73 N at
+    every physics step). Braking at a_max, the nose dips and the caster lifts for 11-12
+    of a period's 25 steps; that period still realises 0.95-0.98 of its v_dot."""
+    w = _cruising("diff_drive")
+    m, d, r = w.model, w.data, w.robot
+    base = m.body("base").id
+    assert m.body_mass[m.body_rootid == base].sum() == pytest.approx(9.7)
+    caster, force = m.geom("caster_collision").id, np.zeros(6)
+    for u in ([0.0, 0.0], [w.cfg.a_max, 0.0]):
+        r.apply(d, r.state(d), np.array(u), w.ts)
+        for _ in range(w.decimation):
+            mujoco.mj_step(m, d)
+            load = 0.0
+            for i in range(d.ncon):
+                if caster in (d.contact[i].geom1, d.contact[i].geom2):
+                    mujoco.mj_contactForce(m, d, i, force)
+                    load += force[0]
+            assert load > 10.0, u  # N
 
 
 @pytest.mark.parametrize("robot", ROBOTS, ids=[*ROBOTS[:4], "omni_wheel_bot"])

@@ -19,15 +19,6 @@ from sea_mujoco.control.synthesis import (
 from sea_mujoco.robots.base import MODELS_DIR, Unicycle
 from sea_mujoco.robots.defaults import robot_config
 
-#: Measured: no candidate of the grid holds d_min for the diff drive in both the paper
-#: run and the head-on (two seeds, SSA and SEA, the one loop); of the four closest, the
-#: suite's crossing and random tasks (10 seeds) took l = 0.1 m, T = 5 s, tau_0 = 0.5 s:
-#: 2.94 m in the paper run, 2.85 m head-on, 2.83 m in the suite (l = 0.3 m: 2.95, 3.10,
-#: but 2.25 m in the suite). Kept as a strict xfail: it fails the day a candidate holds both.
-DIFF_DRIVE_SHORT_OF_D_MIN = pytest.mark.xfail(
-    strict=True, reason="diff drive: no candidate holds d_min in both runs (2.85 m head-on)"
-)
-
 
 @pytest.mark.parametrize("robot", ["unicycle", "diff_drive"])
 def test_the_committed_certificate_is_the_default_and_reproduces(robot):
@@ -46,12 +37,11 @@ def test_the_committed_certificate_is_the_default_and_reproduces(robot):
     assert all(f["feasible_fraction"] == 1.0 for f in cert["adversarial"].values())
 
 
-@pytest.mark.parametrize(
-    "robot", ["unicycle", pytest.param("diff_drive", marks=DIFF_DRIVE_SHORT_OF_D_MIN), "car"]
-)
+@pytest.mark.parametrize("robot", ["unicycle", "diff_drive", "car"])
 def test_the_committed_index_holds_d_min_in_closed_loop(robot):
     """The synthesis's closed-loop stage: the paper run and a walker head-on. (The car's
-    held it from its Ackermann drive on: head-on 3.23 m, 2.80 m before it.)"""
+    held it from its Ackermann drive on: head-on 3.23 m, 2.80 m before it; the diff
+    drive's once its chassis rested on its caster: head-on 3.12 m, 2.85 m before.)"""
     cert = json.loads((MODELS_DIR / robot / "safety_index.json").read_text())
     loop = cert["closed_loop"]
     assert loop["holds_d_min"] and loop["head_on_min_distance"] >= robot_config(robot).d_min

@@ -460,12 +460,12 @@ class DiffDrive(Robot):
 
     The speed v of the state is the chassis' (the velocimeter on the reference point),
     or with `speed = "wheels"` in the description the wheels' odometry,
-    r (omega_l + omega_r) / 2 from a `jointvel` on each wheel's hinge. Measured on
-    models/diff_drive, whose chassis rocks on its axle: the speed target that follows
-    the velocimeter realises 0.27 T_s of the commanded v_dot in one period, odometry
-    with kv 10 wheel servos 1.03 T_s, but then SSA reached its goal in the paper run
-    on 3 of 10 seeds (10 of 10 on the chassis' speed), and on TIAGo (menagerie) the
-    crossing was 0.93-0.95 feasible against 1.000; the chassis' is the default.
+    r (omega_l + omega_r) / 2 from a `jointvel` on each wheel's hinge. The chassis'
+    is the default: on TIAGo (menagerie) the crossing was 0.93-0.95 feasible on
+    odometry against 1.000. A chassis that balances on its axle rocks, and its
+    velocimeter with it: models/diff_drive did until its battery moved behind the
+    axle (the speed target then realised 0.20-0.27 T_s of the commanded v_dot in one
+    period; now 0.99 T_s).
     """
 
     name = "diff_drive"
