@@ -42,3 +42,29 @@ def test_every_element_is_named_and_visual_is_split_from_collision(path: Path):
         elif name.endswith("_collision"):
             assert model.geom_group[i] == 3
     assert {model.camera(i).name for i in range(model.ncam)} >= {"top", "chase"}
+
+
+#: Measured: the unicycle's visual geoms carry the default density, 68 kg on top of the
+#: 10 kg written (78.2 kg). Massless, the slide servos (kv 20000) follow their targets a
+#: little closer and the paper run's outcomes move: SSA misses its goal on seed 2 and
+#: reaches it on seed 5, keeps d_min on seed 7, and the cut-in of
+#: `tests/test_evasion.py` collides without the manoeuvre. Kept until the paper's
+#: claims are re-measured on it; it fails the day the unicycle is fixed.
+UNICYCLE_VISUAL_MASS = pytest.mark.xfail(
+    strict=True, reason="the unicycle's visual geoms carry 68 kg (see UNICYCLE_VISUAL_MASS)"
+)
+ROBOT_MODELS = [
+    pytest.param(name, marks=UNICYCLE_VISUAL_MASS) if name == "unicycle" else name
+    for name in ("unicycle", "diff_drive", "holonomic", "car")
+]
+
+
+@pytest.mark.parametrize("robot", ROBOT_MODELS)
+def test_visual_geoms_carry_no_mass_unless_given_one(robot: str):
+    """A visual geom's mass is 0 (density 0 in its class) or written on it (the car's
+    steering knuckles): the default density of 1000 kg/m^3 would add its volume's."""
+    spec = mujoco.MjSpec.from_file(str(MODELS_DIR / robot / f"{robot}.xml"))
+    visual = [g for g in spec.geoms if g.name.endswith("_visual")]
+    assert visual
+    heavy = [g.name for g in visual if np.isnan(g.mass) and g.density != 0.0]
+    assert not heavy, heavy
