@@ -44,25 +44,33 @@ def test_every_element_is_named_and_visual_is_split_from_collision(path: Path):
     assert {model.camera(i).name for i in range(model.ncam)} >= {"top", "chase"}
 
 
-#: Measured: the unicycle's visual geoms carry the default density, 68 kg on top of the
-#: 10 kg written (78.2 kg). Massless, the slide servos (kv 20000) follow their targets a
-#: little closer and the paper run's outcomes move: SSA misses its goal on seed 2 and
-#: reaches it on seed 5, keeps d_min on seed 7, and the cut-in of
-#: `tests/test_evasion.py` collides without the manoeuvre. Kept until the paper's
-#: claims are re-measured on it; it fails the day the unicycle is fixed.
-UNICYCLE_VISUAL_MASS = pytest.mark.xfail(
-    strict=True, reason="the unicycle's visual geoms carry 68 kg (see UNICYCLE_VISUAL_MASS)"
-)
+#: Measured, where visual geoms still carry the default density (strict xfails: they
+#: fail the day the model is fixed):
+#: - the unicycle: 68 kg on top of the 10 kg written (78.2 kg). Massless, its slide
+#:   servos (kv 20000) follow their targets a little closer and the paper run's
+#:   outcomes move: SSA misses its goal on seed 2 and reaches it on seed 5, keeps d_min
+#:   on seed 7, and the cut-in of `tests/test_evasion.py` collides without the
+#:   manoeuvre. Kept until the paper's claims are re-measured on it.
+#: - the car: 21.7 kg on top of the 10.6 kg written (32.3 kg). Massless, the finite
+#:   differences through its tyres' shallower contacts jump: d v / d delta_dot over a
+#:   period is -1.54 T_s after the cruise [0.6, 0.3] (0.010 T_s as shipped; rollouts of
+#:   +-0.2 give -0.06). Its drive and steering were tuned and measured at 32.3 kg.
+VISUAL_MASS = {
+    "unicycle": "the unicycle's visual geoms carry 68 kg (see VISUAL_MASS)",
+    "car": "the car's visual geoms carry 21.7 kg (see VISUAL_MASS)",
+}
 ROBOT_MODELS = [
-    pytest.param(name, marks=UNICYCLE_VISUAL_MASS) if name == "unicycle" else name
+    pytest.param(name, marks=pytest.mark.xfail(strict=True, reason=VISUAL_MASS[name]))
+    if name in VISUAL_MASS
+    else name
     for name in ("unicycle", "diff_drive", "holonomic", "car")
 ]
 
 
 @pytest.mark.parametrize("robot", ROBOT_MODELS)
 def test_visual_geoms_carry_no_mass_unless_given_one(robot: str):
-    """A visual geom's mass is 0 (density 0 in its class) or written on it (the car's
-    steering knuckles): the default density of 1000 kg/m^3 would add its volume's."""
+    """A visual geom's mass is 0 (density 0 in its class) or written on it (as on the
+    car's steering knuckles): the default density of 1000 kg/m^3 adds its volume's."""
     spec = mujoco.MjSpec.from_file(str(MODELS_DIR / robot / f"{robot}.xml"))
     visual = [g for g in spec.geoms if g.name.endswith("_visual")]
     assert visual

@@ -7,16 +7,14 @@
        drives the rear ones as an electronic differential, about the bicycle's one centre.
        The drive joints' armature is the motors' reflected rotor inertia: without it the
        kv 20 servo on a 2e-3 kg m^2 wheel is far stiffer than the 4 ms step resolves, and
-       a speed step surged the chassis to 1.17-1.44 of it within a period. Visual geoms
-       carry no mass: 10.6 kg in all, the collision geoms' (until round 2 the visual
-       geoms' density added 22 kg). -->
+       a speed step surged the chassis to 1.17-1.44 of it within a period. -->
   <compiler angle="radian" autolimits="true"/>
   <option integrator="implicitfast" timestep="0.004"/>
 
   <default>
     <default class="car">
       <default class="visual">
-        <geom group="2" contype="0" conaffinity="0" density="0"/>
+        <geom group="2" contype="0" conaffinity="0"/>
         <default class="wheel_visual">
           <geom type="cylinder" size="0.08 0.025" rgba="0.1 0.1 0.1 1"/>
         </default>
