@@ -55,8 +55,15 @@ def test_every_element_is_named_and_visual_is_split_from_collision(path: Path):
 #:   differences through its tyres' shallower contacts jump: d v / d delta_dot over a
 #:   period is -1.54 T_s after the cruise [0.6, 0.3] (0.010 T_s as shipped; rollouts of
 #:   +-0.2 give -0.06). Its drive and steering were tuned and measured at 32.3 kg.
+#: - the holonomic base: 60.6 kg on top of the 20 kg written (80.6 kg). Massless, its
+#:   gap to g falls from 0.095 to 0.024 T_s and its re-synthesis takes l = 0.3 m, T =
+#:   5 s, tau_0 = 1.0 s; over 20 seeds of the suite 0 cells under 0.99 and 0 collision
+#:   events, but SSA under d_min in 26 episodes (3 as shipped), and on the tracks
+#:   (`scripts/fast_walkers.py --tracks --robot holonomic`, 60 episodes) SSA collides
+#:   once, at fault (episode 22; 0 as shipped).
 VISUAL_MASS = {
     "unicycle": "the unicycle's visual geoms carry 68 kg (see VISUAL_MASS)",
+    "holonomic": "the holonomic base's visual geoms carry 60.6 kg (see VISUAL_MASS)",
     "car": "the car's visual geoms carry 21.7 kg (see VISUAL_MASS)",
 }
 ROBOT_MODELS = [

@@ -3,16 +3,14 @@
        yaw hinge) with velocity servos in the world frame, as a mecanum or omni-wheel base
        behaves once its wheel controller runs. State [x, y, vx, vy, psi], input
        [ax, ay, psi_dot]; the adapter turns the accelerations into velocity targets
-       v + a T_s, once per control step. The omni wheels are visual, and visual geoms
-       carry no mass: 20 kg, the collision cylinder's (80.6 kg until round 2, the visual
-       geoms' density added). -->
+       v + a T_s, once per control step. The omni wheels are visual. -->
   <compiler angle="radian" autolimits="true"/>
   <option integrator="implicitfast" timestep="0.02"/>
 
   <default>
     <default class="holonomic">
       <default class="visual">
-        <geom group="2" contype="0" conaffinity="0" density="0"/>
+        <geom group="2" contype="0" conaffinity="0"/>
         <default class="omni_wheel">
           <geom type="cylinder" size="0.07 0.03" rgba="0.15 0.15 0.15 1"/>
         </default>
