@@ -108,6 +108,14 @@ def _discrete_g(robot, x, ts, eps=1e-6):
     return expm(M * ts)[:n, n:]
 
 
+def _driven_input_jacobians(w):
+    """(x_R, MuJoCo's one-period input Jacobian, g's exact discretisation) at u = 0 (no
+    servo saturated), both on the rows u enters directly."""
+    x, B = _period_input_jacobian(w, np.zeros(w.robot.n_u))
+    driven = np.abs(w.robot.g(x)).sum(axis=1) > 0
+    return x, B[driven], _discrete_g(w.robot, x, w.ts)[driven]
+
+
 #: Measured on the omni-wheel fixture (d x / d u over T_s, linearised at cruise). Its
 #: wheel speeds are held in the body frame for a period while the body turns, which the
 #: holonomic g (a world-frame velocity servo) leaves out; `apply` takes the mid-period
@@ -133,12 +141,10 @@ OMNI_GAP = pytest.mark.xfail(
 )
 def test_g_matches_mujocos_transition_jacobians(robot):
     w = _cruising(robot)
-    x, B = _period_input_jacobian(w, np.zeros(w.robot.n_u))  # at u = 0: no servo saturated
-    B_model = _discrete_g(w.robot, x, w.ts)
-    driven = np.abs(w.robot.g(x)).sum(axis=1) > 0  # the rows u enters directly
+    _, B, B_model = _driven_input_jacobians(w)
     # each input moves its own state by about T_s (servo lag and tyres: within 15%)
-    np.testing.assert_allclose(B[driven], B_model[driven], atol=0.15 * w.ts)
-    assert np.abs(B[driven]).max() > 0.5 * w.ts
+    np.testing.assert_allclose(B, B_model, atol=0.15 * w.ts)
+    assert np.abs(B).max() > 0.5 * w.ts
 
 
 #: Cruises that turn (the car to delta -0.5 and +0.5 rad, the last two at full lock) or
@@ -163,12 +169,10 @@ def test_g_holds_through_turns_and_in_reverse(robot, cruise, monkeypatch):
     realised 0.20-0.27 T_s of v_dot and 1.42-1.45 T_s of theta_dot at those five cruises."""
     monkeypatch.setitem(CRUISE, robot, cruise)
     w = _cruising(robot)
-    x, B = _period_input_jacobian(w, np.zeros(w.robot.n_u))
+    x, B, B_model = _driven_input_jacobians(w)
     if robot == "car":
         assert abs(x[4]) > 0.1  # steering
-    driven = np.abs(w.robot.g(x)).sum(axis=1) > 0
-    B_model = _discrete_g(w.robot, x, w.ts)
-    np.testing.assert_allclose(B[driven], B_model[driven], atol=0.15 * w.ts)
+    np.testing.assert_allclose(B, B_model, atol=0.15 * w.ts)
 
 
 def test_the_diff_drive_rests_on_its_caster():
