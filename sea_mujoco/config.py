@@ -104,6 +104,12 @@ class Config:
     # index is safe while any of its backups is (the union of their safe sets).
     # The car's certificate: 0.941 -> 0.995; other robots ignore it.
     approach_arc_backup: bool = True
+    # Where every backup's set is empty too (two humans closing from opposite
+    # sides ask for opposite controls), enforce the certified rows of the one index
+    # max_j phi_j, the paper's "minimum distance among all agents" (Sec. III-A):
+    # only its largest phi must fall, by eta over a period, so each lower phi_j gets
+    # the slack (phi_max - phi_j) / T_s. It certifies the same safe set.
+    approach_joint: bool = False
     # eta (m/s): required decrease rate of phi where phi >= 0.
     approach_eta: float = 0.05
     # Also ask, when the QP allows it, that a shortfall phi > 0 close by the time
@@ -258,6 +264,7 @@ class Config:
             "approach_resolve",
             "approach_arc",
             "approach_arc_backup",
+            "approach_joint",
             "evasion",
             "stabilized_forgetting",
         ):

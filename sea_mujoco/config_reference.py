@@ -35,6 +35,7 @@ UNITS = {
     "approach_brake": "m/s^2",
     "approach_arc": "-",
     "approach_arc_backup": "-",
+    "approach_joint": "-",
     "approach_resolve": "-",
     "evasion": "-",
     "human_accel_max": "m/s^2",

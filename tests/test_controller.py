@@ -108,12 +108,13 @@ def test_same_seed_same_run_and_log_roundtrip(tmp_path):
     assert back.algorithm == "sea" and back.meta["seed"] == 3
     with pytest.raises(FileNotFoundError, match="does not exist"):
         EpisodeLog.load(tmp_path / "missing.npz")
-    # a log written before the braking, arc and evasive columns reads as never any
+    # a log written before the braking, arc, joint and evasive columns reads as never any
+    flags = ("braking", "arc", "joint", "evasive")
     with np.load(path) as data:
-        old = {k: data[k] for k in data.files if k not in ("braking", "arc", "evasive")}
+        old = {k: data[k] for k in data.files if k not in flags}
     np.savez(tmp_path / "old.npz", **old)
     back = EpisodeLog.load(tmp_path / "old.npz")
-    assert not back.braking.any() and not back.arc.any() and not back.evasive.any()
+    assert not any(getattr(back, flag).any() for flag in flags)
     assert back.evasive.shape == back.t.shape
     del old["u"]
     np.savez(tmp_path / "broken.npz", **old)
@@ -160,6 +161,58 @@ def test_two_humans_flanking_the_path_are_met_by_the_braking_backup():
     assert np.all(step.safe_set.active) and step.u[0] < -0.5
     rows = step.safe_set
     assert np.all(rows.L @ step.u <= rows.S + 1e-9)  # the backup's rows (8) are met
+
+
+def test_joint_certified_adds_the_gap_to_the_largest_phi_over_a_period():
+    """(phi_max - phi_j) / T_s on each active window row, nothing elsewhere."""
+    from sea_mujoco.control.safety import SafeSet, joint_certified
+
+    K = 3  # noqa: N806  (2K window and present rows, then 2 limit rows)
+    phi = np.array([0.2, -0.4, 0.5])
+    active = phi >= 0.0
+    rows = SafeSet(np.zeros((K, 2)), np.zeros(K), phi, np.zeros(K), np.zeros(K), active)
+    S = np.array([-1.0, INACTIVE_S, -2.0, 0.3, INACTIVE_S, INACTIVE_S, 4.0, 5.0])  # noqa: N806
+    out = joint_certified(S, rows, 0.1)
+    expected = S.copy()
+    expected[0] += (0.5 - 0.2) / 0.1  # row 1 inactive, row 2 the largest: unchanged
+    np.testing.assert_allclose(out, expected)
+    assert out is not S and S[0] == -1.0  # a new array; the tier is left as it was
+    none = rows._replace(active=np.zeros(K, dtype=bool))
+    np.testing.assert_array_equal(joint_certified(S, none, 0.1), S)
+
+
+def test_a_robot_squeezed_between_two_walkers_gets_the_joint_index():
+    """At rest between a walker ahead and one behind, both closing: the per-human rows
+    ask to brake and to go forward at once, and neither backup fits. The joint index's
+    rows (Config.approach_joint) fit; checked against phi itself by finite differences:
+    the largest phi falls at eta, and the lower one rises no further than
+    phi_max - eta T_s over the period, which no per-human row allows."""
+    from sea_mujoco.control.safety import safe_set
+
+    x_r = np.array([0.0, 0.0, 0.0, 0.0])
+    y = np.array([[3.8, 0.0, -0.4, 0.0], [-3.4, -0.1, 0.4, 0.0]])
+    u_ref = np.array([1.0, 0.0])
+    per_human = SafetyController(Config(), 2, "ssa").step(x_r, Unicycle, y, u_ref)
+    assert per_human.status == INFEASIBLE and not per_human.joint
+    cfg = Config(approach_joint=True)
+    step = SafetyController(cfg, 2, "ssa").step(x_r, Unicycle, y, u_ref)
+    assert step.status == SOLVED and step.joint and not step.braking and step.violation == 0.0
+
+    rate = (step.x_pred - step.x_post) / cfg.ts  # the rows' human rates (not yet learnt)
+    rate[:, 2:] = 0.0
+
+    def phi(x, h):
+        return safe_set(x, Unicycle, h, h + cfg.ts * rate, step.X_pred, cfg, "ssa").phi
+
+    dt, eta = 1e-6, cfg.approach_eta
+    x_next = x_r + dt * (Unicycle.f(x_r) + Unicycle.g(x_r) @ step.u)
+    phi_now = phi(x_r, step.x_post)
+    phi_dot = (phi(x_next, step.x_post + dt * rate) - phi_now) / dt
+    top, low = int(np.argmax(phi_now)), int(np.argmin(phi_now))
+    assert np.all(phi_now >= 0.0) and phi_now[top] - phi_now[low] > 0.1
+    assert phi_dot[top] <= -eta + 1e-4  # the largest falls, as one row would ask
+    assert phi_dot[low] > -eta  # the lower one may rise: not a per-human safe control
+    assert phi_now[low] + cfg.ts * phi_dot[low] <= phi_now[top] - eta * cfg.ts + 1e-5
 
 
 def test_the_first_fitting_tier_is_the_one_a_scan_finds():

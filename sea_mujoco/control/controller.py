@@ -24,6 +24,7 @@ from sea_mujoco.control.safety import (
     SafeSet,
     approach_params,
     approach_tiers,
+    joint_certified,
     safe_set,
 )
 from sea_mujoco.errors import ConfigError, MeasurementError
@@ -67,6 +68,7 @@ class ControlStep(NamedTuple):
     braking: bool = False  # the rows are the braking backup's (approach index, `_approach`)
     evasive: bool = False  # the QP's answer ran into a human: a manoeuvre replaced it (`evasion`)
     arc: bool = False  # the rows are the arc backup's (`Config.approach_arc_backup`)
+    joint: bool = False  # the rows are the joint index's (`Config.approach_joint`)
 
 
 def human_prior(ts: float) -> np.ndarray:
@@ -280,9 +282,9 @@ class SafetyController:
                 u_box, u_ref, UNFILTERED, 0.0, 0.0, None, x_post, x_pred, b.covariance, b.error,
                 b.accepted,
             )  # fmt: skip
-        braking = arc = False
+        braking = arc = joint = False
         if cfg.index == "approach":
-            L, S, rows, braking, arc = self._approach(x_r, robot, x_post, x_pred)  # noqa: N806
+            L, S, rows, braking, arc, joint = self._approach(x_r, robot, x_post, x_pred)  # noqa: N806
         else:
             learnt = b.age * cfg.ts > cfg.accel_after
             rows = safe_set(x_r, robot, x_post, x_pred, b.covariance, cfg, self.algorithm, learnt)
@@ -316,6 +318,7 @@ class SafetyController:
             braking,
             evasive,
             arc,
+            joint,
         )
 
     def _evade(
@@ -351,8 +354,8 @@ class SafetyController:
 
     def _approach(
         self, x_r: np.ndarray, robot: ControlAffine, x_post: np.ndarray, x_pred: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, SafeSet, bool, bool]:
-        """(L, S, the SafeSet, braking, arc) of the approach index for the QP.
+    ) -> tuple[np.ndarray, np.ndarray, SafeSet, bool, bool, bool]:
+        """(L, S, the SafeSet, braking, arc, joint) of the approach index for the QP.
 
         The tiers of `safety.approach_tiers` are tried in order and the first that
         fits wins (`_first_fitting`): with the present rows, the largest fraction of
@@ -363,7 +366,11 @@ class SafetyController:
         backup is (the union of their safe sets), so keeping the braking backup's
         phi_dot <= -eta is a projection onto a certified safe set too. A robot whose
         state holds its curvature then tries the arc's rows, held and braking
-        (`Config.approach_arc_backup`). braking and arc say whose rows were taken.
+        (`Config.approach_arc_backup`). Where every backup's set is empty too, the
+        certified rows of the joint index max_j phi_j (`safety.joint_certified`,
+        `Config.approach_joint`) are tried in the same order: they certify the same
+        safe set, asking only that its largest phi fall. braking, arc and joint say
+        whose rows were taken.
         """
         b, cfg, qp = self._belief, self.cfg, self.qp
         sea, limits = self.algorithm == "sea", self._limit_rows(x_r)
@@ -378,17 +385,26 @@ class SafetyController:
         block, last = len(RESOLVE_FRACTIONS), len(tiers) - 1
         rows, any_active = fill(self._prm, L, tiers)
         if not any_active:
-            return L, tiers[last], rows, False, False
+            return L, tiers[last], rows, False, False, False
         tier = _first_fitting(qp, L, tiers, block)
         if tier <= last:  # tier > last: not even (6) fits
-            return L, tiers[tier], rows, False, False
+            return L, tiers[tier], rows, False, False, False
         L_b, tiers_b = self._L_brake, self._tiers_brake  # noqa: N806
         for prm, braking, arc in self._backups:
             backup, _ = fill(prm, L_b, tiers_b)
             tier_b = _first_fitting(qp, L_b, tiers_b, block)
             if tier_b < len(tiers_b):
-                return L_b, tiers_b[tier_b], backup, braking, arc
-        return L, tiers[last], rows, False, False
+                return L_b, tiers_b[tier_b], backup, braking, arc, False
+        if cfg.approach_joint:
+            S_joint = joint_certified(tiers[last], rows, cfg.ts)  # noqa: N806
+            if qp.first_feasible(L, S_joint[None]) == 0:
+                return L, S_joint, rows, False, False, True
+            for prm, braking, arc in self._backups:
+                backup, _ = fill(prm, L_b, tiers_b)
+                S_joint = joint_certified(tiers_b[last], backup, cfg.ts)  # noqa: N806
+                if qp.first_feasible(L_b, S_joint[None]) == 0:
+                    return L_b, S_joint, backup, braking, arc, True
+        return L, tiers[last], rows, False, False, False
 
 
 def _first_fitting(qp: SafeSetQP, L: np.ndarray, tiers: np.ndarray, block: int) -> int:  # noqa: N803

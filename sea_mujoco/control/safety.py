@@ -287,6 +287,34 @@ def approach_tiers(
     return rows, any_active
 
 
+def joint_certified(S: np.ndarray, rows: SafeSet, ts: float) -> np.ndarray:
+    """The certified right-hand sides (6, 8) of the one index phi = max_j phi_j.
+
+    The paper's index is one function of the minimum distance among all agents
+    (Sec. III-A); one row per human asks more: that every active phi_j falls, which
+    two humans closing from opposite sides can make impossible. The joint index
+    only needs its largest value to fall, by eta over the next period T_s:
+    phi_j + T_s phi_dot_j <= phi_max - eta T_s for every active j, i.e. each
+    window row gets the slack (phi_max - phi_j) / T_s (0 for the largest). Its
+    safe set {phi_max <= 0} is the per-human one, so the rows certify the same
+    set; they differ only in how fast a lower phi_j may rise toward the largest.
+
+    Args:
+        S: a tier of right-hand sides (2K + r,) as `approach_tiers` fills them,
+            the window rows first (m/s).
+        rows: that tier's `SafeSet` (phi in m, the active window rows).
+        ts: T_s (s), the period over which the answer is held.
+    Returns:
+        A new (2K + r,) array: S with the slack added to the active window rows.
+    """
+    active = rows.active
+    out = np.array(S, dtype=float)
+    if active.any():
+        phi = rows.phi[active]
+        out[: rows.phi.size][active] += (phi.max() - phi) / ts
+    return out
+
+
 def _robot_side(x_r: np.ndarray, robot, lookahead: float, arc: bool) -> list:
     """p_ref, v_ref, J_p, J_v, f, g, x_R of one robot, each with a leading axis of 1 (all
     K rows), and the wheelbase of its arc (`arc_wheelbase`; 0: the straight line)."""

@@ -57,7 +57,8 @@ class SafetyFilter(dm_env.Environment):
     qp_rate "physics"), `qp_fallback` (a QP's certificate failed and an exact
     method answered), `braking` (a QP of the period enforced the braking
     backup's rows, `Config.approach_brake`), `arc` (a QP of the period enforced
-    the arc backup's rows, `Config.approach_arc_backup`), `evasive` (a step of the period
+    the arc backup's rows, `Config.approach_arc_backup`), `joint` (a QP of the period
+    enforced the joint index's rows, `Config.approach_joint`), `evasive` (a step of the period
     applied the evasive manoeuvre, `Config.evasion`), `violation` (largest row
     violation over the period), `slack` (min_j S_j - L_j u at the sample;
     negative means violated), `intervention` (mean |u - clip(u_ref)| over the
@@ -137,6 +138,7 @@ class SafetyFilter(dm_env.Environment):
             "qp_fallback": any(s.fallback for s in period),
             "braking": any(s.braking for s in period),
             "arc": any(s.arc for s in period),
+            "joint": any(s.joint for s in period),
             "evasive": any(s.evasive for s in period),
             "violation": max(s.violation for s in period),
             "intervention": float(np.mean([s.intervention for s in period])),
