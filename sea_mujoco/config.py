@@ -108,8 +108,10 @@ class Config:
     # sides ask for opposite controls), enforce the certified rows of the one index
     # max_j phi_j, the paper's "minimum distance among all agents" (Sec. III-A):
     # only its largest phi must fall, by eta over a period, so each lower phi_j gets
-    # the slack (phi_max - phi_j) / T_s. It certifies the same safe set.
-    approach_joint: bool = False
+    # the slack (phi_max - phi_j) / T_s. It certifies the same safe set. 20 seeds:
+    # unicycle / diff drive cells under 0.99 1 -> 0 / 2 -> 1; noisy tracks (400
+    # episodes) SSA collision events 5 (3 at fault) -> 4 (2), SEA 0 -> 0.
+    approach_joint: bool = True
     # eta (m/s): required decrease rate of phi where phi >= 0.
     approach_eta: float = 0.05
     # Also ask, when the QP allows it, that a shortfall phi > 0 close by the time

@@ -65,20 +65,28 @@ def test_clearance_keeps_the_robots_speed_limit_and_sees_no_human_as_inf():
     assert np.isinf(clearance(robot, x, np.zeros((3, 2)), np.empty((0, 4)), 5, 0.1, 0)).all()
 
 
+TWO_AHEAD = [[2.02, -0.03, -0.17, -0.46], [2.18, 1.43, -1.57, 0.73]]
+
+
 @pytest.mark.parametrize(
-    "y_h, status",
+    "y_h, changes, status, leaves_the_set",
     [
         # 2.5 m ahead, walking at the robot at 2 m/s: safe controls exist, but the
         # backup's path runs through the human
-        ([[2.5, 0.05, -2.0, 0.0]], SOLVED),
-        # two humans 2 m ahead, one crossing: no safe control
-        ([[2.02, -0.03, -0.17, -0.46], [2.18, 1.43, -1.57, 0.73]], INFEASIBLE),
+        ([[2.5, 0.05, -2.0, 0.0]], {}, SOLVED, False),
+        # two humans 2 m ahead, one crossing: no control keeps both phi_j falling
+        (TWO_AHEAD, {"approach_joint": False}, INFEASIBLE, True),
+        # the joint index's rows fit (only the larger phi must fall), but their
+        # answer held runs into the other human; the manoeuvre leaves that set
+        (TWO_AHEAD, {}, SOLVED, True),
     ],
 )
-def test_the_controller_evades_where_its_answer_runs_into_a_human(y_h, status):
+def test_the_controller_evades_where_its_answer_runs_into_a_human(
+    y_h, changes, status, leaves_the_set
+):
     """The robot at 2 m/s (it cannot brake in time): the QP's answer held is predicted to
     end in contact, the evasive one is not, and the step says so."""
-    cfg = Config()
+    cfg = Config().updated(changes)
     x_r, y_h = np.array([0.0, 0.0, 2.0, 0.0]), np.array(y_h)
     ctrl = SafetyController(cfg, len(y_h), "ssa")
     off = SafetyController(cfg.updated({"evasion": False}), len(y_h), "ssa")
@@ -86,12 +94,13 @@ def test_the_controller_evades_where_its_answer_runs_into_a_human(y_h, status):
         step = ctrl.step(x_r, PaperVehicle, y_h, np.zeros(2))
         plain = off.step(x_r, PaperVehicle, y_h, np.zeros(2))
     assert step.status == plain.status == status
+    assert step.joint == plain.joint == (len(y_h) > 1 and status == SOLVED)
     assert step.evasive and not plain.evasive
     U = np.array([plain.u, step.u])  # noqa: N806
     d = clearance(PaperVehicle, x_r, U, step.x_post, cfg.horizon, cfg.ts, cfg.lookahead)
     assert d[0] < CONTACT_DISTANCE + cfg.lookahead < d[1]
     assert np.isin(step.u, [-1.0, 0.0, 1.0, -2.0, 2.0]).all()  # a manoeuvre of the box
-    assert (step.violation > 0) == (status == INFEASIBLE)  # here the turn is also safe
+    assert (step.violation > 0) == leaves_the_set  # in the first case the turn is also safe
 
 
 def test_the_manoeuvre_applied_keeps_the_speed_limit_and_needs_an_active_row():
