@@ -4,9 +4,8 @@
 
 Each case is an episode of the paper's scenario (plus walkers for K > 1; the
 recording committed was re-made in MuJoCo's one loop when the velocity's manoeuvre
-detection and the evasion's hand-back rule came in, `control.evasion`, and again
-when the joint index became the default, `Config.approach_joint`: sea_10's infeasible
-steps 40 -> 1 and its manoeuvre's 7 -> 1; the unicycle's physics step is its control
+detection and the evasion's hand-back rule came in, `control.evasion`: 7 of
+sea_10's steps take the manoeuvre; the unicycle's physics step is its control
 period, so the loop calls only `step`). Its
 inputs (x_r, y_h, u_ref per step) replayed open loop into a fresh SafetyController
 must give the recorded u, status and rows again (tests/test_controller_regression.py).

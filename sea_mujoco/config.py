@@ -108,10 +108,11 @@ class Config:
     # sides ask for opposite controls), enforce the certified rows of the one index
     # max_j phi_j, the paper's "minimum distance among all agents" (Sec. III-A):
     # only its largest phi must fall, by eta over a period, so each lower phi_j gets
-    # the slack (phi_max - phi_j) / T_s. It certifies the same safe set. 20 seeds:
-    # unicycle / diff drive cells under 0.99 1 -> 0 / 2 -> 1; noisy tracks (400
-    # episodes) SSA collision events 5 (3 at fault) -> 4 (2), SEA 0 -> 0.
-    approach_joint: bool = True
+    # the slack (phi_max - phi_j) / T_s. It certifies the same safe set. Off: over
+    # 20 seeds the cells under 0.99 go 1 -> 0 (unicycle), 2 -> 1 (diff drive), but
+    # on noisy tracks with 6 walkers SEA collides (1 at fault) where it had none:
+    # the largest phi, a jerky walker's, rose, and the slack let another walk in.
+    approach_joint: bool = False
     # eta (m/s): required decrease rate of phi where phi >= 0.
     approach_eta: float = 0.05
     # Also ask, when the QP allows it, that a shortfall phi > 0 close by the time

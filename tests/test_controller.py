@@ -154,8 +154,7 @@ def test_two_humans_flanking_the_path_are_met_by_the_braking_backup():
     x_r = np.array([0.0, 0.0, 1.5, 0.0])
     y = np.array([[3.0, 3.2, 0.0, 0.0], [3.0, -3.2, 0.0, 0.0]])
     u_ref = np.array([1.0, 0.0])
-    held_only = Config(approach_brake=0.0, approach_joint=False)  # the velocity held, alone
-    held = SafetyController(held_only, 2, "ssa").step(x_r, Unicycle, y, u_ref)
+    held = SafetyController(Config(approach_brake=0.0), 2, "ssa").step(x_r, Unicycle, y, u_ref)
     assert held.status == INFEASIBLE and not held.braking and held.u[0] == 1.0
     step = SafetyController(Config(), 2, "ssa").step(x_r, Unicycle, y, u_ref)
     assert step.status == SOLVED and step.braking and step.violation == 0.0
@@ -193,10 +192,9 @@ def test_a_robot_squeezed_between_two_walkers_gets_the_joint_index():
     x_r = np.array([0.0, 0.0, 0.0, 0.0])
     y = np.array([[3.8, 0.0, -0.4, 0.0], [-3.4, -0.1, 0.4, 0.0]])
     u_ref = np.array([1.0, 0.0])
-    cfg = Config(approach_joint=False)
-    per_human = SafetyController(cfg, 2, "ssa").step(x_r, Unicycle, y, u_ref)
+    per_human = SafetyController(Config(), 2, "ssa").step(x_r, Unicycle, y, u_ref)
     assert per_human.status == INFEASIBLE and not per_human.joint
-    cfg = Config()  # approach_joint: the default
+    cfg = Config(approach_joint=True)  # off by default (README)
     step = SafetyController(cfg, 2, "ssa").step(x_r, Unicycle, y, u_ref)
     assert step.status == SOLVED and step.joint and not step.braking and step.violation == 0.0
 

@@ -75,10 +75,10 @@ TWO_AHEAD = [[2.02, -0.03, -0.17, -0.46], [2.18, 1.43, -1.57, 0.73]]
         # backup's path runs through the human
         ([[2.5, 0.05, -2.0, 0.0]], {}, SOLVED, False),
         # two humans 2 m ahead, one crossing: no control keeps both phi_j falling
-        (TWO_AHEAD, {"approach_joint": False}, INFEASIBLE, True),
+        (TWO_AHEAD, {}, INFEASIBLE, True),
         # the joint index's rows fit (only the larger phi must fall), but their
         # answer held runs into the other human; the manoeuvre leaves that set
-        (TWO_AHEAD, {}, SOLVED, True),
+        (TWO_AHEAD, {"approach_joint": True}, SOLVED, True),
     ],
 )
 def test_the_controller_evades_where_its_answer_runs_into_a_human(
