@@ -307,11 +307,11 @@ def joint_certified(S: np.ndarray, rows: SafeSet, ts: float) -> np.ndarray:
     Returns:
         A new (2K + r,) array: S with the slack added to the active window rows.
     """
-    active = rows.active
     out = np.array(S, dtype=float)
-    if active.any():
-        phi = rows.phi[active]
-        out[: rows.phi.size][active] += (phi.max() - phi) / ts
+    window = np.flatnonzero(rows.active)  # the window rows come first in S
+    if window.size:
+        phi = rows.phi[window]
+        out[window] += (phi.max() - phi) / ts
     return out
 
 
