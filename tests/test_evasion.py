@@ -267,3 +267,20 @@ def test_a_jerky_walker_closing_before_tau_0_is_evaded_in_closed_loop():
     more than contact (measured)."""
     log, m = _tracks_episode(102, 6.251837027679854, "ssa", "n12")
     assert m["collision_events"] == 0 and m["evasive_steps"] > 0
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=AssertionError,
+    reason="red line: SEA meets the walker at 0.30 m, at fault (README, 'The next 200 "
+    "episodes find SEA's first contact')",
+)
+def test_sea_keeps_clear_of_a_jerky_walker_whose_row_it_meets_for_a_second():
+    """`fast_walkers.py --tracks --track-noise 0.12` episode 506 (tests/data/tracks), SEA's
+    one contact in 600 such episodes: walker 1 comes at the robot at 1.9-2.4 m/s, his
+    slope changing every 0.4 s. His row is active with phi at 2-3.5 m for 10 feasible
+    periods (4.9 -> 2.0 m) while the robot keeps 1.5 m/s; the QP's answer held is
+    predicted to pass him at 1.4-2.0 m, so the evasion (at a predicted 0.7 m) starts only
+    at 1.6 m, a period after the last manoeuvre that clears his true path."""
+    log, m = _tracks_episode(506, 4.214117861908882, "sea", "n12")
+    assert m["collision_events"] == 0, m["min_distance"]
