@@ -282,5 +282,5 @@ def test_sea_keeps_clear_of_a_jerky_walker_whose_row_it_meets_for_a_second():
     periods (4.9 -> 2.0 m) while the robot keeps 1.5 m/s; the QP's answer held is
     predicted to pass him at 1.4-2.0 m, so the evasion (at a predicted 0.7 m) starts only
     at 1.6 m, a period after the last manoeuvre that clears his true path."""
-    log, m = _tracks_episode(506, 4.214117861908882, "sea", "n12")
+    _, m = _tracks_episode(506, 4.214117861908882, "sea", "n12")
     assert m["collision_events"] == 0, m["min_distance"]
