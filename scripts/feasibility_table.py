@@ -1,13 +1,16 @@
 """Feasibility, collisions and goals of every suite cell, and the paper scenario.
 
-Usage: python scripts/feasibility_table.py [--seeds N] [--index approach|paper]
-       [--workers W] [--domains a,b] [--tasks a,b] [--out FILE.json]
+Usage: python scripts/feasibility_table.py [--seeds N] [--first-seed F]
+       [--index approach|paper] [--workers W] [--domains a,b] [--tasks a,b]
+       [--out FILE.json] [--table-from A.json,B.json]
 
 Runs every (domain, task, policy) of `sea_mujoco.suite` under SEA and SSA over
 N seeds (the issue's bars: feasible_fraction >= 0.99 over 20 seeds, 0 collision
 events over 50) and prints a Markdown table: per cell the median and worst
 feasible_fraction, the collision events (at fault), the goals reached and the
-smallest distance. The README's results table comes from this script.
+smallest distance. The README's results table comes from this script. Seeds
+F, ..., F + N - 1 run (`--first-seed`), so a longer count can be run in parts and
+their JSON files printed as one table (`--table-from`).
 """
 
 from __future__ import annotations
@@ -39,6 +42,7 @@ def _one(job):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--first-seed", type=int, default=0, help="the first seed run")
     parser.add_argument("--index", default="approach", choices=("approach", "paper"))
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument(
@@ -50,12 +54,15 @@ def main() -> None:
         "--tasks", default=",".join(suite.TASKS), help="suite tasks, comma-separated"
     )
     parser.add_argument("--out", help="also write every episode's row as JSON")
-    parser.add_argument("--table-from", help="print the table of a JSON written by --out; no run")
+    parser.add_argument(
+        "--table-from",
+        help="print the table of JSON files written by --out (comma-separated); no run",
+    )
     parser.add_argument(
         "--feasibility-seeds",
         type=int,
         default=20,
-        help="also pool feasible_fraction over the first N seeds (the issue's bar)",
+        help="also pool feasible_fraction over the seeds below N (the issue's bar: 20)",
     )
     parser.add_argument("--set", default="", help="config changes, e.g. 'horizon=4,evasion=false'")
     args = parser.parse_args()
@@ -65,15 +72,23 @@ def main() -> None:
     changes = config_changes(args.set)
     jobs = [
         (d, t, p, a, s, args.index, changes)
-        for (d, t, p), a, s in itertools.product(cells, ("sea", "ssa"), range(args.seeds))
+        for (d, t, p), a, s in itertools.product(
+            cells, ("sea", "ssa"), range(args.first_seed, args.first_seed + args.seeds)
+        )
     ]
     t0 = time.perf_counter()
     if args.table_from:
-        with open(args.table_from) as fh:
-            saved = json.load(fh)
+        saved = []
+        for path in args.table_from.split(","):
+            with open(path) as fh:
+                saved += json.load(fh)
         keys = ("domain", "task", "policy", "algo", "seed")
-        results = [((*(r[k] for k in keys), args.index, changes), r) for r in saved]
-        args.seeds = 1 + max(r["seed"] for r in saved)
+        episodes = [tuple(r[k] for k in keys) for r in saved]
+        if len(set(episodes)) < len(episodes):
+            twice = sorted(e for e in set(episodes) if episodes.count(e) > 1)[0]
+            parser.error(f"episode {twice} appears twice in --table-from {args.table_from}")
+        results = [((*e, args.index, changes), r) for e, r in zip(episodes, saved, strict=True)]
+        args.seeds = len({r["seed"] for r in saved})
     else:
         with multiprocessing.Pool(args.workers) as pool:
             results = pool.map(_one, jobs, chunksize=4)
@@ -92,16 +107,15 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|---|---|")
     for (d, t, p, a), rs in sorted(rows.items()):
         ff = np.array([r["feasible_fraction"] for r in rs])
-        pooled, pooled_first = (
-            pooled_feasible_fraction(rs),
-            pooled_feasible_fraction(first[(d, t, p, a)]),
-        )
+        pooled = pooled_feasible_fraction(rs)
+        early = first.get((d, t, p, a))  # none where every seed run is >= N
+        pooled_first = f"{pooled_feasible_fraction(early):.3f}" if early else "-"
         ev = sum(r["collision_events"] for r in rs)
         af = sum(r["at_fault_collision_events"] for r in rs)
         goals = sum(r["reached_goal"] for r in rs)
         md = min(r["min_distance"] for r in rs)
         print(
-            f"| {d} | {t} | {p} | {a} | {pooled_first:.3f} | {pooled:.3f} "
+            f"| {d} | {t} | {p} | {a} | {pooled_first} | {pooled:.3f} "
             f"| {np.median(ff):.3f} ({ff.min():.3f}) "
             f"| {ev} ({af}) | {goals}/{len(rs)} | {md:.2f} |"
         )
