@@ -142,7 +142,7 @@ class Config:
     # fitted noise (~0.3 m/s^2, weighed by tau*); 0: off. At 0.3, 20 seeds of the
     # unicycle and diff drive cells under 0.99 went 5 -> 2, but on the noisy tracks
     # (400 episodes) SSA 5 (3 at fault) -> 8 (6) and SEA 0 -> 1 (1): a walker who
-    # pauses sets off unseen (README, "A speed gate").
+    # pauses sets off unseen (docs/feasibility_log.md, "A speed gate").
     accel_speed: float = 0.0
     # SSA's constant margin (m), and SEA's bound for other uncertainties (m)
     # added to its 3-sigma margin (27).
@@ -181,7 +181,7 @@ class Config:
     # 0.16-0.75 and the rows read the noise as a 0.3 m/s^2 acceleration (0.03
     # stabilized). Off: over 400 noisy tracks it took SSA from 5 collision
     # events (3 at fault) to 9 (4) and halved SEA's goals (136 -> 70), though
-    # the suite's cells under 0.99 fell from 5 to 3 (README).
+    # the suite's cells under 0.99 fell from 5 to 3 (docs/feasibility_log.md).
     stabilized_forgetting: bool = False
     # Process noise std of the human model, position (m) and velocity (m/s) per
     # step: W = diag(w_pos^2, w_pos^2, w_vel^2, w_vel^2) in (36).

@@ -3,7 +3,8 @@
 The rollout is checked against the unicycle's closed-form circle and its speed
 limit; the controller's use of it against a walker of `scripts/fast_walkers.py`
 (episode 66) who cuts in on the robot at its top speed: without the manoeuvre SSA
-drove into him (1 at-fault collision event, the README's fast-walker table).
+drove into him (1 at-fault collision event, the fast-walker table of
+docs/feasibility_log.md).
 """
 
 from pathlib import Path
@@ -272,8 +273,8 @@ def test_a_jerky_walker_closing_before_tau_0_is_evaded_in_closed_loop():
 @pytest.mark.xfail(
     strict=True,
     raises=AssertionError,
-    reason="red line: SEA meets the walker at 0.30 m, at fault (README, 'The next 200 "
-    "episodes find SEA's first contact')",
+    reason="red line: SEA meets the walker at 0.30 m, at fault (docs/feasibility_log.md, "
+    "'The next 200 episodes find SEA's first contact')",
 )
 def test_sea_keeps_clear_of_a_jerky_walker_whose_row_it_meets_for_a_second():
     """`fast_walkers.py --tracks --track-noise 0.12` episode 506 (tests/data/tracks), SEA's
