@@ -3,31 +3,17 @@
 default approach index, no episode has a collision event, and the pooled
 feasible_fraction of each (domain, task, policy, filter) is >= 0.99.
 
-Four cells miss the 0.99 bar on these 5 seeds (over 20 seeds five SSA cells
-miss it, 0.962-0.986, README):
-- random task + goal policy under SSA: two or three humans' rows that are each
-  feasible but not together;
-- overtaking + goal policy under SSA: the robot's goal is 3 m from where the
-  human stops, inside d_min + margin, so it hovers on phi = 0 at rest, where
-  the noise in the human's predicted acceleration (weighted by tau* up to 5 s)
-  makes the row infeasible;
-- head_on + random policy under SSA, and crowd + goal policy under SEA, on the
-  diff drive.
-Their floors below are the measured values (rounded down), not goals. They were
-measured before the braking backup (`Config.approach_brake`) and before the diff
-drive ran under its own re-synthesized parameters; both hold them (20 seeds of the
-physics-rate loop: README).
+One cell misses the 0.99 bar on these 5 seeds: unicycle random task + goal policy
+under SSA, 0.982, where two or three humans' rows are each feasible but not
+together. Its floor below is the measured value rounded down, not a goal. Over 20
+seeds three SSA cells of these two robots miss the bar, 0.976-0.988 (README,
+"Feasibility and collisions in every suite cell").
 
-With the one episode loop (issue 11) the sensors see the humans where they are; the
-suite loop the floors were first measured on saw them one period late. Three SSA
-cells moved (5 seeds, same qp_rate): diff_drive head_on/random 0.968 (was >= 0.98),
-unicycle head_on/random 0.9896 and unicycle random/goal 0.983 (were >= 0.99), with
-0 collision events; the floors below are the new measurements, rounded down.
-
-With the graded closing (`safety.RESOLVE_FRACTIONS`) every floor holds on these 5
-seeds; the tightest is unicycle random/goal SSA, 0.982 (0.991 before it). Grading the
-rows within their margin as well gave 0.960 there and 0.958 for the diff drive's
-(floors 0.98 / 0.96), so those rows are not graded.
+Earlier rounds floored five more cells here (diff drive crowd/goal SEA, head_on/random,
+overtaking/goal and random/goal SSA, unicycle head_on/random SSA, at 0.96-0.98). On the
+current code they measure 0.9962, 1.0000, 0.9957, 1.0000 and 0.9948 on these seeds
+(23 December 2026), so they are held to the bar itself. The history of these floors is in
+docs/feasibility_log.md.
 
 The episodes run the QP once per control period (`qp_rate = "control"`), the rate of
 the suite loop these floors were measured on; the default physics rate (25 QPs per
@@ -54,11 +40,6 @@ CELLS = [
 ]  # fmt: skip
 #: (domain, task, policy, filter): measured pooled feasible_fraction on SEEDS.
 MEASURED_BELOW_BAR = {
-    ("diff_drive", "crowd", "goal", "sea"): 0.98,
-    ("diff_drive", "head_on", "random", "ssa"): 0.96,
-    ("diff_drive", "overtaking", "goal", "ssa"): 0.98,
-    ("diff_drive", "random", "goal", "ssa"): 0.96,
-    ("unicycle", "head_on", "random", "ssa"): 0.98,
     ("unicycle", "random", "goal", "ssa"): 0.98,
 }
 
