@@ -35,7 +35,7 @@ their certificate, as feasible on the stress families, until one does; where
 none at all does, the four closest to d_min in both also run the suite's crossing,
 random and head-on tasks (`suite_check`, ten seeds), and the one with the largest
 smallest distance over all its runs wins); the fastest to the
-goal wins, ties going to the least active. The robot enters through its
+goal wins, ties going to the least active (`_fastest`). The robot enters through its
 vectorised f, g and reference point (see `dynamics.unicycle_reference`); a
 Robot instance also brings its own input box, limit rows and speed limit, and
 the closed-loop stage of a holonomic base or a car runs in its own MuJoCo world
@@ -543,9 +543,7 @@ def synthesize(
                 sound.append(c)
                 break
     if sound:
-        best = min(
-            sound, key=lambda c: (c["closed_loop"]["mean_time_to_goal"], c["active_fraction"])
-        )
+        best = _fastest(sound)
     else:  # none is sound in closed loop: of the `wider` closest to d_min in both, the
         # one that keeps the largest distance over those runs and the suite's too
         tried = [c for c in candidates if "closed_loop" in c]
@@ -594,6 +592,12 @@ def synthesize(
         "closed_loop": best["closed_loop"],
         "candidates": candidates,
     }
+
+
+def _fastest(sound: list[dict[str, Any]]) -> dict[str, Any]:
+    """Of the sound candidates, the fastest to the goal in closed loop, ties going to the
+    least active."""
+    return min(sound, key=lambda c: (c["closed_loop"]["mean_time_to_goal"], c["active_fraction"]))
 
 
 def _escape_split(cfg: Config, states: States, robot, active, feasible) -> dict[str, Any]:
