@@ -208,7 +208,7 @@ def test_synthesize_reports_every_check_of_every_stage(monkeypatch):
 @pytest.mark.parametrize("robot", ["unicycle", "diff_drive", "holonomic", "car"])
 def test_the_committed_choice_is_the_last_rule_applied_to_its_candidates(robot):
     """Each shipped certificate's parameters are what `_fastest` picks from the sound
-    candidates it records (holding d_min in the paper run and head-on): a hand edit of
+    candidates it records (`_sound`: holding d_min in the paper run and head-on): a hand edit of
     its parameters, or a change of the rule, shows up as a certificate to
     re-synthesize."""
     from sea_mujoco.control import synthesis as syn
@@ -216,9 +216,7 @@ def test_the_committed_choice_is_the_last_rule_applied_to_its_candidates(robot):
     cert = json.loads((MODELS_DIR / robot / "safety_index.json").read_text())
     d_min = robot_config(robot).d_min
     sound = [
-        c for c in cert["candidates"]
-        if "closed_loop" in c and c["closed_loop"]["holds_d_min"]
-        and c["closed_loop"]["head_on_min_distance"] >= d_min
-    ]  # fmt: skip
+        c for c in cert["candidates"] if "closed_loop" in c and syn._sound(c["closed_loop"], d_min)
+    ]
     chosen = syn._fastest(sound)["parameters"]
     assert {k: cert["parameters"][k] for k in chosen} == chosen

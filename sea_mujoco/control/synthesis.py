@@ -520,8 +520,8 @@ def synthesize(
     instance = robot if _is_instance(robot) else None
 
     def check(c: dict[str, Any]) -> bool:
-        c["closed_loop"] = loop = closed_loop_check(trial_cfg(c), robot=instance)
-        return loop["holds_d_min"] and loop["head_on_min_distance"] >= cfg.d_min
+        c["closed_loop"] = closed_loop_check(trial_cfg(c), robot=instance)
+        return _sound(c["closed_loop"], cfg.d_min)
 
     sound = []
     for i, c in enumerate(near):
@@ -592,6 +592,12 @@ def synthesize(
         "closed_loop": best["closed_loop"],
         "candidates": candidates,
     }
+
+
+def _sound(loop: dict[str, Any], d_min: float) -> bool:
+    """Whether a candidate's `closed_loop_check` figures hold d_min (m) in the paper run
+    and head-on."""
+    return loop["holds_d_min"] and loop["head_on_min_distance"] >= d_min
 
 
 def _fastest(sound: list[dict[str, Any]]) -> dict[str, Any]:
