@@ -1,7 +1,8 @@
 """Walkers faster than the suite's against a robot in MuJoCo, under SEA and SSA.
 
 Usage: python scripts/fast_walkers.py [--episodes N] [--first F] [--index approach|paper]
-       [--tracks] [--robot R] [--track-noise M] [--walkers K] [--set KEY=VALUE,...]
+       [--tracks | --recorded FILE] [--robot R] [--track-noise M] [--walkers K]
+       [--set KEY=VALUE,...]
 
 Each episode: the robot crosses a 7 m circle through its centre; 2 humans walk
 min-jerk segments between random waypoints in [-8, 8]^2 with peak speeds of
@@ -10,7 +11,11 @@ from the robot (a walker drawn on top of it is drawn again). With --tracks the
 walkers are recorded-style CSV tracks instead (`track_walker`): samples every
 TRACK_PERIOD with 3 cm of noise, read back through the `track` human (linear
 interpolation, so the velocity jumps at each sample), aiming at points near the
-robot's path at 0.5-2.5 m/s, sometimes pausing. Prints collision
+robot's path at 0.5-2.5 m/s, sometimes pausing. With --recorded FILE the walkers
+are recorded pedestrians (`recorded_episode`): FILE in the ETH/UCY format (frame,
+pedestrian, x, y per line, whitespace-separated, a frame every 0.4 s), the robot
+crossing the scene where a recorded pedestrian walks, among everyone recorded there
+then. Prints collision
 events, at-fault events, the pooled feasible fraction, the evasive steps
 (`Config.evasion`), goals reached, the episodes below d_min and the smallest
 distance, and the episodes with contacts.
@@ -96,12 +101,109 @@ def track_walker(
     return {"kind": "track", "file": str(path)}
 
 
+#: An episode's length (s): the paper scenario's time limit.
+DURATION = 30.0
+#: The time (s) between two annotated frames of the ETH/UCY files (every 10th video frame).
+RECORDED_PERIOD = 0.4
+#: The robot's start and goal lie this far (m) on either side of the crossing point.
+RECORDED_RADIUS = 6.0
+#: The recorded pedestrians an episode simulates at most: those whose walk comes
+#: nearest the robot's straight path.
+RECORDED_MAX = 8
+#: A pedestrian is simulated where his walk comes within this distance (m) of the
+#: robot's straight path during the episode.
+RECORDED_NEAR = 6.0
+
+
+def read_recorded(path: Path) -> dict[int, np.ndarray]:
+    """{pedestrian id: (N, 3) samples t (s), x, y (m)} of an ETH/UCY file (frame,
+    pedestrian, x, y per line), t = frame / frame step x RECORDED_PERIOD, each
+    pedestrian's samples in time order; pedestrians with fewer than 2 are left out."""
+    data = np.loadtxt(path, ndmin=2)
+    if data.shape[1] != 4 or not np.isfinite(data).all():
+        raise SystemExit(f"{path}: expected finite rows of frame, pedestrian, x, y")
+    frames = np.unique(data[:, 0])
+    step = float(np.median(np.diff(frames))) if frames.size > 1 else 1.0
+    t = (data[:, 0] - frames[0]) / step * RECORDED_PERIOD
+    peds = {}
+    for ped in np.unique(data[:, 1]):
+        rows = data[:, 1] == ped
+        order = np.argsort(t[rows])
+        samples = np.column_stack([t[rows], data[rows, 2:]])[order]
+        if samples.shape[0] >= 2:
+            peds[int(ped)] = samples
+    return peds
+
+
+def _walked(samples: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """(len(t), 2) positions of a recorded pedestrian at the times t: his samples
+    interpolated, and before his first (after his last) the straight walk at the
+    velocity of his first (last) 3 samples, into (out of) the camera's view."""
+    ts, xy = samples[:, 0], samples[:, 1:]
+    k = min(3, ts.size - 1)
+    v_in = (xy[k] - xy[0]) / (ts[k] - ts[0])
+    v_out = (xy[-1] - xy[-1 - k]) / (ts[-1] - ts[-1 - k])
+    out = np.column_stack([np.interp(t, ts, xy[:, 0]), np.interp(t, ts, xy[:, 1])])
+    before, after = t < ts[0], t > ts[-1]
+    out[before] = xy[0] + (t[before] - ts[0])[:, None] * v_in
+    out[after] = xy[-1] + (t[after] - ts[-1])[:, None] * v_out
+    return out
+
+
+def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(N,) distance (m) of the points p (N, 2) from the segment a-b."""
+    ab = b - a
+    s = np.clip((p - a) @ ab / (ab @ ab), 0.0, 1.0)
+    return np.linalg.norm(p - (a + s[:, None] * ab), axis=1)
+
+
+def recorded_episode(
+    rng: np.random.Generator, peds: dict[int, np.ndarray], duration: float, tracks: Path, ep: int
+) -> tuple[tuple[float, float, float], tuple[float, float], list[dict]]:
+    """(start, goal, humans) of an episode among recorded pedestrians.
+
+    A pedestrian and a moment of his walk are drawn; the robot's straight path of
+    2 x RECORDED_RADIUS crosses his position then, at a random angle, and the episode
+    starts RECORDED_RADIUS / (1 m/s) before that moment. The humans are the
+    RECORDED_MAX pedestrians recorded during the episode whose walks (`_walked`) come
+    nearest that path over it, within RECORDED_NEAR, each written as a track (t, x, y every
+    RECORDED_PERIOD, t = 0 at the start). A draw with a pedestrian within
+    START_CLEARANCE of the robot's start is drawn again.
+    """
+    ids = list(peds)
+    t = np.arange(0.0, duration + RECORDED_PERIOD, RECORDED_PERIOD)
+    while True:
+        ped = peds[ids[rng.integers(len(ids))]]
+        t_cross = rng.uniform(ped[0, 0], ped[-1, 0])
+        centre = _walked(ped, np.array([t_cross]))[0]
+        a = rng.uniform(0, 2 * np.pi)
+        here = centre + RECORDED_RADIUS * np.array([np.cos(a), np.sin(a)])
+        there = 2 * centre - here
+        t0 = round((t_cross - RECORDED_RADIUS) / RECORDED_PERIOD) * RECORDED_PERIOD  # a frame
+        seen = {i: s for i, s in peds.items() if s[0, 0] <= t0 + duration and s[-1, 0] >= t0}
+        walks = {i: _walked(s, t + t0) for i, s in seen.items()}
+        near = {i: float(_segment_distance(w, here, there).min()) for i, w in walks.items()}
+        chosen = sorted((d, i) for i, d in near.items() if d < RECORDED_NEAR)[:RECORDED_MAX]
+        if all(np.linalg.norm(walks[i][0] - here) >= START_CLEARANCE for _, i in chosen):
+            break
+    humans = []
+    for _, i in chosen:
+        path = tracks / f"e{ep}_{i}.csv"
+        xy = walks[i]
+        rows = "".join(f"{ti:.2f},{x:.4f},{y:.4f}\n" for ti, (x, y) in zip(t, xy, strict=True))
+        path.write_text("t,x,y\n" + rows)
+        humans.append({"kind": "track", "file": str(path)})
+    start = (float(here[0]), float(here[1]), float(a + np.pi))
+    return start, (float(there[0]), float(there[1])), humans
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--episodes", type=int, default=60)
     parser.add_argument("--first", type=int, default=0, help="the first episode's number")
     parser.add_argument("--index", default="approach", choices=("approach", "paper"))
     parser.add_argument("--tracks", action="store_true", help="recorded-style CSV tracks")
+    parser.add_argument("--recorded", type=Path, help="an ETH/UCY file: recorded pedestrians")
     parser.add_argument("--robot", default="unicycle", help="a registered name or an MJCF path")
     parser.add_argument(
         "--track-noise", type=float, default=TRACK_NOISE, help="--tracks sample noise, m (std)"
@@ -113,6 +215,7 @@ def main() -> None:
     tracks_dir = tempfile.TemporaryDirectory(prefix="sea_mujoco_tracks_")  # removed at exit
     tracks = Path(tracks_dir.name)
     index = None if args.index == "approach" else "paper"
+    peds = read_recorded(args.recorded) if args.recorded else None
     totals = {
         a: dict(
             events=0, fault=0, active=0, feasible=0.0, evasive=0, goals=0, below=0, d=np.inf, eps=[]
@@ -120,21 +223,26 @@ def main() -> None:
         for a in ("sea", "ssa")
     }
     for ep in range(args.first, args.first + args.episodes):
-        rng = np.random.default_rng((5000 if args.tracks else 1000) + ep)
-        a = rng.uniform(0, 2 * np.pi)
-        start = (7 * np.cos(a), 7 * np.sin(a), a + np.pi)
-        goal = (-7 * np.cos(a), -7 * np.sin(a))
-        here, there = np.array(start[:2]), np.array(goal)
-        humans = [
-            track_walker(rng, here, there, tracks / f"e{ep}_{j}.csv", args.track_noise)
-            if args.tracks
-            else walker(rng, here)
-            for j in range(args.walkers)
-        ]
+        if peds is not None:
+            rng = np.random.default_rng(9000 + ep)
+            start, goal, humans = recorded_episode(rng, peds, DURATION, tracks, ep)
+        else:
+            rng = np.random.default_rng((5000 if args.tracks else 1000) + ep)
+            a = rng.uniform(0, 2 * np.pi)
+            start = (7 * np.cos(a), 7 * np.sin(a), a + np.pi)
+            goal = (-7 * np.cos(a), -7 * np.sin(a))
+            here, there = np.array(start[:2]), np.array(goal)
+            humans = [
+                track_walker(rng, here, there, tracks / f"e{ep}_{j}.csv", args.track_noise)
+                if args.tracks
+                else walker(rng, here)
+                for j in range(args.walkers)
+            ]
         exp = Experiment(
             robot=args.robot,
-            scenario="paper",  # its robot and humans replaced; its 30 s kept
+            scenario="paper",  # its robot and humans replaced
             humans=tuple(humans),
+            duration=DURATION,
             start=start,
             goal=goal,
             human_goals="unknown",
@@ -157,6 +265,7 @@ def main() -> None:
                 t["eps"].append(f"{ep}({m['at_fault_collision_events']})")
     print(
         f"robot={args.robot} index={args.index} episodes={args.episodes} tracks={args.tracks} "
+        f"recorded={args.recorded or '-'} "
         f"track_noise={args.track_noise} walkers={args.walkers} set={args.set or '-'}"
     )
     for algo, t in totals.items():
