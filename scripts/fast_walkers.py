@@ -101,6 +101,8 @@ def track_walker(
     return {"kind": "track", "file": str(path)}
 
 
+#: The seed of episode e among recorded pedestrians is RECORDED_SEED + e.
+RECORDED_SEED = 9000
 #: An episode's length (s): the paper scenario's time limit.
 DURATION = 30.0
 #: The time (s) between two annotated frames of the ETH/UCY files (every 10th video frame).
@@ -197,6 +199,24 @@ def recorded_episode(
     return start, (float(there[0]), float(there[1])), humans
 
 
+def experiment(
+    robot: str, index: str | None, humans: list[dict], start: tuple, goal: tuple, changes: dict
+) -> Experiment:
+    """An episode's experiment: the paper scenario's, with its robot, start, goal and
+    humans replaced (their goals unknown to the robot), DURATION long."""
+    return Experiment(
+        robot=robot,
+        scenario="paper",
+        humans=tuple(humans),
+        duration=DURATION,
+        start=start,
+        goal=goal,
+        human_goals="unknown",
+        index=index,
+        config=changes,
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--episodes", type=int, default=60)
@@ -224,7 +244,7 @@ def main() -> None:
     }
     for ep in range(args.first, args.first + args.episodes):
         if peds is not None:
-            rng = np.random.default_rng(9000 + ep)
+            rng = np.random.default_rng(RECORDED_SEED + ep)
             start, goal, humans = recorded_episode(rng, peds, DURATION, tracks, ep)
         else:
             rng = np.random.default_rng((5000 if args.tracks else 1000) + ep)
@@ -238,17 +258,7 @@ def main() -> None:
                 else walker(rng, here)
                 for j in range(args.walkers)
             ]
-        exp = Experiment(
-            robot=args.robot,
-            scenario="paper",  # its robot and humans replaced
-            humans=tuple(humans),
-            duration=DURATION,
-            start=start,
-            goal=goal,
-            human_goals="unknown",
-            index=index,
-            config=changes,
-        )
+        exp = experiment(args.robot, index, humans, start, goal, changes)
         cfg = exp.cfg()
         for algo, t in totals.items():
             log = exp.run(algo, ep)[1]

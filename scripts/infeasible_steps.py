@@ -2,6 +2,7 @@
 
 Usage: python scripts/infeasible_steps.py [--seeds 5] [--workers 2]
        [--cells diff_drive/random/goal/ssa,...] [--set approach_brake=0]
+       [--recorded A.txt,B.txt --episodes 20 --robot R --filters sea,ssa]
 
 Runs each cell's episodes (the one loop, QP at every physics step) with a hook on
 `SafetyController._solve` and counts, over its QPs with an active row: the
@@ -13,7 +14,8 @@ backup's certified rows fit ("fit_braking", with `Config.approach_brake` or 1
 m/s^2 when it is 0; "conflict_fit_braking" among the conflicts); and those where
 some manoeuvre keeps every human the belief knows off over the horizon
 ("escapable", `control.synthesis.can_escape`: where it is not, no index could have
-left a safe control). The README's
+left a safe control). With --recorded the episodes are `fast_walkers.py --recorded`'s
+(robot among recorded pedestrians), per file and filter. The README's
 braking-backup paragraph quotes this script.
 """
 
@@ -24,9 +26,12 @@ import collections
 import dataclasses
 import multiprocessing
 import os
+import tempfile
+from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+import fast_walkers  # noqa: E402  (scripts/, beside this file)
 import numpy as np  # noqa: E402
 
 from sea_mujoco import suite  # noqa: E402
@@ -53,7 +58,9 @@ def _fits(rows, pick, limits, lo, hi) -> bool:
 
 
 def _classify(job):
-    domain, task, policy, algo, seed, changes = job
+    """(job, Counter) of one episode: a suite cell's (domain, task, policy, filter, seed,
+    changes) or, with a path first, a recorded one's (path, episode, filter, robot,
+    changes; `fast_walkers.recorded_episode`)."""
     count = collections.Counter()
     solve = ctl.SafetyController._solve
 
@@ -95,12 +102,28 @@ def _classify(job):
 
     ctl.SafetyController._solve = hooked
     try:
-        cfg = robot_config(domain, changes)
-        env = SafetyFilter(suite.load(domain, task, task_kwargs={"random": seed, "cfg": cfg}), algo)
-        run_episode(env, make_policy(policy, env.cfg, seed, env))
+        if isinstance(job[0], Path):
+            _recorded(*job)
+        else:
+            domain, task, policy, algo, seed, changes = job
+            cfg = robot_config(domain, changes)
+            task_kwargs = {"random": seed, "cfg": cfg}
+            env = SafetyFilter(suite.load(domain, task, task_kwargs=task_kwargs), algo)
+            run_episode(env, make_policy(policy, env.cfg, seed, env))
     finally:
         ctl.SafetyController._solve = solve
     return job, count
+
+
+def _recorded(path: Path, episode: int, algo: str, robot: str, changes: dict) -> None:
+    """`fast_walkers.py --recorded path` episode `episode` under `algo`."""
+    rng = np.random.default_rng(fast_walkers.RECORDED_SEED + episode)
+    with tempfile.TemporaryDirectory(prefix="sea_mujoco_tracks_") as tracks:
+        peds = fast_walkers.read_recorded(path)
+        start, goal, humans = fast_walkers.recorded_episode(
+            rng, peds, fast_walkers.DURATION, Path(tracks), episode
+        )
+        fast_walkers.experiment(robot, None, humans, start, goal, changes).run(algo, episode)
 
 
 def main() -> None:
@@ -109,15 +132,30 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--cells", default=CELLS, help="domain/task/policy/filter, comma-separated")
     parser.add_argument("--set", default="", help="config changes, e.g. 'approach_brake=0'")
+    parser.add_argument(
+        "--recorded", default="", help="ETH/UCY files, comma-separated: their episodes instead"
+    )
+    parser.add_argument("--episodes", type=int, default=20, help="--recorded episodes per file")
+    parser.add_argument("--robot", default="unicycle", help="--recorded: the robot")
+    parser.add_argument("--filters", default="sea,ssa", help="--recorded: the filters")
     args = parser.parse_args()
     changes = config_changes(args.set)
-    cells = [tuple(c.split("/")) for c in args.cells.split(",")]
-    jobs = [(*c, s, changes) for c in cells for s in range(args.seeds)]
+    if args.recorded:
+        jobs = [
+            (Path(f), ep, algo, args.robot, changes)
+            for f in args.recorded.split(",")
+            for algo in args.filters.split(",")
+            for ep in range(args.episodes)
+        ]
+    else:
+        cells = [tuple(c.split("/")) for c in args.cells.split(",")]
+        jobs = [(*c, s, changes) for c in cells for s in range(args.seeds)]
     with multiprocessing.Pool(args.workers) as pool:
         results = pool.map(_classify, jobs, chunksize=1)
     totals = collections.defaultdict(collections.Counter)
     for job, count in results:
-        totals["/".join(job[:4])].update(count)
+        name = f"{job[0].stem}/{job[3]}/{job[2]}" if isinstance(job[0], Path) else None
+        totals[name or "/".join(job[:4])].update(count)
     keys = ("active", "infeasible", "conflict", "single", "single_slow")
     keys += ("fit_without_accel", "fit_braking", "conflict_fit_braking", "escapable")
     print("| cell | " + " | ".join(keys) + " |\n|---|" + "---|" * len(keys))
