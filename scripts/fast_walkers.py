@@ -24,6 +24,8 @@ distance, and the episodes with contacts.
 from __future__ import annotations
 
 import argparse
+import functools
+import multiprocessing
 import os
 import tempfile
 from pathlib import Path
@@ -217,6 +219,48 @@ def experiment(
     )
 
 
+def _setup(opts: argparse.Namespace, ep: int, tracks: Path) -> tuple[tuple, tuple, list[dict]]:
+    """(start, goal, humans) of episode `ep` under the command line's options; its
+    track files are written into `tracks`."""
+    if opts.recorded:
+        rng = np.random.default_rng(RECORDED_SEED + ep)
+        return recorded_episode(rng, _scene(opts.recorded), DURATION, tracks, ep)
+    rng = np.random.default_rng((5000 if opts.tracks else 1000) + ep)
+    a = rng.uniform(0, 2 * np.pi)
+    start = (7 * np.cos(a), 7 * np.sin(a), a + np.pi)
+    goal = (-7 * np.cos(a), -7 * np.sin(a))
+    here, there = np.array(start[:2]), np.array(goal)
+    humans = [
+        track_walker(rng, here, there, tracks / f"e{ep}_{j}.csv", opts.track_noise)
+        if opts.tracks
+        else walker(rng, here)
+        for j in range(opts.walkers)
+    ]
+    return start, goal, humans
+
+
+@functools.cache
+def _scene(path: Path) -> dict[int, np.ndarray]:
+    """`read_recorded(path)`, read once per process."""
+    return read_recorded(path)
+
+
+def _episode(job: tuple[argparse.Namespace, int]) -> tuple[int, dict[str, dict]]:
+    """(ep, {filter: its metrics}) of one episode under SEA and SSA, plus
+    `below_d_min` (the closest distance under d_min)."""
+    opts, ep = job
+    index = None if opts.index == "approach" else "paper"
+    with tempfile.TemporaryDirectory(prefix="sea_mujoco_tracks_") as tracks:
+        start, goal, humans = _setup(opts, ep, Path(tracks))
+        exp = experiment(opts.robot, index, humans, start, goal, config_changes(opts.set))
+        cfg = exp.cfg()
+        out = {}
+        for algo in ("sea", "ssa"):
+            m = metrics(exp.run(algo, ep)[1], cfg)
+            out[algo] = {**m, "below_d_min": m["min_distance"] < cfg.d_min}
+    return ep, out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--episodes", type=int, default=60)
@@ -230,49 +274,32 @@ def main() -> None:
     )
     parser.add_argument("--walkers", type=int, default=2, help="humans per episode")
     parser.add_argument("--set", default="", help="config changes, e.g. 'evasion=false'")
+    parser.add_argument("--workers", type=int, default=1, help="processes running episodes")
     args = parser.parse_args()
-    changes = config_changes(args.set)
-    tracks_dir = tempfile.TemporaryDirectory(prefix="sea_mujoco_tracks_")  # removed at exit
-    tracks = Path(tracks_dir.name)
-    index = None if args.index == "approach" else "paper"
-    peds = read_recorded(args.recorded) if args.recorded else None
+    config_changes(args.set)  # a bad --set fails here, before any episode
+    if args.recorded:
+        _scene(args.recorded)
     totals = {
         a: dict(
             events=0, fault=0, active=0, feasible=0.0, evasive=0, goals=0, below=0, d=np.inf, eps=[]
         )
         for a in ("sea", "ssa")
     }
-    for ep in range(args.first, args.first + args.episodes):
-        if peds is not None:
-            rng = np.random.default_rng(RECORDED_SEED + ep)
-            start, goal, humans = recorded_episode(rng, peds, DURATION, tracks, ep)
-        else:
-            rng = np.random.default_rng((5000 if args.tracks else 1000) + ep)
-            a = rng.uniform(0, 2 * np.pi)
-            start = (7 * np.cos(a), 7 * np.sin(a), a + np.pi)
-            goal = (-7 * np.cos(a), -7 * np.sin(a))
-            here, there = np.array(start[:2]), np.array(goal)
-            humans = [
-                track_walker(rng, here, there, tracks / f"e{ep}_{j}.csv", args.track_noise)
-                if args.tracks
-                else walker(rng, here)
-                for j in range(args.walkers)
-            ]
-        exp = experiment(args.robot, index, humans, start, goal, changes)
-        cfg = exp.cfg()
-        for algo, t in totals.items():
-            log = exp.run(algo, ep)[1]
-            m = metrics(log, cfg)
-            t["events"] += m["collision_events"]
-            t["fault"] += m["at_fault_collision_events"]
-            t["active"] += m["active_steps"]
-            t["feasible"] += m["feasible_fraction"] * m["active_steps"]
-            t["evasive"] += m["evasive_steps"]
-            t["goals"] += m["reached_goal"]
-            t["below"] += m["min_distance"] < cfg.d_min
-            t["d"] = min(t["d"], m["min_distance"])
-            if m["collision_events"]:
-                t["eps"].append(f"{ep}({m['at_fault_collision_events']})")
+    jobs = [(args, ep) for ep in range(args.first, args.first + args.episodes)]
+    with multiprocessing.Pool(args.workers) as pool:
+        for ep, per_algo in pool.imap(_episode, jobs):
+            for algo, t in totals.items():
+                m = per_algo[algo]
+                t["events"] += m["collision_events"]
+                t["fault"] += m["at_fault_collision_events"]
+                t["active"] += m["active_steps"]
+                t["feasible"] += m["feasible_fraction"] * m["active_steps"]
+                t["evasive"] += m["evasive_steps"]
+                t["goals"] += m["reached_goal"]
+                t["below"] += m["below_d_min"]
+                t["d"] = min(t["d"], m["min_distance"])
+                if m["collision_events"]:
+                    t["eps"].append(f"{ep}({m['at_fault_collision_events']})")
     print(
         f"robot={args.robot} index={args.index} episodes={args.episodes} tracks={args.tracks} "
         f"recorded={args.recorded or '-'} "
