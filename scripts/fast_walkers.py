@@ -2,7 +2,7 @@
 
 Usage: python scripts/fast_walkers.py [--episodes N] [--first F] [--index approach|paper]
        [--tracks | --recorded FILE] [--robot R] [--track-noise M] [--walkers K]
-       [--set KEY=VALUE,...]
+       [--set KEY=VALUE,...] [--workers N]
 
 Each episode: the robot crosses a 7 m circle through its centre; 2 humans walk
 min-jerk segments between random waypoints in [-8, 8]^2 with peak speeds of
@@ -223,8 +223,7 @@ def _setup(opts: argparse.Namespace, ep: int, tracks: Path) -> tuple[tuple, tupl
     """(start, goal, humans) of episode `ep` under the command line's options; its
     track files are written into `tracks`."""
     if opts.recorded:
-        rng = np.random.default_rng(RECORDED_SEED + ep)
-        return recorded_episode(rng, _scene(opts.recorded), DURATION, tracks, ep)
+        return recorded_setup(opts.recorded, ep, tracks)
     rng = np.random.default_rng((5000 if opts.tracks else 1000) + ep)
     a = rng.uniform(0, 2 * np.pi)
     start = (7 * np.cos(a), 7 * np.sin(a), a + np.pi)
@@ -243,6 +242,13 @@ def _setup(opts: argparse.Namespace, ep: int, tracks: Path) -> tuple[tuple, tupl
 def _scene(path: Path) -> dict[int, np.ndarray]:
     """`read_recorded(path)`, read once per process."""
     return read_recorded(path)
+
+
+def recorded_setup(path: Path, ep: int, tracks: Path) -> tuple[tuple, tuple, list[dict]]:
+    """(start, goal, humans) of episode `ep` among the recorded pedestrians of `path`
+    (`recorded_episode`, seeded RECORDED_SEED + ep); its tracks are written into `tracks`."""
+    rng = np.random.default_rng(RECORDED_SEED + ep)
+    return recorded_episode(rng, _scene(Path(path)), DURATION, tracks, ep)
 
 
 def _episode(job: tuple[argparse.Namespace, int]) -> tuple[int, dict[str, dict]]:

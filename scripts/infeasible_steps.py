@@ -117,12 +117,8 @@ def _classify(job):
 
 def _recorded(path: Path, episode: int, algo: str, robot: str, changes: dict) -> None:
     """`fast_walkers.py --recorded path` episode `episode` under `algo`."""
-    rng = np.random.default_rng(fast_walkers.RECORDED_SEED + episode)
     with tempfile.TemporaryDirectory(prefix="sea_mujoco_tracks_") as tracks:
-        peds = fast_walkers.read_recorded(path)
-        start, goal, humans = fast_walkers.recorded_episode(
-            rng, peds, fast_walkers.DURATION, Path(tracks), episode
-        )
+        start, goal, humans = fast_walkers.recorded_setup(path, episode, Path(tracks))
         fast_walkers.experiment(robot, None, humans, start, goal, changes).run(algo, episode)
 
 

@@ -80,3 +80,16 @@ def test_recorded_episode_crosses_a_walkers_path_clear_of_everyone_at_the_start(
                     break
             assert t0 is not None, "a simulated pedestrian's recorded samples are in his track"
             np.testing.assert_allclose(track.xy, fw._walked(peds[ped], track.t + t0), atol=1e-4)
+
+
+def test_recorded_setup_draws_the_same_episode_for_the_same_number(fw, tmp_path):
+    _scene(tmp_path / "scene.txt")
+    drawn = []
+    for run in ("a", "b", "c"):
+        (tmp_path / run).mkdir()
+        ep = 3 if run != "c" else 4
+        start, goal, humans = fw.recorded_setup(tmp_path / "scene.txt", ep, tmp_path / run)
+        files = [Path(h["file"]).read_text() for h in humans]
+        drawn.append((start, goal, files))
+    assert drawn[0] == drawn[1]
+    assert drawn[0][:2] != drawn[2][:2]
