@@ -114,6 +114,8 @@ RECORDED_RADIUS = 6.0
 #: The recorded pedestrians an episode simulates at most: those whose walk comes
 #: nearest the robot's straight path.
 RECORDED_MAX = 8
+#: Draws of an episode's crossing before a scene counts as too dense to start clear.
+RECORDED_DRAWS = 1000
 #: A pedestrian is simulated where his walk comes within this distance (m) of the
 #: robot's straight path during the episode.
 RECORDED_NEAR = 6.0
@@ -172,11 +174,11 @@ def recorded_episode(
     RECORDED_MAX pedestrians recorded during the episode whose walks (`_walked`) come
     nearest that path over it, within RECORDED_NEAR, each written as a track (t, x, y every
     RECORDED_PERIOD, t = 0 at the start). A draw with a pedestrian within
-    START_CLEARANCE of the robot's start is drawn again.
+    START_CLEARANCE of the robot's start is drawn again, up to RECORDED_DRAWS times.
     """
     ids = list(peds)
     t = np.arange(0.0, duration + RECORDED_PERIOD, RECORDED_PERIOD)
-    while True:
+    for _ in range(RECORDED_DRAWS):
         ped = peds[ids[rng.integers(len(ids))]]
         t_cross = rng.uniform(ped[0, 0], ped[-1, 0])
         centre = _walked(ped, np.array([t_cross]))[0]
@@ -190,6 +192,11 @@ def recorded_episode(
         chosen = sorted((d, i) for i, d in near.items() if d < RECORDED_NEAR)[:RECORDED_MAX]
         if all(np.linalg.norm(walks[i][0] - here) >= START_CLEARANCE for _, i in chosen):
             break
+    else:
+        raise SystemExit(
+            f"episode {ep}: {RECORDED_DRAWS} draws all started within {START_CLEARANCE} m "
+            "of a recorded pedestrian; the scene is too dense for this set-up"
+        )
     humans = []
     for _, i in chosen:
         path = tracks / f"e{ep}_{i}.csv"
@@ -251,14 +258,14 @@ def recorded_setup(path: Path, ep: int, tracks: Path) -> tuple[tuple, tuple, lis
     return recorded_episode(rng, _scene(Path(path)), DURATION, tracks, ep)
 
 
-def _episode(job: tuple[argparse.Namespace, int]) -> tuple[int, dict[str, dict]]:
-    """(ep, {filter: its metrics}) of one episode under SEA and SSA, plus
-    `below_d_min` (the closest distance under d_min)."""
-    opts, ep = job
+def _episode(job: tuple[argparse.Namespace, dict, int]) -> tuple[int, dict[str, dict]]:
+    """(ep, {filter: its metrics}) of one episode under SEA and SSA with the config
+    changes `changes`, plus `below_d_min` (the closest distance under d_min)."""
+    opts, changes, ep = job
     index = None if opts.index == "approach" else "paper"
     with tempfile.TemporaryDirectory(prefix="sea_mujoco_tracks_") as tracks:
         start, goal, humans = _setup(opts, ep, Path(tracks))
-        exp = experiment(opts.robot, index, humans, start, goal, config_changes(opts.set))
+        exp = experiment(opts.robot, index, humans, start, goal, changes)
         cfg = exp.cfg()
         out = {}
         for algo in ("sea", "ssa"):
@@ -282,16 +289,16 @@ def main() -> None:
     parser.add_argument("--set", default="", help="config changes, e.g. 'evasion=false'")
     parser.add_argument("--workers", type=int, default=1, help="processes running episodes")
     args = parser.parse_args()
-    config_changes(args.set)  # a bad --set fails here, before any episode
+    changes = config_changes(args.set)  # a bad --set fails here, before any episode
     if args.recorded:
-        _scene(args.recorded)
+        _scene(args.recorded)  # a bad file too; forked workers inherit the cache
     totals = {
         a: dict(
             events=0, fault=0, active=0, feasible=0.0, evasive=0, goals=0, below=0, d=np.inf, eps=[]
         )
         for a in ("sea", "ssa")
     }
-    jobs = [(args, ep) for ep in range(args.first, args.first + args.episodes)]
+    jobs = [(args, changes, ep) for ep in range(args.first, args.first + args.episodes)]
     with multiprocessing.Pool(args.workers) as pool:
         for ep, per_algo in pool.imap(_episode, jobs):
             for algo, t in totals.items():

@@ -93,3 +93,13 @@ def test_recorded_setup_draws_the_same_episode_for_the_same_number(fw, tmp_path)
         drawn.append((start, goal, files))
     assert drawn[0] == drawn[1]
     assert drawn[0][:2] != drawn[2][:2]
+
+
+def test_recorded_episode_stops_with_a_clear_error_where_no_draw_starts_clear(
+    fw, tmp_path, monkeypatch
+):
+    _scene(tmp_path / "scene.txt")
+    peds = fw.read_recorded(tmp_path / "scene.txt")
+    monkeypatch.setattr(fw, "START_CLEARANCE", 1e3)  # no draw can start that far
+    with pytest.raises(SystemExit, match="episode 7: 1000 draws"):
+        fw.recorded_episode(np.random.default_rng(0), peds, 30.0, tmp_path, 7)
