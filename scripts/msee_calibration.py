@@ -1,56 +1,157 @@
-"""Calibration of the MSEE on the paper's run (MuJoCo, unicycle): coverage and NEES.
+"""Calibration of the MSEE: coverage and NEES, one step ahead and over the window.
 
 Usage: python scripts/msee_calibration.py [--seeds N] [--index approach|paper] [--algo sea]
+       [--horizons 0,0.5,1,2,3,5]
+       [--recorded A.txt,B.txt | --tracks [--track-noise 0.12]] [--episodes N]
+       [--robot R] [--workers 2]
 
-Runs the paper's experiment (Sec. VI-C) over N noise seeds and prints, pooled over
-the seeds, the 1/2/3-sigma coverage and the NEES with its chi-square 95% band
-(`sea_mujoco.experiments.metrics.msee_calibration`), for all four components,
-for the position and the velocity blocks alone, and for k < 50 and k >= 50.
-BENCHMARKS.md's calibration table comes from this script. It measures; it
-retunes nothing.
+Without --recorded or --tracks it runs the paper's experiment (Sec. VI-C, MuJoCo,
+unicycle) over N noise seeds; with them, `fast_walkers.py`'s episodes (the robot
+among recorded ETH/UCY pedestrians, or among jerky recorded-style tracks), N
+episodes per file. It prints, pooled:
+- the one-step table: the 1/2/3-sigma coverage and the NEES of the a-priori errors
+  under X(k|k-1), with its chi-square 95% band
+  (`sea_mujoco.experiments.metrics.msee_calibration`), for all four components,
+  the position and the velocity blocks, and k < 50 and k >= 50 (paper run only);
+- the window table (`metrics.horizon_calibration`): where each human really was tau
+  seconds after the prediction walked on at its velocity, against the MSEE carried
+  there (Sigma = G X G^T, G = [I, tau I]), which is what SEA's margin (27) on the
+  approach index assumes, over all predictions and over those whose row was active.
+BENCHMARKS.md's calibration tables come from this script. It measures; it retunes
+nothing.
 """
 
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import os
+import tempfile
+from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+import fast_walkers  # noqa: E402  (scripts/, beside this file)
 import numpy as np  # noqa: E402
 
 from sea_mujoco.config import Config  # noqa: E402
-from sea_mujoco.experiments.episode import run_episode  # noqa: E402
-from sea_mujoco.experiments.metrics import msee_calibration, prior_covariances  # noqa: E402
-from sea_mujoco.world.humans import paper_human  # noqa: E402
-from sea_mujoco.world.scene import World  # noqa: E402
+from sea_mujoco.experiments.experiment import run_paper  # noqa: E402
+from sea_mujoco.experiments.metrics import (  # noqa: E402
+    horizon_calibration,
+    msee_calibration,
+    prior_covariances,
+)
+
+
+def _paper_log(job):
+    """The paper run's log of one noise seed."""
+    index, algo, seed = job
+    cfg = Config() if index == "approach" else Config.paper()
+    return run_paper(cfg, algo, seed), cfg.ts
+
+
+def _walker_log(job):
+    """The log of one `fast_walkers.py` episode: recorded (a file) or tracks (None)."""
+    path, ep, algo, robot, index, noise = job
+    with tempfile.TemporaryDirectory(prefix="sea_mujoco_tracks_") as tracks:
+        if path is None:
+            opts = argparse.Namespace(recorded=None, tracks=True, track_noise=noise, walkers=2)
+            start, goal, humans = fast_walkers._setup(opts, ep, Path(tracks))
+        else:
+            start, goal, humans = fast_walkers.recorded_setup(path, ep, Path(tracks))
+        idx = None if index == "approach" else "paper"
+        exp = fast_walkers.experiment(robot, idx, humans, start, goal, {})
+        return exp.run(algo, ep)[1], exp.cfg().ts
+
+
+def _summary(log, ts, horizons) -> tuple:
+    """What the tables pool of one log: its one-step errors and priors, and its window
+    calibration over every prediction and over the active rows."""
+    args = (log.humans, log.x_pred, log.X_pred, ts, horizons)
+    return (
+        log.error,
+        prior_covariances(log.X_pred),
+        horizon_calibration(*args),
+        horizon_calibration(*args, log.active),
+    )
+
+
+def _pool(rows: list[list[dict]]) -> list[dict]:
+    """Per horizon, the sample-weighted means of the episodes' window calibrations (the
+    medians and the 95th percentile: sample-weighted means of the episodes' own)."""
+    out = []
+    for per_tau in zip(*rows, strict=True):
+        n = np.array([r["samples"] for r in per_tau], dtype=float)
+        row = {"tau": per_tau[0]["tau"], "samples": int(n.sum())}
+        for key in ("nees_mean", "within_1", "within_2", "within_3", "median_error",
+                    "p95_error", "median_sigma"):  # fmt: skip
+            v = np.array([r[key] for r in per_tau], dtype=float)
+            row[key] = float(np.sum(n[n > 0] * v[n > 0]) / n.sum()) if n.sum() else np.nan
+        out.append(row)
+    return out
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--seeds", type=int, default=5, help="paper run: noise seeds")
     parser.add_argument("--index", default="approach", choices=("approach", "paper"))
     parser.add_argument("--algo", default="sea")
+    parser.add_argument("--horizons", default="0,0.5,1,2,3,5", help="window taus (s)")
+    parser.add_argument("--recorded", default="", help="ETH/UCY files, comma-separated")
+    parser.add_argument("--tracks", action="store_true", help="fast_walkers.py --tracks")
+    parser.add_argument("--track-noise", type=float, default=0.12, help="--tracks noise, m")
+    parser.add_argument("--episodes", type=int, default=20, help="per file, or of --tracks")
+    parser.add_argument("--robot", default="unicycle")
+    parser.add_argument("--workers", type=int, default=1)
     args = parser.parse_args()
-    cfg = Config() if args.index == "approach" else Config.paper()
-    errors, priors = [], []
-    for seed in range(args.seeds):
-        world = World("unicycle", 1, cfg)
-        log = run_episode(world, cfg, args.algo, [paper_human()], seed=seed)
-        errors.append(log.error)
-        priors.append(prior_covariances(log.X_pred))
-    e, X = np.concatenate(errors), np.concatenate(priors)
-    k = np.concatenate([np.arange(len(x)) for x in errors])
+    horizons = tuple(float(h) for h in args.horizons.split(","))
+    if args.recorded or args.tracks:
+        files = [Path(p) for p in args.recorded.split(",")] if args.recorded else [None]
+        jobs = [
+            (f, ep, args.algo, args.robot, args.index, args.track_noise)
+            for f in files
+            for ep in range(args.episodes)
+        ]
+        run, what = _walker_log, f"walkers={args.recorded or 'tracks'} episodes={args.episodes}"
+    else:
+        jobs = [(args.index, args.algo, seed) for seed in range(args.seeds)]
+        run, what = _paper_log, f"paper run, seeds={args.seeds}"
+    with multiprocessing.Pool(args.workers) as pool:
+        summaries = [_summary(*out, horizons) for out in pool.imap(run, jobs)]
+    print(f"index={args.index} algo={args.algo} robot={args.robot} {what}")
+    _one_step_table(summaries, paper=not (args.recorded or args.tracks))
+    for label, part in (("every prediction", 2), ("active rows", 3)):
+        print(f"\nwindow, {label}:")
+        print("| tau (s) | samples | NEES mean (2) | within 1 / 2 / 3 sigma (0.393 / 0.865 / "
+              "0.989) | median \\|e\\| (m) | p95 \\|e\\| (m) | median sigma (m) |")  # fmt: skip
+        print("|---|---|---|---|---|---|---|")
+        for r in _pool([s[part] for s in summaries]):
+            if not r["samples"]:
+                print(f"| {r['tau']:.1f} | 0 | | | | | |")
+                continue
+            print(
+                f"| {r['tau']:.1f} | {r['samples']} | {r['nees_mean']:.2f} | {r['within_1']:.3f}"
+                f" / {r['within_2']:.3f} / {r['within_3']:.3f} | {r['median_error']:.2f} "
+                f"| {r['p95_error']:.2f} | {r['median_sigma']:.2f} |"
+            )
+
+
+def _one_step_table(summaries: list[tuple], paper: bool) -> None:
+    """The a-priori errors under X(k|k-1), pooled over the logs."""
+    n = summaries[0][0].shape[-1]  # humans per log differ: one sample row per (k, j)
+    e = np.concatenate([s[0].reshape(-1, 1, n) for s in summaries])
+    X = np.concatenate([s[1].reshape(-1, 1, n, n) for s in summaries])  # noqa: N806
+    k = np.concatenate([np.repeat(np.arange(len(s[0])), s[0].shape[1]) for s in summaries])
     parts = {
         "all 4": (slice(None), slice(None)),
         "position": (slice(0, 2), slice(0, 2)),
         "velocity": (slice(2, 4), slice(2, 4)),
     }
-    print(f"index={args.index} algo={args.algo} seeds={args.seeds}")
+    steps = (("all k", k >= 0), ("k < 50", k < 50), ("k >= 50", k >= 50))
     print("| components | steps | 1 sigma | 2 sigma | 3 sigma | NEES mean | 95% band | > q95 |")
     print("|---|---|---|---|---|---|---|---|")
     for name, (a, b) in parts.items():
-        for label, sel in (("all k", k >= 0), ("k < 50", k < 50), ("k >= 50", k >= 50)):
+        for label, sel in steps if paper else steps[:1]:
             c = msee_calibration(e[sel][..., a], X[sel][..., a, b])
             print(
                 f"| {name} | {label} | {c['sigma1_coverage']:.3f} | {c['sigma2_coverage']:.3f} "

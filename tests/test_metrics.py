@@ -17,6 +17,7 @@ from sea_mujoco.experiments.metrics import (
     freezing,
     glossary_markdown,
     goal_reached,
+    horizon_calibration,
     intervention,
     json_safe,
     min_distance,
@@ -207,6 +208,61 @@ def test_nees_by_hand_and_missing_samples():
     none = msee_calibration(np.full((2, 1, 4), np.nan), np.full((2, 1, 4, 4), np.nan))
     assert none["nees_samples"] == 0
     assert json.loads(json.dumps(json_safe(none)))["nees_mean"] is None
+
+
+def _walked_predictions(scale, T=3000, seed=11):
+    """A walker at constant velocity whose predictions x_hat(k+1|k) err by N(0, X), one
+    fixed SPD X; the MSEE logged is scale * X."""
+    rng = np.random.default_rng(seed)
+    t = 0.1 * np.arange(T)
+    truth = np.zeros((T, 1, 4))
+    truth[:, 0] = np.column_stack([1.0 * t, 0.5 * t, np.full(T, 1.0), np.full(T, 0.5)])
+    A = rng.normal(size=(4, 4))
+    X = 0.01 * (A @ A.T + 0.5 * np.eye(4))
+    x_pred = np.full_like(truth, np.nan)
+    noise = rng.normal(size=(T - 1, 4)) @ np.linalg.cholesky(X).T
+    x_pred[:-1, 0] = truth[1:, 0] + noise  # row k predicts k + 1
+    return truth, x_pred, np.tile(scale * X, (T, 1, 1, 1))
+
+
+def test_horizon_calibration_of_a_calibrated_gaussian():
+    truth, x_pred, X = _walked_predictions(1.0)
+    for c in horizon_calibration(truth, x_pred, X, 0.1, (0.0, 1.0, 5.0)):
+        assert c["samples"] == 3000 - 1 - int(round(c["tau"] / 0.1))
+        assert abs(c["nees_mean"] - 2.0) < 0.12  # chi-square(2): mean 2
+        assert abs(c["within_1"] - (1 - np.exp(-0.5))) < 0.03
+        assert abs(c["within_2"] - (1 - np.exp(-2.0))) < 0.02
+        assert abs(c["within_3"] - (1 - np.exp(-4.5))) < 0.006
+
+
+def test_horizon_calibration_flags_a_wide_msee_and_grows_with_tau():
+    wide = horizon_calibration(*_walked_predictions(4.0), 0.1, (0.0, 3.0))
+    assert all(abs(c["nees_mean"] - 0.5) < 0.04 for c in wide)  # X four times too large
+    assert all(c["within_3"] > 0.9999 for c in wide)
+    # the error of the velocity held grows with tau, and sigma with it
+    assert wide[1]["median_error"] > 3 * wide[0]["median_error"]
+    assert wide[1]["median_sigma"] > 3 * wide[0]["median_sigma"]
+
+
+def test_horizon_calibration_by_hand_and_missing_samples():
+    humans = np.zeros((4, 2, 4))
+    humans[3, 0, :2] = [1.0, 2.0]  # human 0 at k = 3 (tau = 0.2 s after the prediction of k = 0)
+    x_pred = np.full((4, 2, 4), np.nan)  # human 1 never known
+    x_pred[0, 0] = [0.0, 0.0, 1.0, 0.0]  # predicted at (0.2, 0) by tau = 0.2 s
+    X = np.tile(np.diag([1.0, 1.0, 25.0, 25.0]), (4, 2, 1, 1))  # Sigma = (1 + 0.04 * 25) I = 2 I
+    (c,) = horizon_calibration(humans, x_pred, X, 0.1, (0.2,))
+    assert c["tau"] == pytest.approx(0.2) and c["samples"] == 1
+    assert c["nees_mean"] == pytest.approx((0.8**2 + 2.0**2) / 2.0)
+    assert c["median_error"] == pytest.approx(np.hypot(0.8, 2.0))
+    assert c["median_sigma"] == pytest.approx(np.sqrt(2.0))
+    assert c["within_1"] == 0.0 and c["within_3"] == 1.0
+    where = np.zeros((4, 2), bool)
+    (masked,) = horizon_calibration(humans, x_pred, X, 0.1, (0.2,), where)
+    assert masked["samples"] == 0 and np.isnan(masked["within_3"])
+    where[0, 0] = True
+    assert horizon_calibration(humans, x_pred, X, 0.1, (0.2,), where) == [c]
+    (beyond,) = horizon_calibration(humans, x_pred, X, 0.1, (1.0,))  # past the log's end
+    assert beyond["samples"] == 0 and np.isnan(beyond["nees_mean"])
 
 
 def test_prior_covariances_shift_one_step():

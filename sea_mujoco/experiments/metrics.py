@@ -386,6 +386,83 @@ def msee_calibration(error: np.ndarray, X_prior: np.ndarray) -> dict[str, Any]: 
     return out
 
 
+def horizon_calibration(
+    humans: np.ndarray,
+    x_pred: np.ndarray,
+    X_pred: np.ndarray,  # noqa: N803 - the paper's name
+    ts: float,
+    horizons: Sequence[float],
+    where: np.ndarray | None = None,
+) -> list[dict[str, Any]]:
+    """How well the MSEE, held over a window, describes where the humans went.
+
+    SEA's margin on the approach index is 3 sqrt(g X g^T) with g = [n, tau n]: the
+    one-step MSEE X(k+1|k) carried tau seconds along the velocity held. This is
+    the check of that claim. At each horizon tau (a multiple m of T_s), the
+    prediction x_hat(k+1|k) walked on at its velocity, p = p_hat + tau v_hat, is
+    compared with the true position at k + 1 + m under Sigma = G X G^T,
+    G = [I, tau I] (2 x 4).
+
+    Args:
+        humans: (T, K, 4) true human states [x, y, vx, vy] per control step (m, m/s).
+        x_pred: (T, K, 4) x_hat(k+1|k), NaN where the human is unknown.
+        X_pred: (T, K, 4, 4) X(k+1|k).
+        ts: the control period T_s (s).
+        horizons: the windows tau (s), each rounded to a multiple of ts.
+        where: (T, K) bool, the predictions to judge (e.g. where the row was active);
+            None: all.
+    Returns:
+        one dict per horizon: tau (s); samples; nees_mean (the mean of e^T Sigma^-1 e,
+        calibrated: 2); within_1/2/3 (the fractions of the true positions inside
+        the 1/2/3-sigma ellipse, calibrated: 0.393, 0.865, 0.989; within_3 is where
+        a 3-sigma margin covers the error along every direction); median_error and
+        p95_error (|e|, m); median_sigma (sqrt(trace Sigma / 2), m). NaN where no
+        sample exists.
+    """
+    humans = np.asarray(humans, dtype=float)
+    x_pred = np.asarray(x_pred, dtype=float)
+    X = np.asarray(X_pred, dtype=float)
+    out = []
+    for tau_asked in horizons:
+        m = int(round(tau_asked / ts))
+        tau = m * ts
+        T = humans.shape[0] - 1 - m  # noqa: N806 - pairs (k, k + 1 + m) inside the log
+        row: dict[str, Any] = {"tau": tau, "samples": 0}
+        if m < 0 or T <= 0:
+            out.append(row | _empty_horizon())
+            continue
+        p_hat = x_pred[:T, :, :2] + tau * x_pred[:T, :, 2:]
+        e = (humans[1 + m : 1 + m + T, :, :2] - p_hat).reshape(-1, 2)
+        Xk = X[:T].reshape(-1, 4, 4)  # noqa: N806
+        sigma = Xk[:, :2, :2] + tau * (Xk[:, :2, 2:] + Xk[:, 2:, :2]) + tau**2 * Xk[:, 2:, 2:]
+        ok = np.isfinite(e).all(axis=1) & np.isfinite(sigma.reshape(-1, 4)).all(axis=1)
+        if where is not None:
+            ok &= np.asarray(where, dtype=bool)[:T].reshape(-1)
+        if not ok.any():
+            out.append(row | _empty_horizon())
+            continue
+        e, sigma = e[ok], sigma[ok]
+        nees = np.einsum("ki,ki->k", e, np.linalg.solve(sigma, e[..., None])[..., 0])
+        size = np.linalg.norm(e, axis=1)
+        row.update(
+            samples=int(ok.sum()),
+            nees_mean=float(nees.mean()),
+            within_1=float(np.mean(nees <= 1.0)),
+            within_2=float(np.mean(nees <= 4.0)),
+            within_3=float(np.mean(nees <= 9.0)),
+            median_error=float(np.median(size)),
+            p95_error=float(np.percentile(size, 95)),
+            median_sigma=float(np.median(np.sqrt(np.trace(sigma, axis1=1, axis2=2) / 2.0))),
+        )
+        out.append(row)
+    return out
+
+
+def _empty_horizon() -> dict[str, float]:
+    keys = ("nees_mean", "within_1", "within_2", "within_3", "median_error", "p95_error")
+    return {k: math.nan for k in (*keys, "median_sigma")}
+
+
 # --- one episode ---------------------------------------------------------------------------
 
 
