@@ -10,7 +10,9 @@ of the direction of closest approach with the robot's heading (0: abeam), by the
 robot's speed, by the steering angle |delta| (a car), and how many infeasible states
 would fit with the human's predicted acceleration left out; and the certificate split
 by whether any manoeuvre of the box keeps the human off at all
-(`control.synthesis.escapable`). `--set` changes config
+(`control.synthesis.escapable`). Last, the family the choice does not use
+(`control.synthesis.setting_off_states`: the robot at rest, a human setting off
+straight at it at a_h_max), by the human's bearing. `--set` changes config
 fields (e.g. approach_arc_backup=false) or the robot's own limits (its description's
 [limits]) before the certificate; the README's
 red line on the car's certificate quotes this script.
@@ -89,6 +91,24 @@ def main() -> None:
     if x.shape[1] == 5 and hasattr(robot, "steer_max"):
         edges = np.append(np.linspace(0, robot.steer_max, 6)[:-1], robot.steer_max + 1e-9)
         _table("\\|delta\\| (rad)", np.abs(x[:, 4]), edges, active, feasible)
+    _setting_off(cfg, envelope, robot)
+
+
+def _setting_off(cfg, envelope, robot) -> None:
+    """The family `synthesis.setting_off_states` (the choice does not use it), by bearing."""
+    family = synthesis.setting_off_states(cfg, envelope, robot)
+    active, feasible = synthesis.certify(cfg, family, robot)
+    still = np.column_stack([family.x_h_dot[:, :2], np.zeros((len(family), 2))])
+    without = synthesis.certify(cfg, dataclasses.replace(family, x_h_dot=still), robot)[1]
+    esc = synthesis.escapable(cfg, family, robot, among=active)
+    print(f"\nsetting off at rest (a_h = {envelope.a_h_max} m/s^2): {active.sum()} active of "
+          f"{len(family)}, feasible {feasible[active].mean():.3f}; with an escape "
+          f"{(active & esc).sum()}, feasible there {feasible[active & esc].mean():.3f}; "
+          f"{(active & ~feasible & without).sum()} of the {(active & ~feasible).sum()} "
+          "infeasible fit without the acceleration")  # fmt: skip
+    bearing = np.degrees(np.abs(np.arctan2(family.x_h[:, 1], family.x_h[:, 0])))
+    _table("\\|bearing\\| (deg), one row per 15", bearing, np.arange(-7.5, 190.0, 15.0), active,
+           feasible)  # fmt: skip
 
 
 if __name__ == "__main__":

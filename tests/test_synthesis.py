@@ -9,11 +9,13 @@ import pytest
 from sea_mujoco.config import Config
 from sea_mujoco.control.qp import is_feasible_2d
 from sea_mujoco.control.synthesis import (
+    SET_OFF_SPEED,
     Envelope,
     adversarial_states,
     certify,
     feasibility_map,
     sample_states,
+    setting_off_states,
     synthesize,
 )
 from sea_mujoco.robots.base import MODELS_DIR, Unicycle
@@ -86,6 +88,36 @@ def test_adversarial_families_are_feasible_and_slow_robots_are_flagged():
     states = sample_states(cfg, Envelope(a_h_max=3.0), 20_000, seed=2)
     active, feasible = certify(cfg, states, Unicycle)
     assert feasible[active].mean() < 0.95
+
+
+def test_a_human_setting_off_toward_a_robot_at_rest():
+    """The family the choice does not use: where a unicycle's rows fail in it, and why.
+
+    At rest, its acceleration has no authority across its heading, and the look-ahead
+    point moves sideways at l omega_max = 0.2 m/s only, against tau* a_h = 2.5 m/s on
+    phi_dot: a human setting off from 60-105 deg leaves no safe control, one from
+    ahead or behind does, and every such set fits with his acceleration left out. A
+    holonomic base accelerates sideways: every state of the family is feasible."""
+    cfg = Config()
+    family = setting_off_states(cfg, Envelope())
+    assert len(family) == 24 * 60
+    toward = -family.x_h[:, :2] / np.linalg.norm(family.x_h[:, :2], axis=1, keepdims=True)
+    np.testing.assert_allclose(family.x_h[:, 2:], SET_OFF_SPEED * toward, atol=1e-12)
+    np.testing.assert_allclose(family.x_h_dot[:, 2:], Envelope().a_h_max * toward, atol=1e-12)
+    assert not family.x_r[:, 2].any()  # at rest
+    active, feasible = certify(cfg, family, Unicycle)
+    bearing = np.degrees(np.abs(np.arctan2(family.x_h[:, 1], family.x_h[:, 0])))
+    abeam = active & (bearing > 55) & (bearing < 100)
+    assert abeam.sum() >= 50 and not feasible[abeam].any()
+    assert feasible[active & ((bearing < 50) | (bearing > 110))].all()
+    still = np.column_stack([family.x_h_dot[:, :2], np.zeros((len(family), 2))])
+    assert certify(cfg, dataclasses.replace(family, x_h_dot=still), Unicycle)[1].all()
+    from sea_mujoco.world.scene import World
+
+    holonomic = robot_config("holonomic")
+    base = World("holonomic", 1, holonomic).robot
+    active, feasible = certify(holonomic, setting_off_states(holonomic, Envelope(), base), base)
+    assert active.sum() >= 300 and feasible.all()
 
 
 def test_synthesize_picks_from_its_grid_and_reports(tmp_path):

@@ -176,6 +176,34 @@ def adversarial_states(cfg: Config, envelope: Envelope, robot=None) -> dict[str,
     return out
 
 
+#: The speed (m/s) of a human who has just set off (`setting_off_states`): a human
+#: standing still has an estimated velocity of noise, and at w = 0 exactly the closest
+#: approach is judged at tau_0, at any small closing speed at T.
+SET_OFF_SPEED = 0.05
+
+
+def setting_off_states(cfg: Config, envelope: Envelope, robot=None) -> States:
+    """A family the choice does not use, reported beside the stress families: the
+    robot at rest and a human who stood still and sets off straight at it.
+
+    The human is 0.6-15 m away (60 distances) on every bearing (15 deg steps),
+    walking at `SET_OFF_SPEED` toward the robot and accelerating toward it at
+    a_h_max; margin 0.3 m. This is where a suite's misses come from (issue 8: in
+    the diff drive's overtaking, 2,391 of 2,431 infeasible QPs fit with the human's
+    predicted acceleration left out, every one with the robot under 0.3 m/s): the
+    robot's acceleration has no authority across its heading, and a human abeam
+    accelerating at a weighs tau* a_h on phi_dot against the l omega_max that the
+    look-ahead point can move sideways.
+    """
+    d = np.linspace(CONTACT_DISTANCE, envelope.d_max, 60)
+    bearing, dist = np.meshgrid(np.radians(np.arange(-180, 180, 15)), d)
+    bearing, dist = bearing.ravel(), dist.ravel()
+    toward = bearing + np.pi
+    x_r = _robot_states(robot, np.zeros(dist.size), np.zeros(dist.size))
+    x_h, rate = _human(dist, bearing, SET_OFF_SPEED, toward, envelope.a_h_max, toward)
+    return States(x_r, x_h, rate, np.full(dist.size, 0.3))
+
+
 def certify(cfg: Config, states: States, robot) -> tuple[np.ndarray, np.ndarray]:
     """(active, feasible), each (N,) bool, of the approach index of `cfg` on `states`.
 
