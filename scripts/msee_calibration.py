@@ -64,30 +64,23 @@ def _walker_log(job):
         return exp.run(algo, ep)[1], exp.cfg().ts
 
 
-def _summary(log, ts, horizons) -> tuple:
-    """What the tables pool of one log: its one-step errors and priors, and its window
-    calibration over every prediction and over the active rows."""
-    args = (log.humans, log.x_pred, log.X_pred, ts, horizons)
-    return (
-        log.error,
-        prior_covariances(log.X_pred),
-        horizon_calibration(*args),
-        horizon_calibration(*args, log.active),
-    )
+def _summary(log, ts) -> tuple:
+    """What the tables pool of one log: its one-step errors and priors (X(k|k-1)), and
+    what the window needs: true states, x_hat(k+1|k), X(k+1|k), the active rows, T_s."""
+    prior = prior_covariances(log.X_pred)
+    return (log.error, prior, log.humans, log.x_pred, log.X_pred, log.active, ts)
 
 
-def _pool(rows: list[list[dict]]) -> list[dict]:
-    """Per horizon, the sample-weighted means of the episodes' window calibrations (the
-    medians and the 95th percentile: sample-weighted means of the episodes' own)."""
-    out = []
-    for per_tau in zip(*rows, strict=True):
-        n = np.array([r["samples"] for r in per_tau], dtype=float)
-        row = {"tau": per_tau[0]["tau"], "samples": int(n.sum())}
-        for key in ("nees_mean", "within_1", "within_2", "within_3", "median_error",
-                    "p95_error", "median_sigma"):  # fmt: skip
-            v = np.array([r[key] for r in per_tau], dtype=float)
-            row[key] = float(np.sum(n[n > 0] * v[n > 0]) / n.sum()) if n.sum() else np.nan
-        out.append(row)
+def _side_by_side(arrays: list[np.ndarray]) -> np.ndarray:
+    """Logs (T_i, K_i, ...) as one (max T_i, sum K_i, ...), NaN past each log's end:
+    each human of each log a column of its own, so that the window's pairs (k, k + 1
+    + m) never cross from one log into another."""
+    T = max(a.shape[0] for a in arrays)  # noqa: N806
+    out = np.full((T, sum(a.shape[1] for a in arrays), *arrays[0].shape[2:]), np.nan)
+    col = 0
+    for a in arrays:
+        out[: a.shape[0], col : col + a.shape[1]] = a
+        col += a.shape[1]
     return out
 
 
@@ -117,15 +110,19 @@ def main() -> None:
         jobs = [(args.index, args.algo, seed) for seed in range(args.seeds)]
         run, what = _paper_log, f"paper run, seeds={args.seeds}"
     with multiprocessing.Pool(args.workers) as pool:
-        summaries = [_summary(*out, horizons) for out in pool.imap(run, jobs)]
+        summaries = [_summary(*out) for out in pool.imap(run, jobs)]
     print(f"index={args.index} algo={args.algo} robot={args.robot} {what}")
     _one_step_table(summaries, paper=not (args.recorded or args.tracks))
-    for label, part in (("every prediction", 2), ("active rows", 3)):
+    humans, x_pred, X_pred, active = (  # noqa: N806
+        _side_by_side([s[i].astype(float) for s in summaries]) for i in range(2, 6)
+    )
+    window = (humans, x_pred, X_pred, summaries[0][6], horizons)
+    for label, where in (("every prediction", None), ("active rows", active == 1.0)):
         print(f"\nwindow, {label}:")
         print("| tau (s) | samples | NEES mean (2) | within 1 / 2 / 3 sigma (0.393 / 0.865 / "
               "0.989) | median \\|e\\| (m) | p95 \\|e\\| (m) | median sigma (m) |")  # fmt: skip
         print("|---|---|---|---|---|---|---|")
-        for r in _pool([s[part] for s in summaries]):
+        for r in horizon_calibration(*window, where):
             if not r["samples"]:
                 print(f"| {r['tau']:.1f} | 0 | | | | | |")
                 continue

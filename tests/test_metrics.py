@@ -263,6 +263,10 @@ def test_horizon_calibration_by_hand_and_missing_samples():
     assert horizon_calibration(humans, x_pred, X, 0.1, (0.2,), where) == [c]
     (beyond,) = horizon_calibration(humans, x_pred, X, 0.1, (1.0,))  # past the log's end
     assert beyond["samples"] == 0 and np.isnan(beyond["nees_mean"])
+    with pytest.raises(ValueError, match="horizons must be >= 0 s, got \\[-0.5\\]"):
+        horizon_calibration(humans, x_pred, X, 0.1, (1.0, -0.5))
+    with pytest.raises(ValueError, match="ts must be > 0 s"):
+        horizon_calibration(humans, x_pred, X, 0.0, (1.0,))
 
 
 def test_prior_covariances_shift_one_step():

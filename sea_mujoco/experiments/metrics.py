@@ -418,7 +418,14 @@ def horizon_calibration(
         a 3-sigma margin covers the error along every direction); median_error and
         p95_error (|e|, m); median_sigma (sqrt(trace Sigma / 2), m). NaN where no
         sample exists.
+    Raises:
+        ValueError: ts not > 0, or a horizon not >= 0.
     """
+    if not ts > 0:
+        raise ValueError(f"ts must be > 0 s, got {ts!r}")
+    bad = [h for h in horizons if not h >= 0]
+    if bad:
+        raise ValueError(f"horizons must be >= 0 s, got {bad}")
     humans = np.asarray(humans, dtype=float)
     x_pred = np.asarray(x_pred, dtype=float)
     X = np.asarray(X_pred, dtype=float)
@@ -428,7 +435,7 @@ def horizon_calibration(
         tau = m * ts
         T = humans.shape[0] - 1 - m  # noqa: N806 - pairs (k, k + 1 + m) inside the log
         row: dict[str, Any] = {"tau": tau, "samples": 0}
-        if m < 0 or T <= 0:
+        if T <= 0:
             out.append(row | _empty_horizon())
             continue
         p_hat = x_pred[:T, :, :2] + tau * x_pred[:T, :, 2:]
@@ -459,8 +466,9 @@ def horizon_calibration(
 
 
 def _empty_horizon() -> dict[str, float]:
+    """`horizon_calibration`'s figures where no sample exists."""
     keys = ("nees_mean", "within_1", "within_2", "within_3", "median_error", "p95_error")
-    return {k: math.nan for k in (*keys, "median_sigma")}
+    return dict.fromkeys((*keys, "median_sigma"), math.nan)
 
 
 # --- one episode ---------------------------------------------------------------------------
