@@ -188,9 +188,10 @@ def setting_off_states(cfg: Config, envelope: Envelope, robot=None) -> States:
 
     The human is 0.6-15 m away (60 distances) on every bearing (15 deg steps),
     walking at `SET_OFF_SPEED` toward the robot and accelerating toward it at
-    a_h_max; margin 0.3 m. This is where a suite's misses come from (issue 8: in
-    the diff drive's overtaking, 2,391 of 2,431 infeasible QPs fit with the human's
-    predicted acceleration left out, every one with the robot under 0.3 m/s): the
+    a_h_max; margin 0.3 m. This is where most of the diff drive's and the car's
+    SSA misses in the suite come from (issue 8: in the diff drive's overtaking,
+    2,391 of 2,431 infeasible QPs fit with the human's predicted acceleration left
+    out, every one with the robot under 0.3 m/s): the
     robot's acceleration has no authority across its heading, and a human abeam
     accelerating at a weighs tau* a_h on phi_dot against the l omega_max that the
     look-ahead point can move sideways.
