@@ -28,7 +28,7 @@ import fast_walkers  # noqa: E402  (scripts/, beside this file)
 import numpy as np  # noqa: E402
 
 from sea_mujoco.config import CONTACT_DISTANCE  # noqa: E402
-from sea_mujoco.control.evasion import limited, manoeuvres  # noqa: E402
+from sea_mujoco.control.evasion import manoeuvres, rolled_out  # noqa: E402
 from sea_mujoco.experiments.metrics import AT_FAULT_SPEED, toward_speed  # noqa: E402
 
 #: Lead times (s) before a contact's onset from which a manoeuvre is rolled out.
@@ -40,20 +40,12 @@ PAST = 1.0
 def best_clearance(robot, x0, lo, hi, humans_xy, dt) -> float:
     """The largest, over the box's manoeuvres held from x0, of the least distance (m)
     of the robot's base to the walkers' true positions humans_xy (S, K, 2) at the S
-    periods after x0 (midpoint rule, each period's input met with the robot's rows)."""
+    periods after x0 (`control.evasion.rolled_out`)."""
     U = manoeuvres(lo, hi)  # noqa: N806
     X = np.repeat(np.asarray(x0, dtype=float)[None], len(U), axis=0)  # noqa: N806
-
-    def rate(x, u):
-        g = np.asarray(robot.g(x), dtype=float)
-        gu = u @ g.T if g.ndim == 2 else np.einsum("cnm,cm->cn", g, u)
-        return robot.f(x) + gu
-
     least = np.full(len(U), np.inf)
-    for h in humans_xy:
-        u = limited(robot, X, U, dt)
-        X = X + dt * rate(X + 0.5 * dt * rate(X, u), u)  # noqa: N806
-        p = robot.reference(X, 0.0)[0]  # (C, 2)
+    points = rolled_out(robot, X, U[:, None], len(humans_xy), dt, 0.0)
+    for p, h in zip(points, humans_xy, strict=True):
         d = np.linalg.norm(p[:, None, :] - h[None], axis=-1).min(axis=1)
         np.minimum(least, d, out=least)
     return float(least.max())

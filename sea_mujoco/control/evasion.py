@@ -32,6 +32,7 @@ May import: numpy. Pure functions.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Iterator
 from typing import Protocol
 
 import numpy as np
@@ -112,24 +113,39 @@ def clearances(
     U = np.asarray(U, dtype=float)  # noqa: N806
     if U.ndim == 2:
         U = U[:, None, :]  # noqa: N806
-    B, C, S = X.shape[0], U.shape[0], U.shape[1]  # noqa: N806
+    B, C = X.shape[0], U.shape[0]  # noqa: N806
     X = np.repeat(np.asarray(X, dtype=float), C, axis=0)  # noqa: N806  (B C, n)
     best = np.full((B, C, humans.shape[1]), np.inf)
+    steps = int(round(horizon / dt))
+    for i, p in enumerate(rolled_out(robot, X, np.tile(U, (B, 1, 1)), steps, dt, lookahead), 1):
+        h = humans[:, None, :, :2] + humans[:, None, :, 2:] * (i * dt)  # (B, 1, K, 2)
+        np.minimum(best, np.linalg.norm(p.reshape(B, C, 1, 2) - h, axis=-1), out=best)
+    return best
+
+
+def rolled_out(
+    robot: _Rollable,
+    X: np.ndarray,  # noqa: N803
+    U: np.ndarray,  # noqa: N803
+    steps: int,
+    dt: float,
+    lookahead: float,
+) -> Iterator[np.ndarray]:
+    """The reference points p_ref (N, 2) of N robot states X (N, n) after each of
+    `steps` periods of dt (s), state i under the inputs U[i] (N, S, m): S inputs held
+    in turn for equal parts of the steps. Each period's input is met with the robot's
+    own rows (`limited`); the state integrates by the midpoint rule."""
+    S = U.shape[1]  # noqa: N806
 
     def rate(x: np.ndarray, u: np.ndarray) -> np.ndarray:
         g = np.asarray(robot.g(x), dtype=float)
         gu = u @ g.T if g.ndim == 2 else np.einsum("cnm,cm->cn", g, u)
         return robot.f(x) + gu
 
-    steps = int(round(horizon / dt))
     for i in range(1, steps + 1):
-        held = np.tile(U[:, min(S - 1, (i - 1) * S // steps)], (B, 1))  # (B C, m)
-        u = limited(robot, X, held, dt)
+        u = limited(robot, X, U[:, min(S - 1, (i - 1) * S // steps)], dt)
         X = X + dt * rate(X + 0.5 * dt * rate(X, u), u)  # noqa: N806
-        p = robot.reference(X, lookahead)[0].reshape(B, C, 1, 2)
-        h = humans[:, None, :, :2] + humans[:, None, :, 2:] * (i * dt)  # (B, 1, K, 2)
-        np.minimum(best, np.linalg.norm(p - h, axis=-1), out=best)
-    return best
+        yield robot.reference(X, lookahead)[0]
 
 
-__all__ = ["clearance", "clearances", "limited", "manoeuvres"]
+__all__ = ["clearance", "clearances", "limited", "manoeuvres", "rolled_out"]
