@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import multiprocessing
 import os
-import tempfile
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -53,11 +52,9 @@ def best_clearance(robot, x0, lo, hi, humans_xy, dt) -> float:
 
 def _review(job) -> list[dict]:
     """The contacts of one episode, each with its avoidability from every lead time."""
-    opts, ep = job
-    with tempfile.TemporaryDirectory(prefix="sea_mujoco_tracks_") as tracks:
-        start, goal, humans = fast_walkers._setup(opts, ep, Path(tracks))
-        exp = fast_walkers.experiment(opts.robot, None, humans, start, goal, {})
-        env, log = exp.run(opts.algo, ep)
+    walk, algo, ep = job
+    with fast_walkers.episode_experiment(walk, ep, {}) as exp:
+        env, log = exp.run(algo, ep)
     robot, dt = env.task.robot, exp.cfg().ts
     lo, hi = np.asarray(robot.u_min, dtype=float), np.asarray(robot.u_max, dtype=float)
     touching = log.contact.any(axis=1)
@@ -97,7 +94,9 @@ def main() -> None:
     opts = parser.parse_args()
     if not (opts.tracks or opts.recorded):
         raise SystemExit("give --tracks or --recorded FILE")
-    jobs = [(opts, ep) for ep in range(opts.first, opts.first + opts.episodes)]
+    given = ("tracks", "track_noise", "recorded", "walkers", "robot")
+    walk = fast_walkers.options(**{k: getattr(opts, k) for k in given})
+    jobs = [(walk, opts.algo, ep) for ep in range(opts.first, opts.first + opts.episodes)]
     with multiprocessing.Pool(opts.workers) as pool:
         rows = [r for per_ep in pool.imap(_review, jobs) for r in per_ep]
     last = opts.first + opts.episodes - 1

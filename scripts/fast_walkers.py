@@ -24,10 +24,12 @@ distance, and the episodes with contacts.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import functools
 import multiprocessing
 import os
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -226,9 +228,11 @@ def experiment(
     )
 
 
-def _setup(opts: argparse.Namespace, ep: int, tracks: Path) -> tuple[tuple, tuple, list[dict]]:
-    """(start, goal, humans) of episode `ep` under the command line's options; its
-    track files are written into `tracks`."""
+def episode_setup(
+    opts: argparse.Namespace, ep: int, tracks: Path
+) -> tuple[tuple, tuple, list[dict]]:
+    """(start, goal, humans) of episode `ep` under the command line's options
+    (`options`); its track files are written into `tracks`."""
     if opts.recorded:
         return recorded_setup(opts.recorded, ep, tracks)
     rng = np.random.default_rng((5000 if opts.tracks else 1000) + ep)
@@ -258,23 +262,17 @@ def recorded_setup(path: Path, ep: int, tracks: Path) -> tuple[tuple, tuple, lis
     return recorded_episode(rng, _scene(Path(path)), DURATION, tracks, ep)
 
 
-def _episode(job: tuple[argparse.Namespace, dict, int]) -> tuple[int, dict[str, dict]]:
-    """(ep, {filter: its metrics}) of one episode under SEA and SSA with the config
-    changes `changes`, plus `below_d_min` (the closest distance under d_min)."""
-    opts, changes, ep = job
+@contextlib.contextmanager
+def episode_experiment(opts: argparse.Namespace, ep: int, changes: dict) -> Iterator[Experiment]:
+    """The experiment of episode `ep` under the options `opts` (`options`) and the
+    config changes `changes`; its track files last as long as the context."""
     index = None if opts.index == "approach" else "paper"
     with tempfile.TemporaryDirectory(prefix="sea_mujoco_tracks_") as tracks:
-        start, goal, humans = _setup(opts, ep, Path(tracks))
-        exp = experiment(opts.robot, index, humans, start, goal, changes)
-        cfg = exp.cfg()
-        out = {}
-        for algo in ("sea", "ssa"):
-            m = metrics(exp.run(algo, ep)[1], cfg)
-            out[algo] = {**m, "below_d_min": m["min_distance"] < cfg.d_min}
-    return ep, out
+        start, goal, humans = episode_setup(opts, ep, Path(tracks))
+        yield experiment(opts.robot, index, humans, start, goal, changes)
 
 
-def main() -> None:
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--episodes", type=int, default=60)
     parser.add_argument("--first", type=int, default=0, help="the first episode's number")
@@ -288,7 +286,38 @@ def main() -> None:
     parser.add_argument("--walkers", type=int, default=2, help="humans per episode")
     parser.add_argument("--set", default="", help="config changes, e.g. 'evasion=false'")
     parser.add_argument("--workers", type=int, default=1, help="processes running episodes")
-    args = parser.parse_args()
+    return parser
+
+
+def options(**given) -> argparse.Namespace:
+    """The command line's options for other scripts: its defaults, then `given`.
+
+    Raises:
+        TypeError: a name that is not one of the options.
+    """
+    opts = _parser().parse_args([])
+    unknown = sorted(set(given) - set(vars(opts)))
+    if unknown:
+        raise TypeError(f"not options of fast_walkers.py: {unknown}; expected {sorted(vars(opts))}")
+    vars(opts).update(given)
+    return opts
+
+
+def _episode(job: tuple[argparse.Namespace, dict, int]) -> tuple[int, dict[str, dict]]:
+    """(ep, {filter: its metrics}) of one episode under SEA and SSA with the config
+    changes `changes`, plus `below_d_min` (the closest distance under d_min)."""
+    opts, changes, ep = job
+    with episode_experiment(opts, ep, changes) as exp:
+        cfg = exp.cfg()
+        out = {}
+        for algo in ("sea", "ssa"):
+            m = metrics(exp.run(algo, ep)[1], cfg)
+            out[algo] = {**m, "below_d_min": m["min_distance"] < cfg.d_min}
+    return ep, out
+
+
+def main() -> None:
+    args = _parser().parse_args()
     changes = config_changes(args.set)  # a bad --set fails here, before any episode
     if args.recorded:
         _scene(args.recorded)  # a bad file too; forked workers inherit the cache

@@ -26,7 +26,6 @@ import collections
 import dataclasses
 import multiprocessing
 import os
-import tempfile
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -117,9 +116,9 @@ def _classify(job):
 
 def _recorded(path: Path, episode: int, algo: str, robot: str, changes: dict) -> None:
     """`fast_walkers.py --recorded path` episode `episode` under `algo`."""
-    with tempfile.TemporaryDirectory(prefix="sea_mujoco_tracks_") as tracks:
-        start, goal, humans = fast_walkers.recorded_setup(path, episode, Path(tracks))
-        fast_walkers.experiment(robot, None, humans, start, goal, changes).run(algo, episode)
+    opts = fast_walkers.options(recorded=path, robot=robot)
+    with fast_walkers.episode_experiment(opts, episode, changes) as exp:
+        exp.run(algo, episode)
 
 
 def main() -> None:

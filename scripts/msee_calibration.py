@@ -26,7 +26,6 @@ from __future__ import annotations
 import argparse
 import multiprocessing
 import os
-import tempfile
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -53,14 +52,10 @@ def _paper_log(job):
 def _walker_log(job):
     """The log of one `fast_walkers.py` episode: recorded (a file) or tracks (None)."""
     path, ep, algo, robot, index, noise = job
-    with tempfile.TemporaryDirectory(prefix="sea_mujoco_tracks_") as tracks:
-        if path is None:
-            opts = argparse.Namespace(recorded=None, tracks=True, track_noise=noise, walkers=2)
-            start, goal, humans = fast_walkers._setup(opts, ep, Path(tracks))
-        else:
-            start, goal, humans = fast_walkers.recorded_setup(path, ep, Path(tracks))
-        idx = None if index == "approach" else "paper"
-        exp = fast_walkers.experiment(robot, idx, humans, start, goal, {})
+    opts = fast_walkers.options(
+        recorded=path, tracks=path is None, track_noise=noise, robot=robot, index=index
+    )
+    with fast_walkers.episode_experiment(opts, ep, {}) as exp:
         return exp.run(algo, ep)[1], exp.cfg().ts
 
 

@@ -103,3 +103,23 @@ def test_recorded_episode_stops_with_a_clear_error_where_no_draw_starts_clear(
     monkeypatch.setattr(fw, "START_CLEARANCE", 1e3)  # no draw can start that far
     with pytest.raises(SystemExit, match="episode 7: 1000 draws"):
         fw.recorded_episode(np.random.default_rng(0), peds, 30.0, tmp_path, 7)
+
+
+def test_options_and_episode_experiment_serve_the_other_scripts(fw, tmp_path):
+    """`options` is the command line's defaults with changes, and rejects names it does
+    not have; `episode_experiment` builds the same episode as `recorded_setup`, its
+    track files gone once the context ends."""
+    _scene(tmp_path / "scene.txt")
+    opts = fw.options(recorded=tmp_path / "scene.txt", robot="diff_drive")
+    assert (opts.robot, opts.walkers, opts.index, opts.track_noise) == (
+        "diff_drive", 2, "approach", fw.TRACK_NOISE,
+    )  # fmt: skip
+    with pytest.raises(TypeError, match="bogus"):
+        fw.options(bogus=1)
+    start, goal, humans = fw.recorded_setup(tmp_path / "scene.txt", 4, tmp_path)
+    with fw.episode_experiment(opts, 4, {"ssa_margin": 0.5}) as exp:
+        files = [Path(h["file"]) for h in exp.humans]
+        assert (exp.start, exp.goal, exp.robot) == (start, goal, "diff_drive")
+        assert [f.read_text() for f in files] == [Path(h["file"]).read_text() for h in humans]
+        assert exp.cfg().ssa_margin == 0.5
+    assert files and not any(f.exists() for f in files)
