@@ -67,8 +67,7 @@ def main() -> None:
     states = synthesis.sample_states(cfg, envelope, args.samples, 0, robot)
     active, feasible = synthesis.certify(cfg, states, robot)
     bad = active & ~feasible
-    still = np.column_stack([states.x_h_dot[:, :2], np.zeros((len(states), 2))])
-    without = synthesis.certify(cfg, dataclasses.replace(states, x_h_dot=still), robot)[1]
+    without = _without_acceleration(cfg, states, robot)
     x = states.x_r
     p_ref, v_ref = robot.reference(x, cfg.lookahead)[:2]
     near = closest_approach(p_ref - states.x_h[:, :2], v_ref - states.x_h[:, 2:],
@@ -94,12 +93,17 @@ def main() -> None:
     _setting_off(cfg, envelope, robot)
 
 
+def _without_acceleration(cfg, states, robot) -> np.ndarray:
+    """(N,) bool: the states feasible with the human's acceleration left out."""
+    still = np.column_stack([states.x_h_dot[:, :2], np.zeros((len(states), 2))])
+    return synthesis.certify(cfg, dataclasses.replace(states, x_h_dot=still), robot)[1]
+
+
 def _setting_off(cfg, envelope, robot) -> None:
     """The family `synthesis.setting_off_states` (the choice does not use it), by bearing."""
     family = synthesis.setting_off_states(cfg, envelope, robot)
     active, feasible = synthesis.certify(cfg, family, robot)
-    still = np.column_stack([family.x_h_dot[:, :2], np.zeros((len(family), 2))])
-    without = synthesis.certify(cfg, dataclasses.replace(family, x_h_dot=still), robot)[1]
+    without = _without_acceleration(cfg, family, robot)
     esc = synthesis.escapable(cfg, family, robot, among=active)
     print(f"\nsetting off at rest (a_h = {envelope.a_h_max} m/s^2): {active.sum()} active of "
           f"{len(family)}, feasible {feasible[active].mean():.3f}; with an escape "
