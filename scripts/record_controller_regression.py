@@ -5,7 +5,9 @@
 Each case is an episode of the paper's scenario (plus walkers for K > 1; the
 recording committed was re-made in MuJoCo's one loop when the velocity's manoeuvre
 detection and the evasion's hand-back rule came in, `control.evasion`: 7 of
-sea_10's steps take the manoeuvre; the unicycle's physics step is its control
+sea_10's steps take the manoeuvre; re-made again when the go backups came in,
+`Config.approach_go`: the old recording replays exactly with them off; with them 28 of
+sea_10's 150 replayed steps take their rows; the unicycle's physics step is its control
 period, so the loop calls only `step`). Its
 inputs (x_r, y_h, u_ref per step) replayed open loop into a fresh SafetyController
 must give the recorded u, status and rows again (tests/test_controller_regression.py).

@@ -92,6 +92,14 @@ class Config:
     # path back, so two humans flanking the path, who ask the first for
     # opposite turns, both ask it to brake. 0: the first backup only.
     approach_brake: float = 1.0
+    # a_g (m/s^2): the go backups, judged where every other backup leaves no safe
+    # control, for a robot whose state begins [x, y, v, theta]: accelerate from now
+    # at a_g along the heading, forward and then in reverse, up to v_max, the
+    # heading held. At rest with a human abeam (setting off at it), the line held
+    # and braking give the robot's throttle no authority across n (the closest
+    # approach's direction), while the path driven off sideways to him clears
+    # him (issue 8's setting-off family). 0: none.
+    approach_go: float = 1.0
     # A robot whose state holds its path's curvature (the bicycle: tan(delta) / L)
     # is judged on the arc it drives with its steering held (turning at most a
     # quarter, then on along the tangent), instead of the straight line of its
@@ -278,6 +286,7 @@ class Config:
             "lookahead",
             "approach_eta",
             "approach_brake",
+            "approach_go",
             "ssa_margin",
             "sea_margin_o",
             "human_accel_max",

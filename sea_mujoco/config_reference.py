@@ -33,6 +33,7 @@ UNITS = {
     "tau_min": "s",
     "approach_eta": "m/s",
     "approach_brake": "m/s^2",
+    "approach_go": "m/s^2",
     "approach_arc": "-",
     "approach_arc_backup": "-",
     "approach_joint": "-",

@@ -15,7 +15,7 @@ from sea_mujoco.control.safety import (
 )
 from sea_mujoco.robots.dynamics import B_UNICYCLE, unicycle_f, unicycle_reference
 
-L_AHEAD, T, TAU0, D_MIN = 0.2, 4.0, 0.5, 3.0
+L_AHEAD, T, TAU0, D_MIN, V_MAX = 0.2, 4.0, 0.5, 3.0, 2.0
 
 
 def _states(rng, n):
@@ -27,14 +27,29 @@ def _states(rng, n):
     return x_r, x_h, rate
 
 
-def _rows(x_r, x_h, rate, margin=0.3, X=None, brake=0.0):
+def _rows(x_r, x_h, rate, margin=0.3, X=None, brake=0.0, go=0.0):
     n = x_r.shape[0]
     p, v, J_p, J_v = unicycle_reference(x_r, L_AHEAD)
     g = np.broadcast_to(B_UNICYCLE, (n, 4, 2))
     return approach_rows(
         p, v, J_p, J_v, unicycle_f(x_r), g, x_h, rate, margin, D_MIN, L_AHEAD, T, TAU0, 0.05, X,
-        brake,
+        brake, x_r=x_r, go=go, v_max=V_MAX,
     )  # fmt: skip
+
+
+def _go_path(x_r, x_h, taus, go):
+    """(N, len(taus), 2) robot minus human along the go backup, written out: the
+    robot's point L_AHEAD ahead accelerates at `go` along the heading from now, its
+    speed clipped to [-V_MAX, V_MAX] (integrated numerically); the human walks on."""
+    heading = np.column_stack([np.cos(x_r[:, 3]), np.sin(x_r[:, 3])])
+    dt = taus[1] - taus[0]
+    t = np.arange(0.0, T + dt / 2, dt / 10)
+    speed = np.clip(x_r[:, 2:3] + go * t[None], -V_MAX, V_MAX)
+    steps = 0.5 * (speed[:, 1:] + speed[:, :-1]) * (dt / 10)  # the trapezoid rule
+    s = np.concatenate([np.zeros((len(x_r), 1)), np.cumsum(steps, axis=1)], axis=1)
+    s_at = np.stack([np.interp(taus, t, row) for row in s])
+    robot = x_r[:, None, :2] + (s_at + L_AHEAD)[..., None] * heading[:, None, :]
+    return robot - x_h[:, None, :2] - x_h[:, None, 2:] * taus[None, :, None]
 
 
 def _backup_path(p, v, x_h, taus, brake):
@@ -86,6 +101,37 @@ def test_backup_approach_is_the_minimum_along_the_braking_path(brake):
     assert np.all(braking.phi <= held.phi + 1e-9) and np.mean(braking.phi < held.phi - 0.1) > 0.2
 
 
+@pytest.mark.parametrize("go", [1.0, -1.0, 0.5])
+def test_go_approach_is_the_minimum_along_the_go_path(go):
+    rng = np.random.default_rng(int(10 + go * 10))
+    x_r, x_h, rate = _states(rng, 500)
+    x_r[:20, 2] = 0.0  # at rest
+    x_r[20:40, 2] = np.sign(go) * V_MAX  # at the cap: the speed held
+    rows = _rows(x_r, x_h, rate, go=go)
+    taus = np.linspace(TAU0, T, 4001)
+    brute = np.linalg.norm(_go_path(x_r, x_h, taus, go), axis=2)
+    np.testing.assert_allclose(rows.approach.d_c, brute.min(axis=1), atol=2e-5)
+    assert np.all((rows.approach.tau >= TAU0) & (rows.approach.tau <= T))
+
+
+def test_going_off_sideways_clears_a_human_setting_off_abeam():
+    """The robot at rest, a human 3.4 m abeam walking at it at 0.05 m/s and speeding
+    up at 0.5 m/s^2 (`synthesis.setting_off_states`): the line held and braking
+    leave no safe control (the throttle has no authority across n), and the path
+    accelerated along the heading, away from the human's line, does."""
+    lo, hi = np.array([-1.0, -2.0]), np.array([1.0, 2.0])
+    for bearing in np.radians([75.0, 90.0, 105.0, -75.0, -90.0, -105.0]):
+        at = 3.4 * np.array([np.cos(bearing), np.sin(bearing)])
+        toward = -at / 3.4
+        x_r, x_h = np.zeros((1, 4)), np.r_[at, 0.05 * toward][None]
+        rate = np.r_[0.05 * toward, 0.5 * toward][None]
+        for brake in (0.0, 1.0):
+            line = _rows(x_r, x_h, rate, brake=brake)
+            assert line.phi[0] > 0 and not is_feasible_2d(line.L, line.S, lo, hi)
+        ahead = _rows(x_r, x_h, rate, go=1.0)
+        assert ahead.phi[0] < 0 or is_feasible_2d(ahead.L, ahead.S, lo, hi)
+
+
 def test_two_humans_flanking_the_path_leave_braking_as_the_way_out():
     """Two standing humans either side of the path, both rows active: holding the
     velocity, each asks for a turn away from it (opposite turns, the speed has no
@@ -102,16 +148,16 @@ def test_two_humans_flanking_the_path_leave_braking_as_the_way_out():
     assert is_feasible_2d(backup.L, backup.S, lo, hi)
 
 
-@pytest.mark.parametrize("brake", [0.0, 1.0])
+@pytest.mark.parametrize("brake, go", [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (0.0, -1.0)])
 @pytest.mark.parametrize("seed", range(3))
-def test_gradients_match_finite_differences(seed, brake):
+def test_gradients_match_finite_differences(seed, brake, go):
     rng = np.random.default_rng(seed)
     x_r, x_h, rate = _states(rng, 300)
-    rows = _rows(x_r, x_h, rate, brake=brake)
+    rows = _rows(x_r, x_h, rate, brake=brake, go=go)
     h = 1e-6
 
     def phi(xr, xh):
-        return _rows(xr, xh, rate, brake=brake).phi
+        return _rows(xr, xh, rate, brake=brake, go=go).phi
 
     for i in range(4):
         e = np.zeros(4)
@@ -124,16 +170,16 @@ def test_gradients_match_finite_differences(seed, brake):
         assert (np.abs(fd_h - rows.grad_h[:, i]) < 1e-4).mean() > 0.99
 
 
-@pytest.mark.parametrize("brake", [0.0, 1.0])
-def test_rows_are_phi_dot_le_minus_eta(brake):
+@pytest.mark.parametrize("brake, go", [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (0.0, -1.0)])
+def test_rows_are_phi_dot_le_minus_eta(brake, go):
     """L u - (S + eta) equals phi_dot of a small step of the unicycle and the human."""
     rng = np.random.default_rng(4)
     x_r, x_h, rate = _states(rng, 200)
-    rows = _rows(x_r, x_h, rate, brake=brake)
+    rows = _rows(x_r, x_h, rate, brake=brake, go=go)
     u = rng.uniform([-1, -2], [1, 2], (200, 2))
     dt = 1e-6
     x_next = x_r + dt * (unicycle_f(x_r) + u @ B_UNICYCLE.T)
-    phi_dot = (_rows(x_next, x_h + dt * rate, rate, brake=brake).phi - rows.phi) / dt
+    phi_dot = (_rows(x_next, x_h + dt * rate, rate, brake=brake, go=go).phi - rows.phi) / dt
     predicted = np.einsum("km,km->k", rows.L, u) - rows.S - 0.05
     ok = np.abs(phi_dot - predicted) < 1e-3
     assert ok.mean() > 0.99

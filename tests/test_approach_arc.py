@@ -197,14 +197,15 @@ def test_the_controllers_rows_take_the_cars_arc_when_asked():
 def test_the_arc_raises_the_cars_certificate():
     """Measured on the car's own index and 20,000 sampled states (seed 0): the line
     leaves 5.9% of the active states without a safe control (0.941 feasible), the arc
-    0.7% (0.993; README, the car's certificate)."""
+    0.7% (0.993; README, the car's certificate). The line is held and braking, without
+    the go backups (with them: 0.960)."""
     import dataclasses
 
     from sea_mujoco.control import synthesis
     from sea_mujoco.robots.defaults import robot_config
     from sea_mujoco.world.scene import World
 
-    cfg = robot_config("car", {"approach_arc_backup": False})  # the line alone
+    cfg = robot_config("car", {"approach_arc_backup": False, "approach_go": 0.0})  # the line
     robot = World("car", 1, cfg).robot
     envelope = synthesis.Envelope(a_h_max=cfg.human_accel_max)
     states = synthesis.sample_states(cfg, envelope, 20_000, 0, robot)
@@ -227,7 +228,8 @@ def test_the_arc_is_the_cars_last_backup_where_the_line_leaves_no_safe_control()
     from sea_mujoco.robots.defaults import robot_config
     from sea_mujoco.world.scene import World
 
-    cfg = robot_config("car", {"evasion": False, "approach_arc_backup": False})
+    line = {"evasion": False, "approach_arc_backup": False, "approach_go": 0.0}
+    cfg = robot_config("car", line)  # the line, held and braking
     robot = World("car", 1, cfg).robot
     states = synthesis.sample_states(cfg, synthesis.Envelope(v_h_max=2.0), 3000, 4, robot)
     backup = dataclasses.replace(cfg, approach_arc_backup=True)

@@ -154,7 +154,8 @@ def test_two_humans_flanking_the_path_are_met_by_the_braking_backup():
     x_r = np.array([0.0, 0.0, 1.5, 0.0])
     y = np.array([[3.0, 3.2, 0.0, 0.0], [3.0, -3.2, 0.0, 0.0]])
     u_ref = np.array([1.0, 0.0])
-    held = SafetyController(Config(approach_brake=0.0), 2, "ssa").step(x_r, Unicycle, y, u_ref)
+    line = Config(approach_brake=0.0, approach_go=0.0)  # the velocity held alone
+    held = SafetyController(line, 2, "ssa").step(x_r, Unicycle, y, u_ref)
     assert held.status == INFEASIBLE and not held.braking and held.u[0] == 1.0
     step = SafetyController(Config(), 2, "ssa").step(x_r, Unicycle, y, u_ref)
     assert step.status == SOLVED and step.braking and step.violation == 0.0
@@ -186,15 +187,20 @@ def test_a_robot_squeezed_between_two_walkers_gets_the_joint_index():
     ask to brake and to go forward at once, and neither backup fits. The joint index's
     rows (Config.approach_joint) fit; checked against phi itself by finite differences:
     the largest phi falls at eta, and the lower one rises no further than
-    phi_max - eta T_s over the period, which no per-human row allows."""
+    phi_max - eta T_s over the period, which no per-human row allows. (By default a go
+    backup's rows fit here: the line, held and braking, is measured without them.)"""
     from sea_mujoco.control.safety import safe_set
 
     x_r = np.array([0.0, 0.0, 0.0, 0.0])
     y = np.array([[3.8, 0.0, -0.4, 0.0], [-3.4, -0.1, 0.4, 0.0]])
     u_ref = np.array([1.0, 0.0])
-    per_human = SafetyController(Config(), 2, "ssa").step(x_r, Unicycle, y, u_ref)
+    default = SafetyController(Config(), 2, "ssa").step(x_r, Unicycle, y, u_ref)
+    assert default.status == SOLVED and default.go and not default.joint
+    assert np.all(default.safe_set.L @ default.u <= default.safe_set.S + 1e-9)
+    line = Config(approach_go=0.0)
+    per_human = SafetyController(line, 2, "ssa").step(x_r, Unicycle, y, u_ref)
     assert per_human.status == INFEASIBLE and not per_human.joint
-    cfg = Config(approach_joint=True)  # off by default (README)
+    cfg = Config(approach_joint=True, approach_go=0.0)  # off by default (README)
     step = SafetyController(cfg, 2, "ssa").step(x_r, Unicycle, y, u_ref)
     assert step.status == SOLVED and step.joint and not step.braking and step.violation == 0.0
 

@@ -164,14 +164,16 @@ CUT_IN = dict(
 
 
 def test_a_walker_cutting_in_at_speed_is_evaded():
-    """Measured on the low-pass velocity alone (`manoeuvre_false_alarm = 0`): without the
-    manoeuvre, 1 at-fault event (0.31 m); with it, 0 (1.72 m). With the velocity's
-    manoeuvre detection (the default) the rows see the walker's turn in time: 0
-    events without the manoeuvre (1.48 m), 0 with it (1.71 m)."""
+    """Measured on the low-pass velocity alone (`manoeuvre_false_alarm = 0`) and the line's
+    rows (held and braking, `approach_go = 0`): without the manoeuvre, 1 at-fault event
+    (0.31 m); with it, 0 (1.61 m). With the velocity's manoeuvre detection (the default)
+    the rows see the walker's turn in time: 0 events without the manoeuvre (1.48 m), 0
+    with it (1.71 m). With the go backups (the default) and neither, the one period
+    whose line rows leave no safe control takes a go backup's: 0 events (1.32 m)."""
     out = {}
     for detect in (0.0, 1e-3):
         for evasion in (False, True):
-            config = {"evasion": evasion, "manoeuvre_false_alarm": detect}
+            config = {"evasion": evasion, "manoeuvre_false_alarm": detect, "approach_go": 0.0}
             exp = Experiment(**CUT_IN, config=config)
             out[detect, evasion] = metrics(exp.run("ssa", 66)[1], exp.cfg())
     before = out[0.0, False]
@@ -180,6 +182,10 @@ def test_a_walker_cutting_in_at_speed_is_evaded():
         assert m["collision_events"] == 0 and m["evasive_steps"] > 0
         assert m["min_distance"] > 1.0 and m["reached_goal"]
     assert out[1e-3, False]["collision_events"] == 0 and out[1e-3, False]["min_distance"] > 1.0
+    exp = Experiment(**CUT_IN, config={"evasion": False, "manoeuvre_false_alarm": 0.0})
+    going = metrics(exp.run("ssa", 66)[1], exp.cfg())
+    assert going["collision_events"] == 0 and going["go_steps"] > 0
+    assert going["min_distance"] > 1.0 and going["evasive_steps"] == 0
 
 
 def test_evasion_is_a_flag():
@@ -270,18 +276,14 @@ def test_a_jerky_walker_closing_before_tau_0_is_evaded_in_closed_loop():
     assert m["collision_events"] == 0 and m["evasive_steps"] > 0
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="red line: SEA meets the walker at 0.30 m, at fault (docs/feasibility_log.md, "
-    "'The next 200 episodes find SEA's first contact')",
-)
 def test_sea_keeps_clear_of_a_jerky_walker_whose_row_it_meets_for_a_second():
     """`fast_walkers.py --tracks --track-noise 0.12` episode 506 (tests/data/tracks), SEA's
     one contact in 600 such episodes: walker 1 comes at the robot at 1.9-2.4 m/s, his
     slope changing every 0.4 s. His row is active with phi at 2-3.5 m for 10 feasible
     periods (4.9 -> 2.0 m) while the robot keeps 1.5 m/s; the QP's answer held is
     predicted to pass him at 1.4-2.0 m, so the evasion (at a predicted 0.7 m) starts only
-    at 1.6 m, a period after the last manoeuvre that clears his true path."""
+    at 1.6 m, a period after the last manoeuvre that clears his true path. It was a red
+    line (a strict xfail: contact at 0.30 m, at fault) until the go backups: 4 periods
+    take their rows, and the robot keeps 1.70 m (measured)."""
     _, m = _tracks_episode(506, 4.214117861908882, "sea", "n12")
-    assert m["collision_events"] == 0, m["min_distance"]
+    assert m["collision_events"] == 0 and m["go_steps"] > 0, m["min_distance"]

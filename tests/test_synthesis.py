@@ -53,19 +53,21 @@ def test_the_committed_index_holds_d_min_in_closed_loop(robot):
 def test_corner_test_agrees_with_an_exact_2d_feasibility_check():
     """Linear rows: the box corners decide; checked against qp.is_feasible_2d with the
     speed-limit rows, on 3,000 sampled states: feasible where the rows of the velocity
-    held fit, or else those of the braking backup (or it is inactive)."""
+    held fit, or else those of the braking backup, or of a go backup (or it is
+    inactive). A human accelerating at up to 3 m/s^2, so that each backup is needed."""
     cfg = Config()
-    states = sample_states(cfg, Envelope(), 3000, seed=1)
+    states = sample_states(cfg, Envelope(a_h_max=3.0), 3000, seed=1)
     active, feasible = certify(cfg, states, Unicycle)
     from sea_mujoco.control.approach import approach_rows
 
     p, v, J_p, J_v = Unicycle.reference(states.x_r, cfg.lookahead)
     g = np.broadcast_to(Unicycle.g(states.x_r), (3000, 4, 2))
-    held, braking = (
+    a_g = cfg.approach_go
+    held, braking, forward, reverse = (
         approach_rows(p, v, J_p, J_v, Unicycle.f(states.x_r), g, states.x_h, states.x_h_dot,
                       states.margin, cfg.d_min, cfg.lookahead, cfg.horizon, cfg.tau_min,
-                      cfg.approach_eta, brake=brake)
-        for brake in (0.0, cfg.approach_brake)
+                      cfg.approach_eta, brake=brake, x_r=states.x_r, go=go, v_max=cfg.v_max)
+        for brake, go in ((0.0, 0.0), (cfg.approach_brake, 0.0), (0.0, a_g), (0.0, -a_g))
     )  # fmt: skip
 
     def fits(rows, i):
@@ -74,9 +76,14 @@ def test_corner_test_agrees_with_an_exact_2d_feasibility_check():
         S = np.array([rows.S[i], (cfg.v_max - speed) / cfg.ts, (cfg.v_max + speed) / cfg.ts])
         return rows.phi[i] < 0 or is_feasible_2d(L, S, cfg.u_min, cfg.u_max, tol=1e-9)
 
-    assert cfg.approach_brake > 0
+    assert cfg.approach_brake > 0 and a_g > 0
+    only = {"braking": 0, "go": 0}
     for i in np.nonzero(active)[0]:
-        assert (fits(held, i) or fits(braking, i)) == feasible[i], i
+        line = fits(held, i) or fits(braking, i)
+        assert (line or fits(forward, i) or fits(reverse, i)) == feasible[i], i
+        only["braking"] += fits(braking, i) and not fits(held, i)
+        only["go"] += feasible[i] and not line
+    assert only["braking"] > 10 and only["go"] > 10, only
 
 
 def test_adversarial_families_are_feasible_and_slow_robots_are_flagged():
@@ -84,10 +91,14 @@ def test_adversarial_families_are_feasible_and_slow_robots_are_flagged():
     for name, family in adversarial_states(cfg, Envelope()).items():
         active, feasible = certify(cfg, family, Unicycle)
         assert active.sum() > 100 and feasible[active].all(), name
-    # a human who accelerates at 3x the robot's a_max: the envelope says it cannot be promised
+    # a human who accelerates at 3x the robot's a_max: the envelope says it cannot be
+    # promised. Measured (20,000 states): 0.924 feasible on the line held and braking,
+    # 0.985 with the go backups (1.000 at a_h 0.5); 0.939 at a_h 5, 0.850 at 10
     states = sample_states(cfg, Envelope(a_h_max=3.0), 20_000, seed=2)
-    active, feasible = certify(cfg, states, Unicycle)
+    active, feasible = certify(dataclasses.replace(cfg, approach_go=0.0), states, Unicycle)
     assert feasible[active].mean() < 0.95
+    active, feasible = certify(cfg, states, Unicycle)
+    assert feasible[active].mean() < 0.99
 
 
 def test_a_human_setting_off_toward_a_robot_at_rest():
@@ -95,10 +106,13 @@ def test_a_human_setting_off_toward_a_robot_at_rest():
 
     At rest, its acceleration has no authority across its heading, and the look-ahead
     point moves sideways at l omega_max = 0.2 m/s only, against tau* a_h = 2.5 m/s on
-    phi_dot: a human setting off from 60-105 deg leaves no safe control, one from
-    ahead or behind does, and every such set fits with his acceleration left out. A
-    holonomic base accelerates sideways: every state of the family is feasible."""
-    cfg = Config()
+    phi_dot: on the line, held and braking, a human setting off from 60-105 deg leaves
+    no safe control, one from ahead or behind does, and every such set fits with his
+    acceleration left out. The go backups (accelerating along the heading, away from
+    his line) fit in every state of the family. A holonomic base accelerates
+    sideways: every state of the family is feasible."""
+    assert certify(Config(), setting_off_states(Config(), Envelope()), Unicycle)[1].all()
+    cfg = Config(approach_go=0.0)  # the line alone
     family = setting_off_states(cfg, Envelope())
     assert len(family) == 24 * 60
     toward = -family.x_h[:, :2] / np.linalg.norm(family.x_h[:, :2], axis=1, keepdims=True)
@@ -226,7 +240,8 @@ def test_synthesize_reports_every_check_of_every_stage(monkeypatch):
     monkeypatch.setattr(syn, "suite_check", suite_runs)
     grid = {"lookahead": (0.1, 0.2, 0.3), "horizon": (5.0,), "tau_min": (0.5, 1.0)}
     lines = []
-    result = synthesize(Config(), Unicycle, Envelope(), samples=3000, seed=0, grid=grid,
+    cfg = Config(approach_go=0.0)  # without the go backups, whose grid is all 1.0
+    result = synthesize(cfg, Unicycle, Envelope(), samples=3000, seed=0, grid=grid,
                         tolerance=0.0, wider=2, progress=lines.append)  # fmt: skip
     kept = [line for line in lines if line.startswith("closed-loop check")]
     fallbacks = [line for line in lines if line.startswith("fallback")]

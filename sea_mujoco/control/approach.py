@@ -178,6 +178,57 @@ def _backup(r0, r1, v0, v1, h0, h1, horizon, tau_min, brake):
     return d, 1.0, 0.0, t, h, k
 
 
+@numba.njit(cache=True)
+def _go_backup(r0, r1, v, c, sn, h0, h1, horizon, tau_min, go, v_max):
+    """(d, n0, n1, t, ds/dv, s): the closest approach over [tau_0, T] of a robot that
+    accelerates from now at `go` (m/s^2, signed: > 0 forward) along its heading
+    [c, sn], its speed v capped at +-v_max, the heading held, to a human walking on
+    at [h0, h1]. r: its reference point minus the human now. The path is the
+    reference point plus s(t) e, s = v t + go t^2 / 2 until the cap at t_c, then
+    on at the cap; ds/dv = min(t, t_c) (t where the speed is held from the start).
+    Returns the distance d at t = t*, its unit direction n (human to robot), t*,
+    ds/dv and s there (the envelope theorem gives dd/dv = (n.e) ds/dv and
+    dd/dtheta = (n.e_perp)(s + l)).
+    """
+    cap = v_max if go > 0.0 else -v_max
+    t_c = max((cap - v) / go, 0.0)
+    t, d2 = tau_min, np.inf
+    if t_c > tau_min:  # accelerating: r + (v e - h) t + (go / 2) e t^2, as delta = t - tau_0
+        dhi = min(t_c, horizon) - tau_min
+        w0, w1 = v * c - h0 + go * tau_min * c, v * sn - h1 + go * tau_min * sn
+        s0 = v * tau_min + 0.5 * go * tau_min * tau_min
+        c0, c1 = r0 + s0 * c - h0 * tau_min, r1 + s0 * sn - h1 * tau_min
+        dl = _brake_point(c0, c1, w0, w1, 0.5 * go * c, 0.5 * go * sn, dhi)
+        x0 = c0 + w0 * dl + 0.5 * go * c * dl * dl
+        x1 = c1 + w1 * dl + 0.5 * go * sn * dl * dl
+        t, d2 = tau_min + dl, x0 * x0 + x1 * x1
+    if t_c < horizon:  # at the cap (or held): r + s(t_c) e + v_c e (t - t_c) - h t
+        v_c = v + go * t_c
+        s_c = v * t_c + 0.5 * go * t_c * t_c
+        a0, a1 = r0 + (s_c - v_c * t_c) * c, r1 + (s_c - v_c * t_c) * sn
+        d, _, _, tl = _closest(a0, a1, v_c * c - h0, v_c * sn - h1, horizon, max(t_c, tau_min))
+        if d * d < d2:
+            t = tl
+    if t < t_c:
+        s, ds_dv = v * t + 0.5 * go * t * t, t
+    else:
+        s = v * t_c + 0.5 * go * t_c * t_c + (v + go * t_c) * (t - t_c)
+        ds_dv = t_c if t_c > 0.0 else t
+    x0, x1 = r0 + s * c - h0 * t, r1 + s * sn - h1 * t
+    d = np.sqrt(x0 * x0 + x1 * x1)
+    if d >= 1e-12:
+        return d, x0 / d, x1 / d, t, ds_dv, s
+    return d, -sn, c, t, ds_dv, s  # through the human: the side is arbitrary, take the left
+
+
+def heading_state(robot) -> bool:
+    """Whether a robot's state begins [x, y, v, theta] (`Robot.state_names`; the paper's
+    vehicle when it has none) with its reference point l ahead along theta: the go
+    backup (`Config.approach_go`) judges such a robot accelerating along its heading."""
+    names = tuple(getattr(robot, "state_names", ("x", "y", "v", "theta")))
+    return names[:4] == ("x", "y", "v", "theta")
+
+
 #: Grid cells searched for the closest point of an arc (then refined): at the car's
 #: full lock and top speed (2.7 rad/s) a cell of a 5 s window turns it 0.4 rad.
 _ARC_CELLS = 32
@@ -406,7 +457,7 @@ class ApproachRows(NamedTuple):
 @numba.njit(cache=True)
 def _rows(  # noqa: C901
     p_ref, v_ref, J_p, J_v, f, g, x_r, arc, x_h, x_h_dot, margin, X_pred, sea,  # noqa: N803
-    d_min, lookahead, horizon, tau_min, eta, brake,
+    d_min, lookahead, horizon, tau_min, eta, brake, go, v_max,
     phi, m_out, L, S, S_res, grad_r, grad_h, d_c, n, tau, phi_now, L_now, S_now,  # noqa: N803
 ):  # fmt: skip
     """Every row of `approach_rows`; the robot arrays have N rows or 1 (shared by all)."""
@@ -423,6 +474,16 @@ def _rows(  # noqa: C901
                 x_h[i, 0], x_h[i, 1], x_h[i, 2], x_h[i, 3], horizon, tau_min, brake,
             )  # fmt: skip
             dd[4] = g_kappa / (arc * cd * cd)  # dkappa/ddelta = 1 / (L cos^2 delta)
+        elif go != 0.0:  # accelerating along the heading, x_R = [x, y, v, theta, ...]
+            c, sn = np.cos(x_r[k, 3]), np.sin(x_r[k, 3])
+            d_c[i], n0, n1, t, ds_dv, s_t = _go_backup(
+                r0, r1, x_r[k, 2], c, sn, x_h[i, 2], x_h[i, 3], horizon, tau_min, go, v_max
+            )
+            for j in range(nx):
+                dd[j] = 0.0
+            dd[0], dd[1] = n0, n1
+            dd[2] = (n0 * c + n1 * sn) * ds_dv
+            dd[3] = (-n0 * sn + n1 * c) * (s_t + lookahead)
         else:  # dd_c/dx_R = n J_p + (h n + k (n.e) e) J_v (envelope theorem)
             d_c[i], n0, n1, t, hv, kv = _backup(
                 r0, r1, v_ref[k, 0], v_ref[k, 1], x_h[i, 2], x_h[i, 3], horizon, tau_min, brake
@@ -485,6 +546,8 @@ def approach_rows(
     brake: float = 0.0,
     x_r: np.ndarray | None = None,
     arc: float = 0.0,
+    go: float = 0.0,
+    v_max: float = np.inf,
 ) -> ApproachRows:
     """phi, L and S of the closest-approach index for N pairs (compiled: `_rows`).
 
@@ -508,6 +571,10 @@ def approach_rows(
             curvature tan(delta) / L instead of its velocity (`_arc_backup`): x_r
             (N or 1, 5) are the bicycle states [x, y, v, theta, delta] at the rear
             axle, and the look-ahead point is l ahead of it. 0: the straight line.
+        go, v_max: with go = a_g != 0 (m/s^2, signed; arc 0), the go backup: the
+            robot accelerates from now at a_g along its heading to the speed cap
+            +-v_max (m/s) (`_go_backup`); x_r (N or 1, n) are then states that begin
+            [x, y, v, theta] (`heading_state`), the reference point l ahead of (x, y).
     Returns:
         `ApproachRows`; L u <= S is phi_dot <= -eta, the safe set (6) (rows are
         meant to be used where phi >= 0); L u <= S_resolve also asks that the
@@ -540,11 +607,21 @@ def approach_rows(
                 f"x_r must be ({robot[0].shape[0]}, 5) bicycle states [x, y, v, theta, delta]"
                 f" (one per row of p_ref), got shape {np.shape(x_r)}"
             )
+    elif go != 0.0:
+        if x_r is None or np.ndim(x_r) not in (1, 2) or np.shape(x_r)[-1] != nx or nx < 4:
+            raise ValueError(
+                f"go != 0 needs the robot states x_r, (N or 1, {nx}) beginning [x, y, v, theta],"
+                f" got {None if x_r is None else np.shape(x_r)}"
+            )
+        x_arc = np.ascontiguousarray(np.atleast_2d(x_r), dtype=float)
+        if x_arc.shape[0] != robot[0].shape[0]:
+            raise ValueError(f"x_r must have one row per row of p_ref, got shape {np.shape(x_r)}")
     else:
         x_arc = np.zeros((1, nx))
     _rows(
         *robot, x_arc, float(arc), x_h, x_h_dot, margin, X, sea,
         float(d_min), float(lookahead), float(horizon), float(tau_min), float(eta), float(brake),
+        float(go), float(v_max),
         phi, m_out, L, S, S_res, grad_r, grad_h, d_c, n, tau, phi_now, L_now, S_now,
     )  # fmt: skip
     approach = Approach(d_c, n, tau, n, grad_h[:, 2:])

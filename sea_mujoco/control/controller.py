@@ -14,7 +14,7 @@ import numba
 import numpy as np
 
 from sea_mujoco.config import CONTACT_DISTANCE, SAFE_SET_ALGORITHMS, Config
-from sea_mujoco.control.approach import arc_wheelbase, nearest_pass
+from sea_mujoco.control.approach import arc_wheelbase, heading_state, nearest_pass
 from sea_mujoco.control.belief import BeliefBank
 from sea_mujoco.control.evasion import clearance, limited, manoeuvres
 from sea_mujoco.control.qp import SOLVED, QPResult, SafeSetQP
@@ -69,6 +69,7 @@ class ControlStep(NamedTuple):
     evasive: bool = False  # the QP's answer ran into a human: a manoeuvre replaced it (`evasion`)
     arc: bool = False  # the rows are the arc backup's (`Config.approach_arc_backup`)
     joint: bool = False  # the rows are the joint index's (`Config.approach_joint`)
+    go: bool = False  # the rows are a go backup's (`Config.approach_go`)
 
 
 def human_prior(ts: float) -> np.ndarray:
@@ -132,16 +133,21 @@ class SafetyController:
         self._prm_brake = (  # the braking backup's (Config.approach_brake; 0: none)
             approach_params(cfg, algorithm, True) if filtered and cfg.approach_brake > 0 else None
         )
-        # (prm, braking, arc) of each backup, tried in turn where the line's set is
-        # empty: the braking backup, then the arc's, held and braking, for a robot
-        # whose state holds its curvature (Config.approach_arc_backup; `_bind`)
-        self._line_backups = [(self._prm_brake, True, False)] if self._prm_brake is not None else []
-        self._arc_backups = []
+        # (prm, braking, arc, go) of each backup, tried in turn where the line's set
+        # is empty: the braking backup, then the arc's, held and braking, for a robot
+        # whose state holds its curvature (Config.approach_arc_backup), then the go
+        # backups, forward and reverse, for a robot with a heading (Config.approach_go;
+        # `_bind`, which knows the robot)
+        brake = [(self._prm_brake, True, False, False)] if self._prm_brake is not None else []
+        self._line_backups, self._arc_backups = brake, []
         if filtered and cfg.approach_arc_backup and not cfg.approach_arc:
             arc = dataclasses.replace(cfg, approach_arc=True)
             braking = (False, True) if cfg.approach_brake > 0 else (False,)
-            self._arc_backups = [(approach_params(arc, algorithm, b), b, True) for b in braking]
-        self._backups = self._line_backups
+            self._arc_backups = [
+                (approach_params(arc, algorithm, b), b, True, False) for b in braking
+            ]
+        self._go_backups = self._go_for(cfg.v_max) if filtered and heading_state(None) else []
+        self._backups = self._line_backups + self._go_backups
         # The approach index adds the present-distance rows and the speed limit.
         n_rows = 2 * self.n_humans + 2 if cfg.index == "approach" else self.n_humans
         self.qp = SafeSetQP(cfg.Q, cfg.u_min, cfg.u_max, n_rows)
@@ -173,7 +179,22 @@ class SafetyController:
         self._lo, self._hi = lo, hi
         self._rows_for(n_rows, lo.size)
         curved = arc_wheelbase(robot) > 0.0  # a robot whose state holds its curvature
-        self._backups = self._line_backups + (self._arc_backups if curved else [])
+        filtered = self.algorithm != "none"
+        v_max = float(getattr(robot, "v_max", cfg.v_max))
+        self._go_backups = self._go_for(v_max) if filtered and heading_state(robot) else []
+        arcs = self._arc_backups if curved else []
+        self._backups = self._line_backups + arcs + self._go_backups
+
+    def _go_for(self, v_max: float) -> list[tuple[np.ndarray, bool, bool, bool]]:
+        """The go backups' (prm, braking, arc, go): forward, then reverse, at
+        `Config.approach_go` up to v_max (m/s); none where it is 0."""
+        cfg, a_g = self.cfg, self.cfg.approach_go
+        if a_g <= 0.0 or cfg.index != "approach":
+            return []
+        return [
+            (approach_params(cfg, self.algorithm, go=sign * a_g, v_max=v_max), False, False, True)
+            for sign in (1.0, -1.0)
+        ]
 
     def _rows_for(self, n_rows: int, n_u: int) -> None:
         """Workspaces of the approach index's rows L (n_rows, n_u) and its tiers of S
@@ -282,9 +303,9 @@ class SafetyController:
                 u_box, u_ref, UNFILTERED, 0.0, 0.0, None, x_post, x_pred, b.covariance, b.error,
                 b.accepted,
             )  # fmt: skip
-        braking = arc = joint = False
+        braking = arc = joint = go = False
         if cfg.index == "approach":
-            L, S, rows, braking, arc, joint = self._approach(x_r, robot, x_post, x_pred)  # noqa: N806
+            L, S, rows, braking, arc, joint, go = self._approach(x_r, robot, x_post, x_pred)  # noqa: N806
         else:
             learnt = b.age * cfg.ts > cfg.accel_after
             rows = safe_set(x_r, robot, x_post, x_pred, b.covariance, cfg, self.algorithm, learnt)
@@ -319,6 +340,7 @@ class SafetyController:
             evasive,
             arc,
             joint,
+            go,
         )
 
     def _evade(
@@ -354,8 +376,8 @@ class SafetyController:
 
     def _approach(
         self, x_r: np.ndarray, robot: ControlAffine, x_post: np.ndarray, x_pred: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, SafeSet, bool, bool, bool]:
-        """(L, S, the SafeSet, braking, arc, joint) of the approach index for the QP.
+    ) -> tuple[np.ndarray, np.ndarray, SafeSet, bool, bool, bool, bool]:
+        """(L, S, the SafeSet, braking, arc, joint, go) of the approach index for the QP.
 
         The tiers of `safety.approach_tiers` are tried in order and the first that
         fits wins (`_first_fitting`): with the present rows, the largest fraction of
@@ -366,11 +388,13 @@ class SafetyController:
         backup is (the union of their safe sets), so keeping the braking backup's
         phi_dot <= -eta is a projection onto a certified safe set too. A robot whose
         state holds its curvature then tries the arc's rows, held and braking
-        (`Config.approach_arc_backup`). Where every backup's set is empty too, the
+        (`Config.approach_arc_backup`), and a robot with a heading the go backups,
+        accelerating along it forward, then in reverse (`Config.approach_go`). Where
+        every backup's set is empty too, the
         certified rows of the joint index max_j phi_j (`safety.joint_certified`,
         `Config.approach_joint`) are tried in the same order: they certify the same
-        safe set, asking only that its largest phi fall. braking, arc and joint say
-        whose rows were taken.
+        safe set, asking only that its largest phi fall. braking, arc, joint and go
+        say whose rows were taken.
         """
         b, cfg, qp = self._belief, self.cfg, self.qp
         sea, limits = self.algorithm == "sea", self._limit_rows(x_r)
@@ -385,26 +409,26 @@ class SafetyController:
         block, last = len(RESOLVE_FRACTIONS), len(tiers) - 1
         rows, any_active = fill(self._prm, L, tiers)
         if not any_active:
-            return L, tiers[last], rows, False, False, False
+            return L, tiers[last], rows, False, False, False, False
         tier = _first_fitting(qp, L, tiers, block)
         if tier <= last:  # tier > last: not even (6) fits
-            return L, tiers[tier], rows, False, False, False
+            return L, tiers[tier], rows, False, False, False, False
         L_b, tiers_b = self._L_brake, self._tiers_brake  # noqa: N806
-        for prm, braking, arc in self._backups:
+        for prm, braking, arc, go in self._backups:
             backup, _ = fill(prm, L_b, tiers_b)
             tier_b = _first_fitting(qp, L_b, tiers_b, block)
             if tier_b < len(tiers_b):
-                return L_b, tiers_b[tier_b], backup, braking, arc, False
+                return L_b, tiers_b[tier_b], backup, braking, arc, False, go
         if cfg.approach_joint:
             S_joint = joint_certified(tiers[last], rows, cfg.ts)  # noqa: N806
             if qp.first_feasible(L, S_joint[None]) == 0:
-                return L, S_joint, rows, False, False, True
-            for prm, braking, arc in self._backups:
+                return L, S_joint, rows, False, False, True, False
+            for prm, braking, arc, go in self._backups:
                 backup, _ = fill(prm, L_b, tiers_b)
                 S_joint = joint_certified(tiers_b[last], backup, cfg.ts)  # noqa: N806
                 if qp.first_feasible(L_b, S_joint[None]) == 0:
-                    return L_b, S_joint, backup, braking, arc, True
-        return L, tiers[last], rows, False, False, False
+                    return L_b, S_joint, backup, braking, arc, True, go
+        return L, tiers[last], rows, False, False, False, False
 
 
 def _first_fitting(qp: SafeSetQP, L: np.ndarray, tiers: np.ndarray, block: int) -> int:  # noqa: N803

@@ -218,19 +218,24 @@ def safe_set(
     return rows
 
 
-def approach_params(cfg: Config, algorithm: str, braking: bool = False) -> np.ndarray:
+def approach_params(
+    cfg: Config, algorithm: str, braking: bool = False, go: float = 0.0, v_max: float | None = None
+) -> np.ndarray:
     """The parameters `prm` of the approach index's kernels for `algorithm` ("ssa", "sea").
 
     prm = [T_s, human_accel_max, margin, d_min, l, T, tau_0, eta, INACTIVE_S, a_b,
-    accel_speed, arc]; the margin is SEA's bound for other uncertainties or SSA's constant;
-    a_b is `cfg.approach_brake` for the braking backup (`braking`), else 0 (the velocity
-    held); arc is 1 where `cfg.approach_arc` asks for the arc of a robot's curvature.
+    accel_speed, arc, a_g, v_max]; the margin is SEA's bound for other uncertainties or
+    SSA's constant; a_b is `cfg.approach_brake` for the braking backup (`braking`), else 0
+    (the velocity held); arc is 1 where `cfg.approach_arc` asks for the arc of a robot's
+    curvature; a_g (m/s^2, signed) is the go backup's acceleration along the heading
+    (`go`; 0: none) up to the speed v_max (m/s; default `cfg.v_max`).
     """
     sea = algorithm == "sea"
     return np.array([
         cfg.ts, cfg.human_accel_max, cfg.sea_margin_o if sea else cfg.ssa_margin,
         cfg.d_min, cfg.lookahead, cfg.horizon, cfg.tau_min, cfg.approach_eta, INACTIVE_S,
         cfg.approach_brake if braking else 0.0, cfg.accel_speed, float(cfg.approach_arc),
+        go, cfg.v_max if v_max is None else v_max,
     ])  # fmt: skip
 
 
@@ -341,8 +346,7 @@ def _approach_set(  # noqa: C901
 ):  # fmt: skip
     """The approach index's `SafeSet` in one pass (compiled): unknown humans, rates, rows, masks.
 
-    prm = [T_s, human_accel_max, margin, d_min, l, T, tau_0, eta, INACTIVE_S, brake,
-    accel_speed, arc]; `arc` (the argument) is the wheelbase of `_robot_side`.
+    prm: `approach_params`; `arc` (the argument) is the wheelbase of `_robot_side`.
     An unknown human (a NaN row) is replaced by a far-away stand-in and masked.
     The rates are `_rates`'.
     """
@@ -358,7 +362,7 @@ def _approach_set(  # noqa: C901
         prm[7],
         prm[8],
     )
-    brake, v_gate = prm[9], prm[10]
+    brake, v_gate, go, v_max = prm[9], prm[10], prm[12], prm[13]
     x_h, rate, X = np.empty((K, 4)), np.empty((K, 4)), np.zeros((K, 4, 4))  # noqa: N806
     for j in range(K):
         known[j] = True
@@ -376,7 +380,7 @@ def _approach_set(  # noqa: C901
     d_c, n, tau = np.empty(K), np.empty((K, 2)), np.empty(K)
     _rows(
         p_ref, v_ref, J_p, J_v, f, g, x_r, arc, x_h, rate, margins, X, sea,
-        d_min, look, T, tau0, eta, brake,
+        d_min, look, T, tau0, eta, brake, go, v_max,
         phi, margin, L, S, S_res, grad_r, grad_h, d_c, n, tau, phi_now, L_now, S_now,
     )  # fmt: skip
     for j in range(K):

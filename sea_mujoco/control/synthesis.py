@@ -52,7 +52,7 @@ from typing import Any
 import numpy as np
 
 from sea_mujoco.config import CONTACT_DISTANCE, Config
-from sea_mujoco.control.approach import approach_rows, arc_wheelbase
+from sea_mujoco.control.approach import approach_rows, arc_wheelbase, heading_state
 from sea_mujoco.control.evasion import clearances, manoeuvres
 
 
@@ -214,20 +214,27 @@ def certify(cfg: Config, states: States, robot) -> tuple[np.ndarray, np.ndarray]
     phi >= 0 for the velocity held. feasible: some u in the box meets the rows of
     the velocity held, or, with `cfg.approach_brake` > 0, those of the braking
     backup, or, with `cfg.approach_arc_backup` and a robot whose state holds its
-    curvature, those of the arc (the controller's order,
+    curvature, those of the arc, or, with `cfg.approach_go` > 0 and a robot with a
+    heading, those of the go backups (the controller's order,
     `SafetyController._approach`); True where phi < 0 too (nothing to satisfy).
     """
     active, feasible = _certify_backup(cfg, states, robot, 0.0)
     if cfg.approach_brake > 0.0:
         feasible = feasible | _certify_backup(cfg, states, robot, cfg.approach_brake)[1]
     if cfg.approach_arc_backup and not cfg.approach_arc and arc_wheelbase(robot) > 0.0:
-        along = dataclasses.replace(cfg, approach_arc=True)  # the arc's backups, as last
+        along = dataclasses.replace(cfg, approach_arc=True)  # the arc's backups
         feasible = feasible | certify(along, states, robot)[1]
+    if cfg.approach_go > 0.0 and not cfg.approach_arc and heading_state(robot):
+        v_max = float(getattr(robot, "v_max", cfg.v_max))
+        for go in (cfg.approach_go, -cfg.approach_go):
+            feasible = feasible | _certify_backup(cfg, states, robot, 0.0, go, v_max)[1]
     return active, feasible
 
 
-def _certify_backup(cfg: Config, states: States, robot, brake: float) -> tuple[np.ndarray, ...]:
-    """`certify` for one backup manoeuvre (brake 0: the velocity held)."""
+def _certify_backup(
+    cfg: Config, states: States, robot, brake: float, go: float = 0.0, v_max: float = np.inf
+) -> tuple[np.ndarray, ...]:
+    """`certify` for one backup manoeuvre (brake 0 and go 0: the velocity held)."""
     x = states.x_r
     n = len(states)
     p_ref, v_ref, J_p, J_v = robot.reference(x, cfg.lookahead)
@@ -252,6 +259,8 @@ def _certify_backup(cfg: Config, states: States, robot, brake: float) -> tuple[n
         brake=brake,
         x_r=x,
         arc=arc_wheelbase(robot) if cfg.approach_arc else 0.0,
+        go=go,
+        v_max=v_max,
     )
     active = rows.phi >= 0.0
     lo, hi = _boxed(cfg, robot).limit_box(x, cfg.ts)  # the box met with the robot's rows
@@ -608,6 +617,7 @@ def synthesize(
             **best["parameters"],
             "approach_eta": cfg.approach_eta,
             "approach_brake": cfg.approach_brake,
+            "approach_go": cfg.approach_go,
             **({"approach_arc_backup": cfg.approach_arc_backup} if "approach_arc" in grid else {}),
         },
         "envelope": dataclasses.asdict(envelope),

@@ -57,6 +57,7 @@ class EpisodeLog:
     braking: np.ndarray  # (T,) bool: a QP of period k enforced the braking backup's rows
     arc: np.ndarray  # (T,) bool: a QP of period k enforced the arc backup's rows
     joint: np.ndarray  # (T,) bool: a QP of period k enforced the joint index's rows
+    go: np.ndarray  # (T,) bool: a QP of period k enforced a go backup's rows
     evasive: np.ndarray  # (T,) bool: a step of period k applied the evasive manoeuvre
     intervention: np.ndarray  # (T,) |u - clip(u_ref)|, the filter's own change
     contact: np.ndarray  # (T, K) bool: robot in contact with human j during step k
@@ -100,7 +101,7 @@ class EpisodeLog:
         try:
             with np.load(path, allow_pickle=False) as data:
                 arrays = {n: data[n] for n in names if n in data}
-                for flag in ("braking", "arc", "joint", "evasive"):  # a log from before the flag
+                for flag in ("braking", "arc", "joint", "go", "evasive"):  # logs from before it
                     if flag not in arrays and "t" in arrays:
                         arrays[flag] = np.zeros(arrays["t"].shape, dtype=bool)
                 missing = [n for n in [*names, "meta_json"] if n not in arrays and n not in data]
@@ -183,6 +184,7 @@ class Recorder:
                 braking=bool(diagnostics["braking"]),
                 arc=bool(diagnostics["arc"]),
                 joint=bool(diagnostics["joint"]),
+                go=bool(diagnostics["go"]),
                 evasive=bool(diagnostics["evasive"]),
                 intervention=diagnostics["intervention"],
                 contact=np.asarray(contact, dtype=bool).copy(),
@@ -297,6 +299,7 @@ def metrics(log: EpisodeLog, cfg: Config) -> dict[str, Any]:
         "braking_steps": int(log.braking.sum()),
         "arc_steps": int(log.arc.sum()),
         "joint_steps": int(log.joint.sum()),
+        "go_steps": int(log.go.sum()),
         "evasive_steps": int(log.evasive.sum()),
         "min_distance": min(m.min_distance(log.distance), float(np.min(log.period_min_distance))),
         "collisions": int(np.sum(closest < CONTACT_DISTANCE)),

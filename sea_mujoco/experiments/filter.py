@@ -139,6 +139,7 @@ class SafetyFilter(dm_env.Environment):
             "braking": any(s.braking for s in period),
             "arc": any(s.arc for s in period),
             "joint": any(s.joint for s in period),
+            "go": any(s.go for s in period),
             "evasive": any(s.evasive for s in period),
             "violation": max(s.violation for s in period),
             "intervention": float(np.mean([s.intervention for s in period])),

@@ -136,6 +136,10 @@ GLOSSARY: tuple[Metric, ...] = (
            "steps where the line's rows, held and braking, left no safe control and the "
            "arc backup's rows (Config.approach_arc_backup, a robot with a curvature) "
            "were enforced instead"),
+    Metric("go_steps", "steps",
+           "steps where the line's and the arc's rows, held and braking, left no safe "
+           "control and a go backup's rows (Config.approach_go: accelerate along the "
+           "heading, forward or in reverse) were enforced instead"),
     Metric("joint_steps", "steps",
            "steps where every backup's per-human rows left no safe control and the "
            "certified rows of the joint index max_j phi_j (Config.approach_joint) were "
