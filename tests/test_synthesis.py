@@ -140,7 +140,7 @@ def test_synthesize_picks_from_its_grid_and_reports(tmp_path):
     result = synthesize(cfg, Unicycle, Envelope(), samples=5000, seed=0, grid=grid)
     assert result["samples"] == 5000 and len(result["candidates"]) == 4
     assert set(result["parameters"]) == {
-        "lookahead", "horizon", "tau_min", "approach_eta", "approach_brake"
+        "lookahead", "horizon", "tau_min", "approach_eta", "approach_brake", "approach_go"
     }  # fmt: skip
     kept = [c for c in result["candidates"] if "closed_loop" in c]
     assert kept and all(c["closed_loop"]["min_distance"] > 0 for c in kept)
