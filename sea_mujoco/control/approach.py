@@ -35,6 +35,13 @@ asking for a turn away from its human, the speed without authority on either)
 both ask to brake. The controller uses its rows where those of the velocity
 held leave no safe control.
 
+The go backups (`go` = +-a_g, `Config.approach_go`), for a robot whose state begins
+[x, y, v, theta] (`heading_state`), judge the path it drives accelerating from now
+at a_g along its heading to the speed cap, the heading held (`_go_backup`). At rest
+with a human abeam, n lies across the heading and the throttle has no authority on
+the line's closest approach; on the path driven off sideways it has. The controller
+tries them last, forward then reverse.
+
 The SEA margin is the paper's (27) in distance units: m = 3 sqrt(g X g^T) with
 g = dd_c/dx_H = -[n, tau n], the 3-sigma extent of Gamma_j(k) (22) along the
 direction of closest approach (tau: tau* made continuous at small |w|, see
