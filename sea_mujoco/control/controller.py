@@ -146,8 +146,7 @@ class SafetyController:
             self._arc_backups = [
                 (approach_params(arc, algorithm, b), b, True, False) for b in braking
             ]
-        self._go_backups = self._go_for(cfg.v_max) if filtered and heading_state(None) else []
-        self._backups = self._line_backups + self._go_backups
+        self._backups = self._line_backups + self._go_for(None)
         # The approach index adds the present-distance rows and the speed limit.
         n_rows = 2 * self.n_humans + 2 if cfg.index == "approach" else self.n_humans
         self.qp = SafeSetQP(cfg.Q, cfg.u_min, cfg.u_max, n_rows)
@@ -179,18 +178,19 @@ class SafetyController:
         self._lo, self._hi = lo, hi
         self._rows_for(n_rows, lo.size)
         curved = arc_wheelbase(robot) > 0.0  # a robot whose state holds its curvature
-        filtered = self.algorithm != "none"
-        v_max = float(getattr(robot, "v_max", cfg.v_max))
-        self._go_backups = self._go_for(v_max) if filtered and heading_state(robot) else []
         arcs = self._arc_backups if curved else []
-        self._backups = self._line_backups + arcs + self._go_backups
+        self._backups = self._line_backups + arcs + self._go_for(robot)
 
-    def _go_for(self, v_max: float) -> list[tuple[np.ndarray, bool, bool, bool]]:
-        """The go backups' (prm, braking, arc, go): forward, then reverse, at
-        `Config.approach_go` up to v_max (m/s); none where it is 0."""
+    def _go_for(self, robot: ControlAffine | None) -> list[tuple[np.ndarray, bool, bool, bool]]:
+        """The go backups' (prm, braking, arc, go) for `robot` (None: the paper's vehicle):
+        forward, then reverse, at `Config.approach_go` up to the robot's v_max (m/s);
+        none where it is 0, for a robot without a heading (`heading_state`) or unfiltered."""
         cfg, a_g = self.cfg, self.cfg.approach_go
-        if a_g <= 0.0 or cfg.index != "approach":
+        if a_g <= 0.0 or cfg.index != "approach" or self.algorithm == "none":
             return []
+        if not heading_state(robot):  # None: the paper's vehicle, which has one
+            return []
+        v_max = float(getattr(robot, "v_max", cfg.v_max))
         return [
             (approach_params(cfg, self.algorithm, go=sign * a_g, v_max=v_max), False, False, True)
             for sign in (1.0, -1.0)
