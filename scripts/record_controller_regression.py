@@ -7,8 +7,11 @@ recording committed was re-made in MuJoCo's one loop when the velocity's manoeuv
 detection and the evasion's hand-back rule came in, `control.evasion`: 7 of
 sea_10's steps take the manoeuvre; re-made again when the go backups came in,
 `Config.approach_go`: the old recording replays exactly with them off; with them 28 of
-sea_10's 150 replayed steps take their rows; the unicycle's physics step is its control
-period, so the loop calls only `step`). Its
+sea_10's 150 replayed steps take their rows; and again when their window moved to
+`approach.go_start`, `Config.approach_go_tau`: the recording before replays exactly
+with approach_go_tau = 0, and with 1 s 9 of sea_10's 150 steps differ, 15 taking go
+rows against 12; the unicycle's physics step is its control period, so the loop
+calls only `step`). Its
 inputs (x_r, y_h, u_ref per step) replayed open loop into a fresh SafetyController
 must give the recorded u, status and rows again (tests/test_controller_regression.py).
 Re-record only when a change of behaviour is meant, and say so in the commit.

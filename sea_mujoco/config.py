@@ -100,6 +100,15 @@ class Config:
     # approach's direction), while the path driven off sideways to him clears
     # him (issue 8's setting-off family). 0: none.
     approach_go: float = 1.0
+    # tau_g (s): the go backups judge closest approaches from max(tau_0, tau_g -
+    # |v| / a_g) on (at most T): at rest from tau_g, under way from earlier, and from
+    # tau_0 at |v| >= a_g (tau_g - tau_0). Driven off from rest, the path has moved
+    # a_g tau^2 / 2 by tau, so judged from tau_0 its throttle's weight in phi_dot is
+    # tau_0 (n.e), and its row asked more than a_max of the car at rest beside a
+    # walker predicted to set off (a <= -1.05 m/s^2 of +-1, tau_0 = 0.25 s). The
+    # approach before the start is the line's and the present distance's (and
+    # evasion's). 0: from tau_0.
+    approach_go_tau: float = 1.0
     # A robot whose state holds its path's curvature (the bicycle: tan(delta) / L)
     # is judged on the arc it drives with its steering held (turning at most a
     # quarter, then on along the tangent), instead of the straight line of its
@@ -287,6 +296,7 @@ class Config:
             "approach_eta",
             "approach_brake",
             "approach_go",
+            "approach_go_tau",
             "ssa_margin",
             "sea_margin_o",
             "human_accel_max",

@@ -34,6 +34,7 @@ UNITS = {
     "approach_eta": "m/s",
     "approach_brake": "m/s^2",
     "approach_go": "m/s^2",
+    "approach_go_tau": "s",
     "approach_arc": "-",
     "approach_arc_backup": "-",
     "approach_joint": "-",

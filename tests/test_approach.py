@@ -27,13 +27,13 @@ def _states(rng, n):
     return x_r, x_h, rate
 
 
-def _rows(x_r, x_h, rate, margin=0.3, X=None, brake=0.0, go=0.0):
+def _rows(x_r, x_h, rate, margin=0.3, X=None, brake=0.0, go=0.0, go_tau=0.0):
     n = x_r.shape[0]
     p, v, J_p, J_v = unicycle_reference(x_r, L_AHEAD)
     g = np.broadcast_to(B_UNICYCLE, (n, 4, 2))
     return approach_rows(
         p, v, J_p, J_v, unicycle_f(x_r), g, x_h, rate, margin, D_MIN, L_AHEAD, T, TAU0, 0.05, X,
-        brake, x_r=x_r, go=go, v_max=V_MAX,
+        brake, x_r=x_r, go=go, v_max=V_MAX, go_tau=go_tau,
     )  # fmt: skip
 
 
@@ -114,6 +114,31 @@ def test_go_approach_is_the_minimum_along_the_go_path(go):
     assert np.all((rows.approach.tau >= TAU0) & (rows.approach.tau <= T))
 
 
+@pytest.mark.parametrize("go", [1.0, -1.0])
+def test_the_go_window_starts_later_the_slower_the_robot(go):
+    """`go_start`: with tau_g = 1.5 s the go backup's closest approach is the minimum
+    of the path written out over [max(tau_0, tau_g - |v| / a_g), T] (from tau_g at
+    rest, from tau_0 = 0.5 s at |v| >= 1 m/s); tau_g 0 is the window [tau_0, T]."""
+    rng = np.random.default_rng(int(20 + go * 10))
+    x_r, x_h, rate = _states(rng, 400)
+    x_r[:20, 2] = 0.0  # at rest
+    rows = _rows(x_r, x_h, rate, go=go, go_tau=1.5)
+    start = np.maximum(TAU0, 1.5 - np.abs(x_r[:, 2]) / abs(go))
+    assert (start == 1.5).sum() >= 20 and (start == TAU0).sum() > 100
+    taus = np.linspace(TAU0, T, 7001)
+    dist = np.linalg.norm(_go_path(x_r, x_h, taus, go), axis=2)
+    brute = np.where(taus[None] >= start[:, None] - 1e-12, dist, np.inf).min(axis=1)
+    at_start = [  # the path at the window's own start, off the grid
+        np.linalg.norm(_go_path(x_r[i : i + 1], x_h[i : i + 1], start[i] + [0, 1e-3], go)[0, 0])
+        for i in range(len(x_r))
+    ]
+    brute = np.minimum(brute, at_start)
+    np.testing.assert_allclose(rows.approach.d_c, brute, atol=2e-5)
+    assert np.all(rows.approach.tau >= start - 1e-12)
+    np.testing.assert_array_equal(_rows(x_r, x_h, rate, go=go).phi, _rows(
+        x_r, x_h, rate, go=go, go_tau=TAU0).phi)  # fmt: skip
+
+
 def test_going_off_sideways_clears_a_human_setting_off_abeam():
     """The robot at rest, a human 3.4 m abeam walking at it at 0.05 m/s and speeding
     up at 0.5 m/s^2 (`synthesis.setting_off_states`): the line held and braking
@@ -148,16 +173,20 @@ def test_two_humans_flanking_the_path_leave_braking_as_the_way_out():
     assert is_feasible_2d(backup.L, backup.S, lo, hi)
 
 
-@pytest.mark.parametrize("brake, go", [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (0.0, -1.0)])
+BACKUPS = [(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, -1.0, 0.0)]
+BACKUPS += [(0.0, 1.0, 1.5), (0.0, -1.0, 1.5)]  # the go window from `go_start`
+
+
+@pytest.mark.parametrize("brake, go, go_tau", BACKUPS)
 @pytest.mark.parametrize("seed", range(3))
-def test_gradients_match_finite_differences(seed, brake, go):
+def test_gradients_match_finite_differences(seed, brake, go, go_tau):
     rng = np.random.default_rng(seed)
     x_r, x_h, rate = _states(rng, 300)
-    rows = _rows(x_r, x_h, rate, brake=brake, go=go)
+    rows = _rows(x_r, x_h, rate, brake=brake, go=go, go_tau=go_tau)
     h = 1e-6
 
     def phi(xr, xh):
-        return _rows(xr, xh, rate, brake=brake, go=go).phi
+        return _rows(xr, xh, rate, brake=brake, go=go, go_tau=go_tau).phi
 
     for i in range(4):
         e = np.zeros(4)
@@ -170,16 +199,17 @@ def test_gradients_match_finite_differences(seed, brake, go):
         assert (np.abs(fd_h - rows.grad_h[:, i]) < 1e-4).mean() > 0.99
 
 
-@pytest.mark.parametrize("brake, go", [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (0.0, -1.0)])
-def test_rows_are_phi_dot_le_minus_eta(brake, go):
+@pytest.mark.parametrize("brake, go, go_tau", BACKUPS)
+def test_rows_are_phi_dot_le_minus_eta(brake, go, go_tau):
     """L u - (S + eta) equals phi_dot of a small step of the unicycle and the human."""
     rng = np.random.default_rng(4)
     x_r, x_h, rate = _states(rng, 200)
-    rows = _rows(x_r, x_h, rate, brake=brake, go=go)
+    rows = _rows(x_r, x_h, rate, brake=brake, go=go, go_tau=go_tau)
     u = rng.uniform([-1, -2], [1, 2], (200, 2))
     dt = 1e-6
     x_next = x_r + dt * (unicycle_f(x_r) + u @ B_UNICYCLE.T)
-    phi_dot = (_rows(x_next, x_h + dt * rate, rate, brake=brake, go=go).phi - rows.phi) / dt
+    after = _rows(x_next, x_h + dt * rate, rate, brake=brake, go=go, go_tau=go_tau)
+    phi_dot = (after.phi - rows.phi) / dt
     predicted = np.einsum("km,km->k", rows.L, u) - rows.S - 0.05
     ok = np.abs(phi_dot - predicted) < 1e-3
     assert ok.mean() > 0.99

@@ -53,8 +53,9 @@ def test_the_committed_index_holds_d_min_in_closed_loop(robot):
 def test_corner_test_agrees_with_an_exact_2d_feasibility_check():
     """Linear rows: the box corners decide; checked against qp.is_feasible_2d with the
     speed-limit rows, on 3,000 sampled states: feasible where the rows of the velocity
-    held fit, or else those of the braking backup, or of a go backup (or it is
-    inactive). A human accelerating at up to 3 m/s^2, so that each backup is needed."""
+    held fit, or else those of the braking backup, or of a go backup (its window
+    from `go_start`), or it is inactive. A human accelerating at up to 3 m/s^2, so that
+    each backup is needed."""
     cfg = Config()
     states = sample_states(cfg, Envelope(a_h_max=3.0), 3000, seed=1)
     active, feasible = certify(cfg, states, Unicycle)
@@ -63,10 +64,12 @@ def test_corner_test_agrees_with_an_exact_2d_feasibility_check():
     p, v, J_p, J_v = Unicycle.reference(states.x_r, cfg.lookahead)
     g = np.broadcast_to(Unicycle.g(states.x_r), (3000, 4, 2))
     a_g = cfg.approach_go
+    tau_g = cfg.approach_go_tau  # the go backups' window: `approach.go_start`
     held, braking, forward, reverse = (
         approach_rows(p, v, J_p, J_v, Unicycle.f(states.x_r), g, states.x_h, states.x_h_dot,
                       states.margin, cfg.d_min, cfg.lookahead, cfg.horizon, cfg.tau_min,
-                      cfg.approach_eta, brake=brake, x_r=states.x_r, go=go, v_max=cfg.v_max)
+                      cfg.approach_eta, brake=brake, x_r=states.x_r, go=go, v_max=cfg.v_max,
+                      go_tau=tau_g if go else 0.0)
         for brake, go in ((0.0, 0.0), (cfg.approach_brake, 0.0), (0.0, a_g), (0.0, -a_g))
     )  # fmt: skip
 
@@ -93,12 +96,45 @@ def test_adversarial_families_are_feasible_and_slow_robots_are_flagged():
         assert active.sum() > 100 and feasible[active].all(), name
     # a human who accelerates at 3x the robot's a_max: the envelope says it cannot be
     # promised. Measured (20,000 states): 0.924 feasible on the line held and braking,
-    # 0.985 with the go backups (1.000 at a_h 0.5); 0.939 at a_h 5, 0.850 at 10
+    # 0.985 with the go backups judged from tau_0 (1.000 at a_h 0.5), 0.987 from
+    # `go_start` (the default); 0.939 at a_h 5, 0.850 at 10
     states = sample_states(cfg, Envelope(a_h_max=3.0), 20_000, seed=2)
     active, feasible = certify(dataclasses.replace(cfg, approach_go=0.0), states, Unicycle)
     assert feasible[active].mean() < 0.95
     active, feasible = certify(cfg, states, Unicycle)
     assert feasible[active].mean() < 0.99
+
+
+def test_the_go_backups_judged_from_tau_g_clear_the_car_set_off_at():
+    """`Config.approach_go_tau`: driven off from rest, the go path has moved only
+    a_g tau_0^2 / 2 = 3 cm by the car's tau_0 = 0.25 s, so judged from there its row
+    weighs the throttle by tau_0 (n.e) and asks more than a_max of the car at rest
+    beside a walker setting off at it (from the suite's random/goal SSA: a <= -1.05
+    m/s^2 of its +-1). Judged from tau_g = 1 s, measured: the setting-off family
+    0.679 -> 0.816 feasible (305 active states), 20,000 sampled states (seed 0)
+    0.9976 -> 0.9988 (7 more states, none lost); the line, braking and the arc keep
+    their tau_0."""
+    from sea_mujoco.world.scene import World
+
+    cfg = robot_config("car")
+    robot = World("car", 1, cfg).robot
+    assert cfg.tau_min == 0.25 and cfg.approach_go_tau == 1.0
+    at_tau_0 = dataclasses.replace(cfg, approach_go_tau=0.0)  # max(tau_0, 0): tau_0
+    envelope = Envelope(a_h_max=cfg.human_accel_max)
+    for states, rise in (
+        (setting_off_states(cfg, envelope, robot), 0.1),
+        (sample_states(cfg, Envelope(), 20_000, 0, robot), 0.0005),
+    ):
+        active, before = certify(at_tau_0, states, robot)
+        assert np.array_equal(active, certify(cfg, states, robot)[0])  # the line decides
+        after = certify(cfg, states, robot)[1]
+        assert not (active & before & ~after).any()  # measured: none lost
+        assert after[active].mean() > before[active].mean() + rise
+    line = dataclasses.replace(cfg, approach_go=0.0)  # without the go backups
+    assert np.array_equal(
+        certify(line, states, robot)[1],
+        certify(dataclasses.replace(line, approach_go_tau=0.0), states, robot)[1],
+    )
 
 
 def test_a_human_setting_off_toward_a_robot_at_rest():
@@ -140,7 +176,8 @@ def test_synthesize_picks_from_its_grid_and_reports(tmp_path):
     result = synthesize(cfg, Unicycle, Envelope(), samples=5000, seed=0, grid=grid)
     assert result["samples"] == 5000 and len(result["candidates"]) == 4
     assert set(result["parameters"]) == {
-        "lookahead", "horizon", "tau_min", "approach_eta", "approach_brake", "approach_go"
+        "lookahead", "horizon", "tau_min", "approach_eta", "approach_brake", "approach_go",
+        "approach_go_tau",
     }  # fmt: skip
     kept = [c for c in result["candidates"] if "closed_loop" in c]
     assert kept and all(c["closed_loop"]["min_distance"] > 0 for c in kept)

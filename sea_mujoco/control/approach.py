@@ -39,8 +39,12 @@ The go backups (`go` = +-a_g, `Config.approach_go`), for a robot whose state beg
 [x, y, v, theta] (`heading_state`), judge the path it drives accelerating from now
 at a_g along its heading to the speed cap, the heading held (`_go_backup`). At rest
 with a human abeam, n lies across the heading and the throttle has no authority on
-the line's closest approach; on the path driven off sideways it has. The controller
-tries them last, forward then reverse.
+the line's closest approach; on the path driven off sideways it has. From rest
+that path has moved only a_g tau_0^2 / 2 by tau_0, so its window starts later,
+at `go_start` = max(tau_0, tau_g - |v| / a_g) (`Config.approach_go_tau`): the
+time the path has been under way for tau_g, counting a speed |v| as |v| / a_g
+spent reaching it. A robot under way is judged from tau_0, as on the line. The
+controller tries them last, forward then reverse.
 
 The SEA margin is the paper's (27) in distance units: m = 3 sqrt(g X g^T) with
 g = dd_c/dx_H = -[n, tau n], the 3-sigma extent of Gamma_j(k) (22) along the
@@ -226,6 +230,13 @@ def _go_backup(r0, r1, v, c, sn, h0, h1, horizon, tau_min, go, v_max):
     if d >= 1e-12:
         return d, x0 / d, x1 / d, t, ds_dv, s
     return d, -sn, c, t, ds_dv, s  # through the human: the side is arbitrary, take the left
+
+
+@numba.njit(cache=True)
+def go_start(tau_min: float, go_tau: float, speed: float, a_g: float, horizon: float) -> float:
+    """Where the go backup's window starts (s): max(tau_0, tau_g - |v| / a_g), at most
+    T; tau_0 where tau_g is 0. speed v (m/s), a_g (m/s^2) != 0."""
+    return min(max(tau_min, go_tau - abs(speed) / abs(a_g)), horizon)
 
 
 def heading_state(robot) -> bool:
@@ -464,7 +475,7 @@ class ApproachRows(NamedTuple):
 @numba.njit(cache=True)
 def _rows(  # noqa: C901
     p_ref, v_ref, J_p, J_v, f, g, x_r, arc, x_h, x_h_dot, margin, X_pred, sea,  # noqa: N803
-    d_min, lookahead, horizon, tau_min, eta, brake, go, v_max,
+    d_min, lookahead, horizon, tau_min, eta, brake, go, v_max, go_tau,
     phi, m_out, L, S, S_res, grad_r, grad_h, d_c, n, tau, phi_now, L_now, S_now,  # noqa: N803
 ):  # fmt: skip
     """Every row of `approach_rows`; the robot arrays have N rows or 1 (shared by all)."""
@@ -482,14 +493,20 @@ def _rows(  # noqa: C901
             )  # fmt: skip
             dd[4] = g_kappa / (arc * cd * cd)  # dkappa/ddelta = 1 / (L cos^2 delta)
         elif go != 0.0:  # accelerating along the heading, x_R = [x, y, v, theta, ...]
-            c, sn = np.cos(x_r[k, 3]), np.sin(x_r[k, 3])
+            c, sn, v = np.cos(x_r[k, 3]), np.sin(x_r[k, 3]), x_r[k, 2]
+            start = go_start(tau_min, go_tau, v, go, horizon)
             d_c[i], n0, n1, t, ds_dv, s_t = _go_backup(
-                r0, r1, x_r[k, 2], c, sn, x_h[i, 2], x_h[i, 3], horizon, tau_min, go, v_max
+                r0, r1, v, c, sn, x_h[i, 2], x_h[i, 3], horizon, start, go, v_max
             )
             for j in range(nx):
                 dd[j] = 0.0
             dd[0], dd[1] = n0, n1
             dd[2] = (n0 * c + n1 * sn) * ds_dv
+            if t == start and start > tau_min and start < horizon:  # judged at the start,
+                # which moves with |v|: + (dd/dt)(dstart/dv), dd/dt = n.(v(t) e - h)
+                v_t = min(max(v + go * t, -v_max), v_max)
+                rate = n0 * (v_t * c - x_h[i, 2]) + n1 * (v_t * sn - x_h[i, 3])
+                dd[2] -= rate * np.sign(v) / abs(go)
             dd[3] = (-n0 * sn + n1 * c) * (s_t + lookahead)
         else:  # dd_c/dx_R = n J_p + (h n + k (n.e) e) J_v (envelope theorem)
             d_c[i], n0, n1, t, hv, kv = _backup(
@@ -555,6 +572,7 @@ def approach_rows(
     arc: float = 0.0,
     go: float = 0.0,
     v_max: float = np.inf,
+    go_tau: float = 0.0,
 ) -> ApproachRows:
     """phi, L and S of the closest-approach index for N pairs (compiled: `_rows`).
 
@@ -582,6 +600,8 @@ def approach_rows(
             robot accelerates from now at a_g along its heading to the speed cap
             +-v_max (m/s) (`_go_backup`); x_r (N or 1, n) are then states that begin
             [x, y, v, theta] (`heading_state`), the reference point l ahead of (x, y).
+        go_tau: tau_g (s) of the go backup: its window starts at `go_start`, from
+            tau_g at rest down to tau_0 at |v| >= a_g (tau_g - tau_0). 0: at tau_0.
     Returns:
         `ApproachRows`; L u <= S is phi_dot <= -eta, the safe set (6) (rows are
         meant to be used where phi >= 0); L u <= S_resolve also asks that the
@@ -628,7 +648,7 @@ def approach_rows(
     _rows(
         *robot, x_arc, float(arc), x_h, x_h_dot, margin, X, sea,
         float(d_min), float(lookahead), float(horizon), float(tau_min), float(eta), float(brake),
-        float(go), float(v_max),
+        float(go), float(v_max), float(go_tau),
         phi, m_out, L, S, S_res, grad_r, grad_h, d_c, n, tau, phi_now, L_now, S_now,
     )  # fmt: skip
     approach = Approach(d_c, n, tau, n, grad_h[:, 2:])

@@ -183,8 +183,9 @@ class SafetyController:
 
     def _go_for(self, robot: ControlAffine | None) -> list[tuple[np.ndarray, bool, bool, bool]]:
         """The go backups' (prm, braking, arc, go) for `robot` (None: the paper's vehicle):
-        forward, then reverse, at `Config.approach_go` up to the robot's v_max (m/s);
-        none where it is 0, for a robot without a heading (`heading_state`) or unfiltered."""
+        forward, then reverse, at `Config.approach_go` up to the robot's v_max (m/s),
+        judged from `Config.approach_go_tau` on; none where approach_go is 0, for a
+        robot without a heading (`heading_state`) or unfiltered."""
         cfg, a_g = self.cfg, self.cfg.approach_go
         if a_g <= 0.0 or cfg.index != "approach" or self.algorithm == "none":
             return []

@@ -224,18 +224,19 @@ def approach_params(
     """The parameters `prm` of the approach index's kernels for `algorithm` ("ssa", "sea").
 
     prm = [T_s, human_accel_max, margin, d_min, l, T, tau_0, eta, INACTIVE_S, a_b,
-    accel_speed, arc, a_g, v_max]; the margin is SEA's bound for other uncertainties or
+    accel_speed, arc, a_g, v_max, tau_g]; the margin is SEA's bound for other uncertainties or
     SSA's constant; a_b is `cfg.approach_brake` for the braking backup (`braking`), else 0
     (the velocity held); arc is 1 where `cfg.approach_arc` asks for the arc of a robot's
     curvature; a_g (m/s^2, signed) is the go backup's acceleration along the heading
-    (`go`; 0: none) up to the speed v_max (m/s; default `cfg.v_max`).
+    (`go`; 0: none) up to the speed v_max (m/s; default `cfg.v_max`), its window
+    starting at `approach.go_start` (tau_g = `cfg.approach_go_tau`, prm[14]).
     """
     sea = algorithm == "sea"
     return np.array([
         cfg.ts, cfg.human_accel_max, cfg.sea_margin_o if sea else cfg.ssa_margin,
         cfg.d_min, cfg.lookahead, cfg.horizon, cfg.tau_min, cfg.approach_eta, INACTIVE_S,
         cfg.approach_brake if braking else 0.0, cfg.accel_speed, float(cfg.approach_arc),
-        go, cfg.v_max if v_max is None else v_max,
+        go, cfg.v_max if v_max is None else v_max, cfg.approach_go_tau if go != 0.0 else 0.0,
     ])  # fmt: skip
 
 
@@ -362,7 +363,7 @@ def _approach_set(  # noqa: C901
         prm[7],
         prm[8],
     )
-    brake, v_gate, go, v_max = prm[9], prm[10], prm[12], prm[13]
+    brake, v_gate, go, v_max, go_tau = prm[9], prm[10], prm[12], prm[13], prm[14]
     x_h, rate, X = np.empty((K, 4)), np.empty((K, 4)), np.zeros((K, 4, 4))  # noqa: N806
     for j in range(K):
         known[j] = True
@@ -380,7 +381,7 @@ def _approach_set(  # noqa: C901
     d_c, n, tau = np.empty(K), np.empty((K, 2)), np.empty(K)
     _rows(
         p_ref, v_ref, J_p, J_v, f, g, x_r, arc, x_h, rate, margins, X, sea,
-        d_min, look, T, tau0, eta, brake, go, v_max,
+        d_min, look, T, tau0, eta, brake, go, v_max, go_tau,
         phi, margin, L, S, S_res, grad_r, grad_h, d_c, n, tau, phi_now, L_now, S_now,
     )  # fmt: skip
     for j in range(K):

@@ -215,8 +215,9 @@ def certify(cfg: Config, states: States, robot) -> tuple[np.ndarray, np.ndarray]
     the velocity held, or, with `cfg.approach_brake` > 0, those of the braking
     backup, or, with `cfg.approach_arc_backup` and a robot whose state holds its
     curvature, those of the arc, or, with `cfg.approach_go` > 0 and a robot with a
-    heading, those of the go backups (the controller's order,
-    `SafetyController._approach`); True where phi < 0 too (nothing to satisfy).
+    heading, those of the go backups, whose window starts at `approach.go_start`
+    (the controller's order, `SafetyController._approach`); True where phi < 0 too
+    (nothing to satisfy).
     """
     active, feasible = _certify_backup(cfg, states, robot, 0.0)
     if cfg.approach_brake > 0.0:
@@ -261,6 +262,7 @@ def _certify_backup(
         arc=arc_wheelbase(robot) if cfg.approach_arc else 0.0,
         go=go,
         v_max=v_max,
+        go_tau=cfg.approach_go_tau if go != 0.0 else 0.0,
     )
     active = rows.phi >= 0.0
     lo, hi = _boxed(cfg, robot).limit_box(x, cfg.ts)  # the box met with the robot's rows
@@ -618,6 +620,7 @@ def synthesize(
             "approach_eta": cfg.approach_eta,
             "approach_brake": cfg.approach_brake,
             "approach_go": cfg.approach_go,
+            "approach_go_tau": cfg.approach_go_tau,
             **({"approach_arc_backup": cfg.approach_arc_backup} if "approach_arc" in grid else {}),
         },
         "envelope": dataclasses.asdict(envelope),
