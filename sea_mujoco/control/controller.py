@@ -14,7 +14,7 @@ import numba
 import numpy as np
 
 from sea_mujoco.config import CONTACT_DISTANCE, SAFE_SET_ALGORITHMS, Config
-from sea_mujoco.control.approach import arc_wheelbase, heading_state, nearest_pass
+from sea_mujoco.control.approach import arc_wheelbase, nearest_pass
 from sea_mujoco.control.belief import BeliefBank
 from sea_mujoco.control.evasion import clearance, limited, manoeuvres
 from sea_mujoco.control.qp import SOLVED, QPResult, SafeSetQP
@@ -24,6 +24,7 @@ from sea_mujoco.control.safety import (
     SafeSet,
     approach_params,
     approach_tiers,
+    go_backups,
     joint_certified,
     safe_set,
 )
@@ -184,17 +185,14 @@ class SafetyController:
     def _go_for(self, robot: ControlAffine | None) -> list[tuple[np.ndarray, bool, bool, bool]]:
         """The go backups' (prm, braking, arc, go) for `robot` (None: the paper's vehicle):
         forward, then reverse, at `Config.approach_go` up to the robot's v_max (m/s),
-        judged from `Config.approach_go_tau` on; none where approach_go is 0, for a
-        robot without a heading (`heading_state`) or unfiltered."""
-        cfg, a_g = self.cfg, self.cfg.approach_go
-        if a_g <= 0.0 or cfg.index != "approach" or self.algorithm == "none":
+        judged from `Config.approach_go_tau` on (`safety.go_backups`); none under
+        another index or unfiltered."""
+        cfg = self.cfg
+        if cfg.index != "approach" or self.algorithm == "none":
             return []
-        if not heading_state(robot):  # None: the paper's vehicle, which has one
-            return []
-        v_max = float(getattr(robot, "v_max", cfg.v_max))
         return [
-            (approach_params(cfg, self.algorithm, go=sign * a_g, v_max=v_max), False, False, True)
-            for sign in (1.0, -1.0)
+            (approach_params(cfg, self.algorithm, go=go, v_max=v_max), False, False, True)
+            for go, v_max in go_backups(cfg, robot)
         ]
 
     def _rows_for(self, n_rows: int, n_u: int) -> None:

@@ -29,7 +29,7 @@ import numba
 import numpy as np
 
 from sea_mujoco.config import Config
-from sea_mujoco.control.approach import _rows, arc_wheelbase
+from sea_mujoco.control.approach import _rows, arc_wheelbase, heading_state
 
 #: Right-hand side of a row that is not active (phi < 0): the row is 0 u <= 1.
 INACTIVE_S = 1.0
@@ -238,6 +238,19 @@ def approach_params(
         cfg.approach_brake if braking else 0.0, cfg.accel_speed, float(cfg.approach_arc),
         go, cfg.v_max if v_max is None else v_max, cfg.approach_go_tau if go != 0.0 else 0.0,
     ])  # fmt: skip
+
+
+def go_backups(cfg: Config, robot) -> list[tuple[float, float]]:
+    """(a_g, v_max) of each go backup for `robot` (None: the paper's vehicle): forward,
+    then reverse, at `Config.approach_go` (m/s^2) up to the robot's v_max (m/s; else the
+    config's). None where approach_go is 0, where the robot is judged on its arc
+    (`Config.approach_arc`: the kernel's arc branch would take their rows) or has no
+    heading (`approach.heading_state`)."""
+    a_g = cfg.approach_go
+    if a_g <= 0.0 or cfg.approach_arc or not heading_state(robot):
+        return []
+    v_max = float(getattr(robot, "v_max", cfg.v_max))
+    return [(a_g, v_max), (-a_g, v_max)]
 
 
 def approach_tiers(

@@ -52,8 +52,9 @@ from typing import Any
 import numpy as np
 
 from sea_mujoco.config import CONTACT_DISTANCE, Config
-from sea_mujoco.control.approach import approach_rows, arc_wheelbase, heading_state
+from sea_mujoco.control.approach import approach_rows, arc_wheelbase
 from sea_mujoco.control.evasion import clearances, manoeuvres
+from sea_mujoco.control.safety import go_backups
 
 
 @dataclasses.dataclass(frozen=True)
@@ -225,10 +226,8 @@ def certify(cfg: Config, states: States, robot) -> tuple[np.ndarray, np.ndarray]
     if cfg.approach_arc_backup and not cfg.approach_arc and arc_wheelbase(robot) > 0.0:
         along = dataclasses.replace(cfg, approach_arc=True)  # the arc's backups
         feasible = feasible | certify(along, states, robot)[1]
-    if cfg.approach_go > 0.0 and not cfg.approach_arc and heading_state(robot):
-        v_max = float(getattr(robot, "v_max", cfg.v_max))
-        for go in (cfg.approach_go, -cfg.approach_go):
-            feasible = feasible | _certify_backup(cfg, states, robot, 0.0, go, v_max)[1]
+    for go, v_max in go_backups(cfg, robot):
+        feasible = feasible | _certify_backup(cfg, states, robot, 0.0, go, v_max)[1]
     return active, feasible
 
 
@@ -262,7 +261,7 @@ def _certify_backup(
         arc=arc_wheelbase(robot) if cfg.approach_arc else 0.0,
         go=go,
         v_max=v_max,
-        go_tau=cfg.approach_go_tau if go != 0.0 else 0.0,
+        go_tau=cfg.approach_go_tau,  # read by the go backups' rows only
     )
     active = rows.phi >= 0.0
     lo, hi = _boxed(cfg, robot).limit_box(x, cfg.ts)  # the box met with the robot's rows
